@@ -1,0 +1,166 @@
+"""The `idvs` command.
+
+    idvs eval --agent expert --suite town_short [--seeds 1,2] [--workers 2] [--out DIR]
+    idvs routes --suite town_long [--png FILE]
+    idvs profile sim --suite town_long [--steps N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+from idvs.configio import ConfigError
+
+
+def _seeds(text: str) -> list[int]:
+    try:
+        return [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seeds expects comma-separated integers, got {text!r}") from None
+
+
+def _load_routes(suite: str, seeds: list[int] | None, world_config: str | None):
+    from idvs.sim.config import load_world_config
+    from idvs.sim.routegen import load_suite
+    from idvs.sim.town import build_town
+    from idvs.sim.world import lanemap_for
+
+    cfg = load_world_config(world_config)
+    town = build_town(cfg.town)
+    return town, load_suite(town, lanemap_for(town), suite, seeds)
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from idvs.configio import to_dict
+    from idvs.control.agent import resolve_agent
+    from idvs.eval.evaluator import evaluate
+    from idvs.eval.results import load_route_records
+    from idvs.eval.route_runner import RouteJob, run_route
+    from idvs.eval.table import format_route_table, format_table2, load_paper_table2
+    from idvs.sim.config import load_world_config
+
+    agent_cls = resolve_agent(args.agent)  # fail on a bad name before anything is written
+    town, specs = _load_routes(args.suite, args.seeds, args.world_config)
+    if args.max_routes:
+        specs = specs[: args.max_routes]
+    tag = args.suite + (f"_seeds{'-'.join(map(str, args.seeds))}" if args.seeds else "")
+    out = Path(args.out or f"runs/eval/{args.agent.replace(':', '_')}_{tag}")
+    jobs = [RouteJob(s.route_id, s.seed, s, args.agent, args.suite, args.world_config, args.agent_config,
+                     args.max_steps) for s in specs]
+    meta = {"agent": args.agent, "suite": args.suite, "seeds_arg": args.seeds,
+            "config": {"world": to_dict(load_world_config(args.world_config)), "agent": args.agent,
+                       "agent_config": args.agent_config, "routes": [s.to_dict() for s in specs]}}
+    suite = evaluate(jobs, run_route, out, workers=args.workers, progress=not args.quiet, meta=meta)
+    keys = {(j.route_id, j.seed) for j in jobs}
+    records = [r for r in load_route_records(out) if (r.route_id, r.seed) in keys]
+    note = "" if agent_cls.table_row else "  [test fixture: not a results-table row]"
+    print(format_table2(suite, f"{args.agent} on {args.suite} (idvs town, highway-env){note}", load_paper_table2()))
+    print()
+    print(format_route_table(records))
+    steps = sum(r.sim_steps for r in records)
+    wall = sum(r.wall_s for r in records)
+    print(f"\nsim steps/s (closed loop, agent included): {steps / max(wall, 1e-9):.1f} over {steps} steps; "
+          f"results: {out / 'results.json'}")
+    return 0
+
+
+def cmd_routes(args: argparse.Namespace) -> int:
+    from idvs.sim.routes import interpolate_route
+    from idvs.sim.world import lanemap_for
+
+    town, specs = _load_routes(args.suite, args.seeds, args.world_config)
+    lm = lanemap_for(town)
+    routes = [interpolate_route(town, lm, s) for s in specs]
+    for s, r in zip(specs, routes, strict=True):
+        sig = sum(j.kind == "signal" for j in r.junctions)
+        print(f"{s.route_id:28s} seed {s.seed:6d} {r.length:7.1f} m  signalised {sig}  "
+              f"scenarios {''.join(x.kind for x in s.scenarios) or '-':4s} lighting {s.lighting[0].preset:6s} "
+              f"tunnel {'yes' if r.tunnels else 'no'}")
+    if args.json:
+        Path(args.json).write_text(json.dumps([s.to_dict() for s in specs], indent=1))
+    if args.png:
+        import cv2
+        import numpy as np
+
+        from idvs.sim.topdown import TopDown
+
+        td = TopDown(town, px_per_m=1.5)
+        img = td.frame()
+        rng = np.random.default_rng(0)
+        for r in routes:
+            col = tuple(int(c) for c in rng.integers(60, 255, 3))
+            td._poly(img, r.points[::3], col, filled=False, thick=2)
+        cv2.imwrite(args.png, img)
+        print(f"wrote {args.png}")
+    return 0
+
+
+def cmd_profile(args: argparse.Namespace) -> int:
+    if args.target == "sim":
+        from idvs.sim.benchmark import bench_sim
+
+        print(bench_sim(args.suite, args.steps, args.routes))
+        return 0
+    if args.target == "controller":
+        from idvs.control.profile import profile_controller
+
+        r = profile_controller(n_steps=args.steps)
+        print(json.dumps(r, indent=1))
+        return 0
+    raise SystemExit(f"unknown profile target {args.target}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="idvs", description="InterFuserDVS reimplementation: closed-loop driving "
+                                "on a highway-env town with RGB, LiDAR and event cameras.")
+    sub = p.add_subparsers(dest="cmd", required=True)
+
+    e = sub.add_parser("eval", help="closed-loop evaluation of an agent on a route suite (Leaderboard 1.0 rules)")
+    e.add_argument("--agent", required=True, help="registered agent name (expert, lane_follow) or module:Class")
+    e.add_argument("--suite", required=True, help="suite name in configs/routes/ or a path to a suite YAML")
+    e.add_argument("--seeds", type=_seeds, default=None, help="comma-separated seeds: the suite's recipe on them")
+    e.add_argument("--workers", type=int, default=1, help="routes in parallel, each in its own process")
+    e.add_argument("--out", default=None, help="results directory (rerun with the same --out to resume)")
+    e.add_argument("--world-config", default=None, help="town/traffic YAML (default configs/town/default.yaml)")
+    e.add_argument("--agent-config", default=None, help="passed to agent.setup()")
+    e.add_argument("--max-routes", type=int, default=None, help="only the first K routes")
+    e.add_argument("--max-steps", type=int, default=None, help="stop each route after N steps (smoke tests)")
+    e.add_argument("--quiet", action="store_true", help="no progress bar")
+    e.set_defaults(fn=cmd_eval)
+
+    r = sub.add_parser("routes", help="list (and draw) the routes of a suite")
+    r.add_argument("--suite", required=True)
+    r.add_argument("--seeds", type=_seeds, default=None)
+    r.add_argument("--world-config", default=None)
+    r.add_argument("--png", default=None, help="draw all routes over the town map")
+    r.add_argument("--json", default=None, help="write the materialised route specs")
+    r.set_defaults(fn=cmd_routes)
+
+    pr = sub.add_parser("profile", help="measure speed: sim (steps/s), controller (ms per step)")
+    pr.add_argument("target", choices=["sim", "controller"])
+    pr.add_argument("--suite", default="town_long")
+    pr.add_argument("--steps", type=int, default=2000)
+    pr.add_argument("--routes", type=int, default=3)
+    pr.set_defaults(fn=cmd_profile)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    args = build_parser().parse_args(argv)
+    from idvs.control.agent import AgentError
+    from idvs.sim.routes import RouteError
+
+    try:
+        return int(args.fn(args) or 0)
+    except (ConfigError, RouteError, AgentError) as e:
+        print(f"idvs: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

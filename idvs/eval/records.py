@@ -1,0 +1,63 @@
+"""What one route run produces: the typed record the scorer, the results file and the table read."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+# Leaderboard 1.0 infraction type names, as written to results.json.
+INFRACTION_TYPES = (
+    "collision_pedestrian",
+    "collision_vehicle",
+    "collision_layout",
+    "red_light",
+    "stop_sign",
+    "route_deviation",
+    "route_timeout",
+    "vehicle_blocked",
+)
+
+
+@dataclass(frozen=True)
+class Infraction:
+    type: str  # one of INFRACTION_TYPES
+    t: float  # [s] simulation time
+    x: float  # [m] world frame
+    y: float  # [m]
+
+    def __post_init__(self) -> None:
+        if self.type not in INFRACTION_TYPES:
+            raise ValueError(f"unknown infraction type {self.type!r}; expected one of {INFRACTION_TYPES}")
+
+
+@dataclass
+class RouteRecord:
+    """Everything measured on one route. RC/IS/DS are filled by idvs.eval.scoring.score_route."""
+
+    route_id: str
+    seed: int
+    length_m: float
+    completed_m: float = 0.0
+    driven_km: float = 0.0
+    outside_route_lanes_pct: float = 0.0
+    offroad_m: float = 0.0
+    infractions: list[Infraction] = field(default_factory=list)
+    reached_end: bool = False
+    status: str = "Started"  # "Completed" | "Failed - <reason>" | "Crashed - <exception>"
+    RC: float = 0.0
+    IS: float = 1.0
+    DS: float = 0.0
+    wall_s: float = 0.0
+    sim_steps: int = 0
+    sim_s: float = 0.0
+    agent: str = ""
+    suite: str = ""
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_json(cls, d: dict) -> RouteRecord:
+        d = dict(d)
+        d["infractions"] = [Infraction(**i) for i in d.get("infractions", [])]
+        known = set(cls.__dataclass_fields__)
+        return cls(**{k: v for k, v in d.items() if k in known})

@@ -1,0 +1,93 @@
+"""One route, closed loop: world -> sensors -> agent -> control -> world, watched by the RouteMonitor."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from idvs.control.agent import GlobalPlan, make_agent
+from idvs.eval.evaluator import RouteCrash
+from idvs.eval.infractions import RouteMonitor, load_criteria
+from idvs.eval.records import RouteRecord
+from idvs.sensors.rig import SensorSuite
+from idvs.sim.config import load_world_config
+from idvs.sim.routes import Route, RouteSpec
+from idvs.sim.types import RoadOption
+from idvs.sim.world import World
+
+PLAN_SPACING_M = 10.0  # [m] spacing of the sparse global plan handed to the agent
+
+
+@dataclass(frozen=True)
+class RouteJob:
+    """Everything a worker process needs to run one route (picklable)."""
+
+    route_id: str
+    seed: int
+    spec: RouteSpec
+    agent: str
+    suite: str
+    world_config: str | None = None
+    agent_config: str | None = None
+    max_steps: int | None = None  # cut the run short (tests); the record says "Failed - step limit"
+
+
+def global_plan(route: Route, spacing: float = PLAN_SPACING_M) -> GlobalPlan:
+    """Sparse plan: a point every `spacing` m plus every point where the command changes."""
+    keep = [0]
+    last_s = 0.0
+    for i in range(1, len(route.points)):
+        if route.s[i] - last_s >= spacing or route.command[i] != route.command[i - 1] or i == len(route.points) - 1:
+            keep.append(i)
+            last_s = route.s[i]
+    idx = np.array(keep)
+    return GlobalPlan(route.points[idx].copy(), route.command[idx].astype(np.int64))
+
+
+def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
+    wall0 = time.perf_counter()
+    cfg = load_world_config(job.world_config)
+    world = World(job.spec, cfg, where=f"suite {job.suite}")
+    agent = make_agent(job.agent)
+    agent.setup(job.agent_config)
+    if agent.privileged:
+        agent.set_privileged(world)
+    agent.set_global_plan(global_plan(world.route))
+    suite = SensorSuite(agent.sensors(), world)
+    monitor = RouteMonitor(world, load_criteria())
+    status = ""
+    try:
+        while not monitor.done:
+            if job.max_steps is not None and world.steps >= job.max_steps:
+                status = "Failed - step limit"
+                break
+            control = agent.run_step(suite.read(), world.t)
+            world.step(control)
+            monitor.update()
+    except Exception as exc:
+        rec = _record(job, world, monitor, "Started", wall0)
+        raise RouteCrash(f"{type(exc).__name__}: {exc}", partial=rec) from exc
+    finally:
+        agent.destroy()
+    rec = _record(job, world, monitor, status or monitor.end_reason, wall0)
+    with open(log_path, "a") as f:
+        f.write(f"{job.route_id} seed {job.seed}: {rec.status}, {world.steps} steps, "
+                f"{rec.sim_steps / max(rec.wall_s, 1e-9):.1f} steps/s, completed {rec.completed_m:.1f}/"
+                f"{rec.length_m:.1f} m, infractions {[i.type for i in rec.infractions]}\n")
+    return rec
+
+
+def _record(job: RouteJob, world: World, monitor: RouteMonitor, status: str, wall0: float) -> RouteRecord:
+    return RouteRecord(
+        route_id=job.route_id, seed=job.seed, length_m=round(world.route.length, 3),
+        completed_m=round(monitor.completed_m, 3), driven_km=round(world.ego.odometer / 1000.0, 5),
+        outside_route_lanes_pct=round(monitor.outside_route_lanes_pct, 4), offroad_m=round(monitor.offroad_m, 3),
+        infractions=list(monitor.infractions), reached_end=monitor.reached_end, status=status,
+        wall_s=round(time.perf_counter() - wall0, 3), sim_steps=world.steps, sim_s=round(world.t, 3),
+        agent=job.agent, suite=job.suite)
+
+
+__all__ = ["RouteJob", "run_route", "global_plan", "RoadOption"]
