@@ -1,0 +1,247 @@
+"""Typed configuration of the hybrid safety controller; defaults mirror ``configs/control/default.yaml``.
+
+Paper constants carry their source: §3.4 (path planning and tracking), §3.7 (heuristic safety policy),
+App. B (desired speed optimisation). Constants marked "InterFuser" come from InterFuser's
+``team_code/interfuser_config.py`` / ``interfuser_controller.py``; "ours" are choices of this
+reimplementation where paper and InterFuser are silent.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+DEFAULT_CONFIG_PATH = Path(__file__).resolve().parents[2] / "configs" / "control" / "default.yaml"
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """RoutePlanner annulus: target = furthest route waypoint with d_min <= ||w - p|| <= d_max."""
+
+    d_min: float = 4.0  # [m] §3.4
+    d_max: float = 50.0  # [m] §3.4
+
+    def __post_init__(self) -> None:
+        assert 0.0 <= self.d_min < self.d_max, "planner: need 0 <= d_min < d_max"
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Heuristic tracker (§3.4): world-frame tracks [x, y, vx, vy], nearest-neighbour matching."""
+
+    detect_threshold: float = (
+        0.3  # density existence prob for a detection (ours; InterFuser 0.04 on its head)
+    )
+    alpha_scale: float = 0.4  # alpha = 0.4 * confidence in v_smooth = a v_meas + (1 - a) v_prev, §3.4
+    match_gate: float = 3.0  # [m] max distance predicted track -> detection for a match (ours)
+    max_misses: int = 5  # consecutive unmatched frames before a track is deleted, 0.25 s at 20 Hz (ours)
+    velocity_source: Literal["detection", "finite_difference"] = "detection"  # v_meas from speed+heading
+    nominal_dt: float = 0.05  # [s] step used when the clock gives none (20 Hz control loop, §3.7)
+
+    def __post_init__(self) -> None:
+        assert 0.0 <= self.alpha_scale <= 1.0, "tracker: alpha_scale must lie in [0, 1]"
+        assert self.match_gate > 0 and self.max_misses >= 0 and self.nominal_dt > 0
+
+
+@dataclass(frozen=True)
+class PIDConfig:
+    """u = Kp e + Ki mean(last n errors) + Kd (e_k - e_{k-1}) (InterFuser's PIDController)."""
+
+    kp: float
+    ki: float
+    kd: float
+    n: int  # integral window length [steps]
+
+    def __post_init__(self) -> None:
+        assert self.n >= 1, "pid: window n must be >= 1"
+
+
+@dataclass(frozen=True)
+class LateralConfig:
+    """Steering from the heading error to the aim point (wp0 + wp1) / 2 (InterFuser)."""
+
+    min_speed: float = 0.01  # [m/s] below this the heading error is zeroed (InterFuser)
+    aim_min_distance: float = 0.5  # [m] nearer aim points are replaced by the route target (ours)
+
+
+@dataclass(frozen=True)
+class LongitudinalConfig:
+    """Desired speed from waypoints and curvature, then the speed PID and brake rule (InterFuser)."""
+
+    waypoint_dt: float = 0.5  # [s] time between predicted waypoints (2 Hz, TransFuser/InterFuser labels)
+    max_lateral_accel: float = 2.5  # [m/s^2] curvature limit v <= sqrt(a / kappa) (ours)
+    curvature_chord: float = 2.0  # [m] spacing of the path points used for the Menger curvature (ours)
+    brake_speed: float = 0.1  # [m/s] brake when desired speed is below this (InterFuser's brake_speed)
+    brake_ratio: float = 1.1  # brake when speed > 1.1 * desired speed (InterFuser)
+    max_throttle: float = 0.75  # upper limit on throttle (InterFuser)
+    clip_delta: float = 0.35  # [m/s] speed error fed to the PID is clipped to [0, 0.35] (InterFuser)
+
+
+@dataclass(frozen=True)
+class TrafficRuleConfig:
+    """Traffic-light state machine and stop-sign handling (§3.7)."""
+
+    light_threshold: float = 0.7  # P(red) + P(yellow) > 0.7 counts as a red light, §3.7
+    junction_threshold: float = 0.5  # red lights are enforced only when P(junction) > this (ours, §3.7 fig.)
+    stopped_speed: float = 0.1  # [m/s] the ego counts as stopped below this (CARLA's stop test uses 0.1)
+    forced_crossover_steps: int = 1000  # 50 s at 20 Hz stopped at a red light, §3.7
+    forced_crossover_max_steps: int = 200  # 10 s at 20 Hz; crossover also ends when P(junction) drops (ours)
+    forced_crossover_speed: float = (
+        2.0  # [m/s] desired-speed floor while crossing (ours; InterFuser: throttle)
+    )
+    stop_sign_threshold: float = 0.6  # P(stop sign) above this triggers a stop (InterFuser's 0.6)
+    stop_sign_release: float = 0.3  # the sign is re-armed only after P(stop sign) falls below this (ours)
+    stop_sign_hold_steps: int = 20  # 1 s at 20 Hz fully stopped before proceeding (ours)
+
+    def __post_init__(self) -> None:
+        assert self.stop_sign_release < self.stop_sign_threshold, "traffic: need release < threshold"
+        assert self.forced_crossover_steps >= 1 and self.stop_sign_hold_steps >= 1
+
+
+@dataclass(frozen=True)
+class CollisionConfig:
+    """Model-based collision avoidance (§3.7, App. B) and its occupancy grid (ego frame)."""
+
+    horizons: tuple[float, ...] = (0.0, 0.5, 0.75, 1.0, 1.5, 2.0)  # [s] prediction times, §3.7
+    buffer: float = 2.0  # [m] d_t = max(0, dist - buffer), App. B (§3.7's text says 2.5 m)
+    emergency_min_distance: float = 3.0  # [m] emergency brake when d_0 < max(3.0, v), App. B
+    v_max: float = 6.5  # [m/s] global speed limit (23 km/h), App. B
+    damping_speed: float = 2.5  # [m/s] the max(0, v - 2.5) damping term, App. B
+    grid_resolution: float = 0.25  # [m] occupancy cell size (ours)
+    grid_x_min: float = -5.0  # [m] grid covers x in [x_min, x_max) (ours)
+    grid_x_max: float = 35.0  # [m]
+    grid_y_half: float = 20.0  # [m] grid covers y in [-y_half, y_half) (ours)
+    path_length: float = 30.0  # [m] planned path checked, waypoints extended straight beyond the last (ours)
+    path_step: float = 0.25  # [m] arc-length step of the path samples (ours)
+    ego_length: float = 5.0  # [m] ego footprint (highway-env Vehicle.LENGTH)
+    ego_width: float = 2.0  # [m] ego footprint (highway-env Vehicle.WIDTH)
+    lateral_margin: float = 0.3  # [m] added on each side of the ego's width when sweeping the path (ours)
+    lateral_samples: int = 5  # points across the swept corridor per path sample (ours)
+
+    def __post_init__(self) -> None:
+        h = self.horizons
+        assert list(h) == sorted(h) and len(set(h)) == len(h), "collision: horizons must be increasing"
+        for needed in (0.0, 0.5, 1.0):
+            assert needed in h, f"collision: horizons must contain {needed} s (App. B uses d_0, d_0.5, d_1.0)"
+        assert self.grid_x_min < 0.0 < self.grid_x_max and self.grid_y_half > 0 and self.grid_resolution > 0
+        assert self.path_length > 0 and self.path_step > 0 and self.lateral_samples >= 2
+        assert self.path_step <= self.grid_resolution, "collision: path_step must not exceed grid_resolution"
+
+    @property
+    def grid_shape(self) -> tuple[int, int]:
+        """(H, W) of one occupancy slice: rows along x, columns along y."""
+        r = self.grid_resolution
+        return (round((self.grid_x_max - self.grid_x_min) / r), round(2 * self.grid_y_half / r))
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Everything ``HybridController`` needs."""
+
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    turn_pid: PIDConfig = field(
+        default_factory=lambda: PIDConfig(kp=1.25, ki=0.75, kd=0.3, n=40)
+    )  # InterFuser
+    speed_pid: PIDConfig = field(
+        default_factory=lambda: PIDConfig(kp=5.0, ki=0.5, kd=1.0, n=40)
+    )  # InterFuser
+    lateral: LateralConfig = field(default_factory=LateralConfig)
+    longitudinal: LongitudinalConfig = field(default_factory=LongitudinalConfig)
+    traffic: TrafficRuleConfig = field(default_factory=TrafficRuleConfig)
+    collision: CollisionConfig = field(default_factory=CollisionConfig)
+
+
+def config_to_dict(cfg: Any) -> dict[str, Any]:
+    """Plain dict (tuples as lists) for saving the resolved config as YAML."""
+
+    def conv(v: Any) -> Any:
+        if isinstance(v, tuple):
+            return [conv(x) for x in v]
+        if isinstance(v, dict):
+            return {k: conv(x) for k, x in v.items()}
+        return v
+
+    return conv(dataclasses.asdict(cfg))
+
+
+def _join(where: str, key: str) -> str:
+    return f"{where} {key}" if where.endswith(":") else f"{where}.{key}"
+
+
+def _coerce(value: Any, tp: Any, where: str) -> Any:
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        return _build(tp, value, where)
+    if origin is Literal:
+        if value not in typing.get_args(tp):
+            raise ValueError(f"{where}: expected one of {typing.get_args(tp)}, got {value!r}")
+        return value
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise ValueError(f"{where}: expected a list, got {type(value).__name__}")
+        (elem, _) = typing.get_args(tp)
+        return tuple(_coerce(v, elem, f"{where}[{k}]") for k, v in enumerate(value))
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ValueError(f"{where}: expected a float, got {type(value).__name__} {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{where}: expected an int, got {type(value).__name__} {value!r}")
+        return value
+    if tp in (bool, str):
+        if not isinstance(value, tp):
+            raise ValueError(f"{where}: expected {tp.__name__}, got {type(value).__name__} {value!r}")
+        return value
+    if isinstance(tp, types.UnionType):  # pragma: no cover - no unions in the schema today
+        raise ValueError(f"{where}: union types are not supported")
+    raise ValueError(f"{where}: unsupported field type {tp!r}")
+
+
+def _build(cls: type, data: Any, where: str) -> Any:
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: expected a mapping for {cls.__name__}, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {unknown} for {cls.__name__}; allowed: {sorted(names)}")
+    kwargs = {k: _coerce(v, hints[k], _join(where, k)) for k, v in data.items()}
+    try:
+        return cls(**kwargs)
+    except (TypeError, AssertionError) as e:
+        raise ValueError(f"{where}: invalid {cls.__name__}: {e}") from e
+
+
+def controller_config_from_dict(data: dict[str, Any], source: str = "<dict>") -> ControllerConfig:
+    """Build a ControllerConfig from a (possibly partial) nested mapping; missing keys keep defaults.
+
+    A partial sub-mapping (e.g. only ``turn_pid.kp``) is merged over that section's defaults.
+    """
+    if not isinstance(data, dict):
+        raise ValueError(f"{source}: expected a mapping at the top level, got {type(data).__name__}")
+    defaults = config_to_dict(ControllerConfig())
+    unknown = sorted(set(data) - set(defaults))
+    if unknown:
+        raise ValueError(f"{source}: unknown key(s) {unknown}; allowed: {sorted(defaults)}")
+    merged = {k: ({**defaults[k], **v} if isinstance(v, dict) else v) for k, v in data.items()}
+    merged = {**defaults, **merged}
+    return _build(ControllerConfig, merged, f"{source}:")
+
+
+def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
+    """Load the controller config from YAML (default ``configs/control/default.yaml``).
+
+    Raises ValueError naming the file and the dotted field on an unknown key or a wrong type.
+    """
+    p = Path(path) if path is not None else DEFAULT_CONFIG_PATH
+    with open(p) as f:
+        data = yaml.safe_load(f) or {}
+    return controller_config_from_dict(data, source=str(p))

@@ -1,0 +1,213 @@
+"""The hybrid controller (§3.5, §3.7, App. B): PID proposal from the waypoints, then the safety override.
+
+Per step: detections -> tracker -> lateral PID on the heading error to the aim point -> nominal speed from
+waypoint spacing and curvature -> collision check (App. B speed, emergency brake) and traffic rules ->
+longitudinal PID -> the safety layer overrides the PID's output, never the other way round.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from idvs.control.config import ControllerConfig
+from idvs.control.perception import Perception, density_to_objects
+from idvs.control.pid import PIDController
+from idvs.control.planner import Command
+from idvs.control.safety import (
+    CollisionResult,
+    PlannedPath,
+    SafetyRule,
+    TrafficDecision,
+    TrafficRules,
+    collision_check,
+)
+from idvs.control.tracker import Tracker, TrackSet
+from idvs.sim.types import Control, EgoState
+
+
+def heading_error(aim_xy: np.ndarray) -> float:
+    """theta_e = atan2(y, x) of the ego-frame aim point [rad], CCW positive (left)."""
+    x, y = aim_xy.tolist()
+    return math.atan2(y, x)
+
+
+def steer_error(theta_e: float) -> float:
+    """PID input in CARLA's steer sign (+ = right), InterFuser's normalisation: e = -deg(theta_e) / 90."""
+    return -math.degrees(theta_e) / 90.0
+
+
+def waypoint_speed(waypoints: np.ndarray, dt: float) -> float:
+    """Nominal speed from the waypoint spacing, v = ||w_1 - w_0|| / dt (TransFuser/InterFuser, dt = 0.5 s)."""
+    return math.hypot(*(waypoints[1] - waypoints[0])) / dt
+
+
+def curvature_speed(path: PlannedPath, span: float, chord: float, max_lateral_accel: float) -> float:
+    """Curvature speed limit v_curve = sqrt(a_lat / kappa_max) (inf on a straight path).
+
+    kappa is the heading change per metre between path tangents ``chord`` metres apart,
+    kappa = |atan2(t_i x t_j, t_i . t_j)| / chord, maximised over the first ``span`` metres (at least
+    two chords) of the path.
+    """
+    step = float(path.s[1] - path.s[0])
+    stride = max(1, round(chord / step))
+    n = int(max(span, 2 * chord) / step) + 1
+    t = path.tangent[:n:stride]  # (P, 2) unit tangents, chord apart
+    if len(t) < 2:
+        return math.inf
+    a, b = t[:-1], t[1:]
+    dtheta = np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1])
+    kappa = float(np.abs(dtheta).max()) / (stride * step)
+    return math.sqrt(max_lateral_accel / kappa) if kappa > 1e-9 else math.inf
+
+
+@dataclass(frozen=True)
+class ControllerDebug:
+    """What a visualiser needs from one step. Ego frame unless noted."""
+
+    target_ego: np.ndarray  # (2,) [m] route target given to step()
+    command: Command
+    aim_ego: np.ndarray  # (2,) [m] aim point the steering PID tracked
+    heading_error: float  # [rad] CCW positive (left)
+    v_waypoints: float  # [m/s] nominal speed from waypoint spacing
+    v_curve: float  # [m/s] curvature limit (inf on a straight path)
+    v_safe: float  # [m/s] App. B desired speed (0 under emergency brake)
+    desired_speed: float  # [m/s] what the speed PID tracked
+    horizons: tuple[float, ...]  # [s]
+    dist: np.ndarray  # (T,) [m] raw bumper-to-obstacle distances along the path
+    d: np.ndarray  # (T,) [m] d_t = max(0, dist - buffer)
+    d_safe: float  # [m] min_t d_t
+    rule: SafetyRule  # the rule that set the longitudinal command
+    traffic: TrafficDecision
+    tracks: TrackSet  # world frame
+    n_detections: int
+    occupancy: np.ndarray  # (T, H, W) bool, see idvs.control.safety for the cell convention
+    grid_extent: tuple[float, float, float, float]  # (x_min, x_max, y_min, y_max) [m]
+    grid_resolution: float  # [m]
+    path_xy: np.ndarray  # (M, 2) [m] swept planned path
+    pid_throttle: float  # the PID's proposal before the override
+    pid_brake: bool
+
+    @property
+    def grid_shape(self) -> tuple[int, ...]:
+        return tuple(self.occupancy.shape)
+
+
+class HybridController:
+    """Waypoints + traffic state + density map -> Control (steer +1 = right, CARLA convention)."""
+
+    def __init__(self, config: ControllerConfig) -> None:
+        self.config = config
+        t, s = config.turn_pid, config.speed_pid
+        self.turn_pid = PIDController(t.kp, t.ki, t.kd, t.n)
+        self.speed_pid = PIDController(s.kp, s.ki, s.kd, s.n)
+        self.tracker = Tracker(config.tracker)
+        self.rules = TrafficRules(config.traffic)
+
+    def reset(self) -> None:
+        """Back to the freshly constructed state (start of a route)."""
+        self.turn_pid.reset()
+        self.speed_pid.reset()
+        self.tracker.reset()
+        self.rules.reset()
+
+    def step(
+        self,
+        perception: Perception,
+        ego: EgoState,
+        route_target_ego_xy: np.ndarray | tuple[float, float],
+        command: Command | int,
+    ) -> tuple[Control, ControllerDebug]:
+        """One 20 Hz control step."""
+        cfg = self.config
+        if not isinstance(perception, Perception):
+            raise ValueError(f"perception must be a Perception, got {type(perception).__name__}")
+        if not isinstance(ego, EgoState):
+            raise ValueError(f"ego must be an EgoState, got {type(ego).__name__}")
+        pose = (ego.x, ego.y, ego.yaw, ego.speed, ego.t)
+        if not all(math.isfinite(v) for v in pose) or ego.speed < 0:
+            raise ValueError(f"ego state must be finite with speed >= 0, got {ego}")
+        target = np.asarray(route_target_ego_xy, dtype=np.float64)
+        if target.shape != (2,) or not np.all(np.isfinite(target)):
+            raise ValueError(f"route_target_ego_xy must be a finite (2,) point, got {route_target_ego_xy!r}")
+        try:
+            command = Command(int(command))
+        except ValueError as e:
+            raise ValueError(f"command must be a Command (1..6), got {command!r}") from e
+        speed = float(ego.speed)
+
+        detections = density_to_objects(perception.density, cfg.tracker.detect_threshold)
+        tracks = self.tracker.update(detections, ego.x, ego.y, ego.yaw, ego.t)
+
+        # Lateral: InterFuser's aim point between the first two waypoints.
+        wp = perception.waypoints.astype(np.float64)  # (L, 2)
+        aim = (wp[0] + wp[1]) / 2.0
+        if np.linalg.norm(aim) < cfg.lateral.aim_min_distance and np.linalg.norm(target) > 0:
+            aim = target
+        theta = heading_error(aim)
+        e_steer = steer_error(theta) if speed >= cfg.lateral.min_speed else 0.0
+        steer = min(1.0, max(-1.0, self.turn_pid.step(e_steer)))
+
+        # Safety: collision check (App. B) and traffic rules (§3.7).
+        col: CollisionResult = collision_check(tracks, ego.x, ego.y, ego.yaw, speed, wp, cfg.collision)
+        traffic = self.rules.step(
+            perception.p_red_or_yellow, perception.junction, perception.stop_sign, speed
+        )
+
+        # Longitudinal proposal.
+        lon = cfg.longitudinal
+        v_wp = waypoint_speed(wp, lon.waypoint_dt)
+        v_curve = curvature_speed(
+            col.path, col.path.waypoint_length, lon.curvature_chord, lon.max_lateral_accel
+        )
+        if traffic.rule is SafetyRule.FORCED_CROSSOVER:  # clear the junction even if the waypoints stall
+            v_wp = max(v_wp, cfg.traffic.forced_crossover_speed)
+        v_nominal = min(v_wp, v_curve, cfg.collision.v_max)
+        force_brake = col.emergency or traffic.stop
+        desired = 0.0 if force_brake else min(v_nominal, col.v_cmd)
+
+        delta = min(lon.clip_delta, max(0.0, desired - speed))
+        pid_throttle = min(lon.max_throttle, max(0.0, self.speed_pid.step(delta)))
+        pid_brake = desired < lon.brake_speed or speed > lon.brake_ratio * desired
+        throttle = 0.0 if pid_brake else pid_throttle
+        brake = 1.0 if pid_brake else 0.0
+        if force_brake:  # the safety layer overrides the PID
+            throttle, brake = 0.0, 1.0
+
+        if col.emergency:
+            rule = SafetyRule.EMERGENCY_BRAKE
+        elif traffic.stop:
+            rule = traffic.rule
+        elif col.v_cmd < v_nominal:
+            rule = SafetyRule.COLLISION_SLOWDOWN
+        else:
+            rule = traffic.rule  # FORCED_CROSSOVER or NONE
+
+        c = cfg.collision
+        debug = ControllerDebug(
+            target_ego=target,
+            command=command,
+            aim_ego=np.asarray(aim, dtype=np.float64),
+            heading_error=theta,
+            v_waypoints=v_wp,
+            v_curve=v_curve,
+            v_safe=col.v_cmd,
+            desired_speed=desired,
+            horizons=c.horizons,
+            dist=col.dist,
+            d=col.d,
+            d_safe=col.d_safe,
+            rule=rule,
+            traffic=traffic,
+            tracks=tracks,
+            n_detections=len(detections),
+            occupancy=col.grid,
+            grid_extent=(c.grid_x_min, c.grid_x_max, -c.grid_y_half, c.grid_y_half),
+            grid_resolution=c.grid_resolution,
+            path_xy=col.path.xy,
+            pid_throttle=pid_throttle,
+            pid_brake=bool(pid_brake),
+        )
+        return Control(steer=steer, throttle=throttle, brake=brake), debug

@@ -1,0 +1,221 @@
+"""The perception boundary: what every model (and the ground-truth oracle) hands the safety controller.
+
+Ego frame (docs/coordinates.md): x forward, y left [m], origin at the ego's centre on the ground, headings
+counter-clockwise from +x [rad].
+
+Object density map layout, ``density[i, j, c]`` with R = ``DENSITY_R`` = 20 and 1 m cells
+(InterFuser's "traffic meta", §3.6 of the paper):
+
+- row ``i`` indexes x (forward): row 0 is the NEAREST row, cell centre ``x = (i + 0.5) * CELL`` so the map
+  covers ``x in [0, R)``;
+- column ``j`` indexes y (lateral): column 0 is the RIGHTMOST column (most negative y), cell centre
+  ``y = (j + 0.5) * CELL - R / 2`` so the map covers ``y in [-R/2, R/2)``.
+
+Both indices therefore increase with their metric coordinate. To draw the map as a bird's-eye view with
+forward up and left on the left, use ``imshow(np.fliplr(density[..., 0]), origin="lower")``.
+
+Channels (``DensityChannel``): 0 existence probability, 1 offset x [m] and 2 offset y [m] of the object's
+centre from the cell centre (may be negative), 3 heading relative to the ego [rad], 4 box length [m],
+5 box width [m], 6 speed [m/s] (magnitude, along the heading).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+N_WAYPOINTS = 10  # L, predicted waypoints per frame (InterFuser, §3.6)
+DENSITY_R = 20  # R, density map rows = columns (20 x 20 x 7, §3.6)
+DENSITY_CHANNELS = 7
+CELL = 1.0  # [m] density map cell size (R cells over R metres, §3.6)
+
+
+class DensityChannel(IntEnum):
+    """Channel index of the object density map."""
+
+    PROB = 0
+    OFFSET_X = 1  # [m], ego x, from the cell centre
+    OFFSET_Y = 2  # [m], ego y, from the cell centre
+    HEADING = 3  # [rad], CCW relative to the ego's heading
+    LENGTH = 4  # [m]
+    WIDTH = 5  # [m]
+    SPEED = 6  # [m/s]
+
+
+class TrafficLight(IntEnum):
+    """Index into ``Perception.traffic_light``."""
+
+    RED = 0
+    YELLOW = 1
+    GREEN = 2
+    NONE = 3
+
+
+# Columns of the (N, 7) array returned by ``density_to_objects``.
+OBJ_X, OBJ_Y, OBJ_HEADING, OBJ_LENGTH, OBJ_WIDTH, OBJ_SPEED, OBJ_PROB = range(7)
+
+
+def cell_center(i: int | np.ndarray, j: int | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ego-frame centre (x, y) [m] of density cell (row i, column j).
+
+    x = (i + 0.5) * CELL,  y = (j + 0.5) * CELL - R * CELL / 2
+    """
+    i = np.asarray(i)
+    j = np.asarray(j)
+    return (i + 0.5) * CELL, (j + 0.5) * CELL - DENSITY_R * CELL / 2
+
+
+def cell_index(x: float | np.ndarray, y: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of ``cell_center``: the (row, column) of the cell containing ego point (x, y).
+
+    i = floor(x / CELL),  j = floor((y + R * CELL / 2) / CELL). Points outside the map give indices
+    outside [0, R); check with ``in_map``.
+    """
+    i = np.floor(np.asarray(x, dtype=np.float64) / CELL).astype(np.int64)
+    j = np.floor((np.asarray(y, dtype=np.float64) + DENSITY_R * CELL / 2) / CELL).astype(np.int64)
+    return i, j
+
+
+def in_map(i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """True where (i, j) is a valid density cell."""
+    return (i >= 0) & (i < DENSITY_R) & (j >= 0) & (j < DENSITY_R)
+
+
+def _check_array(name: str, a: object, shape: tuple[int, ...], dtype: type) -> np.ndarray:
+    if not isinstance(a, np.ndarray):
+        raise ValueError(f"Perception.{name} must be a numpy array, got {type(a).__name__}")
+    if a.shape != shape:
+        raise ValueError(f"Perception.{name} must have shape {shape}, got {a.shape}")
+    if a.dtype != dtype:
+        raise ValueError(f"Perception.{name} must have dtype {np.dtype(dtype)}, got {a.dtype}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"Perception.{name} contains non-finite values")
+    out = a.copy()
+    out.flags.writeable = False
+    return out
+
+
+def _check_prob(name: str, p: np.ndarray | float) -> None:
+    p = np.asarray(p)
+    if np.any(p < 0.0) or np.any(p > 1.0):
+        raise ValueError(
+            f"Perception.{name} must be probabilities in [0, 1], got min {p.min()} max {p.max()}"
+        )
+
+
+@dataclass(frozen=True)
+class Perception:
+    """One frame of model output, ego frame (see module docstring), consumed by ``HybridController``.
+
+    Label semantics the oracle must follow: ``traffic_light`` is the state of the light that governs the
+    ego's lane *before* its stop line ("none" once past it or when no light applies); ``junction`` is the
+    probability that the ego is close to a junction (in its approach zone or inside it) and gates red-light
+    stops (§3.7); ``stop_sign`` is the probability that a stop sign governs the ego's lane ahead.
+    Arrays are copied and made read-only on construction.
+    """
+
+    waypoints: np.ndarray  # (L=10, 2) float32 [m], ego frame, future ego positions, nearest first
+    traffic_light: np.ndarray  # (4,) float32 probabilities: red, yellow, green, none (TrafficLight)
+    stop_sign: float  # probability that a stop sign affects the ego
+    junction: float  # probability that the ego is close to (approaching or in) a junction
+    density: np.ndarray  # (R=20, R=20, 7) float32, DensityChannel; row 0 nearest, column 0 rightmost
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "waypoints", _check_array("waypoints", self.waypoints, (N_WAYPOINTS, 2), np.float32)
+        )
+        object.__setattr__(
+            self, "traffic_light", _check_array("traffic_light", self.traffic_light, (4,), np.float32)
+        )
+        density_shape = (DENSITY_R, DENSITY_R, DENSITY_CHANNELS)
+        object.__setattr__(self, "density", _check_array("density", self.density, density_shape, np.float32))
+        _check_prob("traffic_light", self.traffic_light)
+        _check_prob("density[..., PROB]", self.density[..., DensityChannel.PROB])
+        for name in ("stop_sign", "junction"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float | np.floating) or not math.isfinite(v):
+                raise ValueError(f"Perception.{name} must be a finite number, got {v!r}")
+            _check_prob(name, float(v))
+            object.__setattr__(self, name, float(v))
+
+    @property
+    def p_red_or_yellow(self) -> float:
+        """P(red) + P(yellow): the probability that the light in force tells the ego to stop (§3.7)."""
+        return float(self.traffic_light[TrafficLight.RED] + self.traffic_light[TrafficLight.YELLOW])
+
+    @staticmethod
+    def empty() -> Perception:
+        """A perception with no objects, no light, no sign, no junction and waypoints 1 m apart ahead."""
+        wp = np.stack([np.arange(1, N_WAYPOINTS + 1, dtype=np.float32), np.zeros(N_WAYPOINTS, np.float32)], 1)
+        tl = np.array([0, 0, 0, 1], np.float32)
+        density = np.zeros((DENSITY_R, DENSITY_R, DENSITY_CHANNELS), np.float32)
+        return Perception(waypoints=wp, traffic_light=tl, stop_sign=0.0, junction=0.0, density=density)
+
+
+_NB_DI = np.array([0, 0, 0, 1, 1, 2, 2, 2])  # padded-index offsets of the 8 neighbours, row-major order
+_NB_DJ = np.array([0, 1, 2, 0, 2, 0, 1, 2])
+
+
+def density_to_objects(density: np.ndarray, threshold: float) -> np.ndarray:
+    """Objects in a density map: cells whose existence prob is > threshold and a local 3x3 maximum.
+
+    Ties between neighbouring cells are broken in favour of the lower flat index (row-major), so each
+    plateau yields one object. Object centre = cell centre + offset (channels 1, 2); length, width and
+    speed are clipped at 0.
+
+    Returns (N, 7) float64 [x, y, heading, length, width, speed, prob] in the ego frame (OBJ_* columns),
+    ordered by row-major cell index.
+    """
+    if density.shape != (DENSITY_R, DENSITY_R, DENSITY_CHANNELS):
+        raise ValueError(
+            f"density must have shape {(DENSITY_R, DENSITY_R, DENSITY_CHANNELS)}, got {density.shape}"
+        )
+    p = density[..., DensityChannel.PROB]
+    i, j = np.nonzero(p > threshold)  # candidates, row-major
+    if len(i) == 0:
+        return np.zeros((0, 7))
+    pad = np.full((DENSITY_R + 2, DENSITY_R + 2), -np.inf, dtype=np.float32)
+    pad[1:-1, 1:-1] = p
+    pc = p[i, j][:, None]  # (N, 1)
+    # 8 neighbours: the first 4 precede the cell in row-major order (strict), the last 4 follow it.
+    nb = pad[i[:, None] + _NB_DI, j[:, None] + _NB_DJ]  # (N, 8)
+    peak = np.all(pc > nb[:, :4], axis=1) & np.all(pc >= nb[:, 4:], axis=1)
+    i, j = i[peak], j[peak]
+    cells = density[i, j].astype(np.float64)  # (N, 7)
+    cx, cy = cell_center(i, j)
+    out = np.empty((len(i), 7))
+    out[:, OBJ_X] = cx + cells[:, DensityChannel.OFFSET_X]
+    out[:, OBJ_Y] = cy + cells[:, DensityChannel.OFFSET_Y]
+    out[:, OBJ_HEADING] = cells[:, DensityChannel.HEADING]
+    out[:, OBJ_LENGTH] = np.maximum(cells[:, DensityChannel.LENGTH], 0.0)
+    out[:, OBJ_WIDTH] = np.maximum(cells[:, DensityChannel.WIDTH], 0.0)
+    out[:, OBJ_SPEED] = np.maximum(cells[:, DensityChannel.SPEED], 0.0)
+    out[:, OBJ_PROB] = cells[:, DensityChannel.PROB]
+    return out
+
+
+def objects_to_density(objects: np.ndarray) -> np.ndarray:
+    """Write ego-frame objects (N, 7) [x, y, heading, length, width, speed, prob] into a density map.
+
+    Each object goes to the cell containing its centre (offsets = centre - cell centre); objects outside
+    the map are dropped; where two share a cell the later one wins. The inverse of ``density_to_objects``
+    for well-separated objects; used by tests and the synthetic profiler (the simulator's oracle may use it).
+    """
+    density = np.zeros((DENSITY_R, DENSITY_R, DENSITY_CHANNELS), np.float32)
+    if len(objects) == 0:
+        return density
+    i, j = cell_index(objects[:, OBJ_X], objects[:, OBJ_Y])
+    ok = in_map(i, j)
+    objects, i, j = objects[ok], i[ok], j[ok]
+    cx, cy = cell_center(i, j)
+    density[i, j, DensityChannel.PROB] = objects[:, OBJ_PROB]
+    density[i, j, DensityChannel.OFFSET_X] = objects[:, OBJ_X] - cx
+    density[i, j, DensityChannel.OFFSET_Y] = objects[:, OBJ_Y] - cy
+    density[i, j, DensityChannel.HEADING] = objects[:, OBJ_HEADING]
+    density[i, j, DensityChannel.LENGTH] = objects[:, OBJ_LENGTH]
+    density[i, j, DensityChannel.WIDTH] = objects[:, OBJ_WIDTH]
+    density[i, j, DensityChannel.SPEED] = objects[:, OBJ_SPEED]
+    return density

@@ -1,0 +1,110 @@
+"""Global route -> next target waypoint (the paper's RoutePlanner, §3.4), and world <-> ego transforms."""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numpy as np
+
+from idvs.control.config import PlannerConfig
+
+
+class Command(IntEnum):
+    """High-level navigation command, numbered as CARLA's ``RoadOption``."""
+
+    LEFT = 1
+    RIGHT = 2
+    STRAIGHT = 3
+    LANEFOLLOW = 4
+    CHANGELANELEFT = 5
+    CHANGELANERIGHT = 6
+
+
+def _rotation(yaw: float) -> np.ndarray:
+    """R(yaw) = [[cos, -sin], [sin, cos]]: ego axes expressed in the world frame."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def world_to_ego(points: np.ndarray, ego_x: float, ego_y: float, ego_yaw: float) -> np.ndarray:
+    """World points (..., 2) -> ego frame (x forward, y left).
+
+    p_ego = R(-yaw) (p_world - p_ego_world), R(a) = [[cos a, -sin a], [sin a, cos a]].
+    """
+    return (np.asarray(points, dtype=np.float64) - (ego_x, ego_y)) @ _rotation(ego_yaw)
+
+
+def ego_to_world(points: np.ndarray, ego_x: float, ego_y: float, ego_yaw: float) -> np.ndarray:
+    """Ego points (..., 2) -> world frame: p_world = R(yaw) p_ego + p_ego_world (inverse of world_to_ego)."""
+    return np.asarray(points, dtype=np.float64) @ _rotation(ego_yaw).T + (ego_x, ego_y)
+
+
+class RoutePlanner:
+    """Selects the target waypoint on a global route of (N, 2) world-frame points (§3.4).
+
+    ``target(p)`` picks the furthest remaining waypoint w (by Euclidean distance) with
+
+        d_min <= ||w - p||_2 <= d_max    (§3.4, d_min = 4 m, d_max = 50 m)
+
+    The search runs over the *contiguous* run of remaining waypoints that starts at the first remaining one
+    and ends before the first waypoint further than d_max, so a route that loops back near the ego later is
+    not picked early. Waypoints are consumed ("popped"):
+
+    - leading waypoints closer than d_min are reached and removed (the last waypoint is never removed);
+    - when a target is found, every waypoint before it is removed.
+
+    Edge cases: no waypoint in the annulus -> the next remaining waypoint (it is either beyond d_max, e.g. a
+    sparse route, or the final waypoint already within d_min at the end of the route); ties in distance go
+    to the later waypoint.
+    """
+
+    def __init__(self, route_xy: np.ndarray, commands: np.ndarray | list[int], config: PlannerConfig) -> None:
+        route = np.asarray(route_xy, dtype=np.float64)
+        if route.ndim != 2 or route.shape[1] != 2 or len(route) == 0:
+            raise ValueError(f"route_xy must have shape (N>=1, 2), got {route.shape}")
+        if not np.all(np.isfinite(route)):
+            raise ValueError("route_xy contains non-finite values")
+        cmds = np.asarray(commands)
+        if cmds.shape != (len(route),):
+            raise ValueError(f"commands must have shape ({len(route)},), got {cmds.shape}")
+        valid = {int(c) for c in Command}
+        bad = sorted({int(c) for c in cmds} - valid)
+        if bad:
+            raise ValueError(f"commands contain values {bad} that are not a Command {sorted(valid)}")
+        self.config = config
+        self._route = route  # (N, 2) world frame
+        self._commands = tuple(Command(int(c)) for c in cmds)
+        self._start = 0  # index of the first remaining waypoint
+
+    @property
+    def remaining(self) -> int:
+        """Number of waypoints not yet popped."""
+        return len(self._route) - self._start
+
+    @property
+    def start_index(self) -> int:
+        """Global index of the first remaining waypoint."""
+        return self._start
+
+    def target(self, ego_xy: np.ndarray | tuple[float, float]) -> tuple[np.ndarray, Command]:
+        """Target waypoint (2,) world frame and its navigation command for the ego at ``ego_xy``."""
+        p = np.asarray(ego_xy, dtype=np.float64)
+        d_min, d_max = self.config.d_min, self.config.d_max
+        rest = self._route[self._start :]
+        dist = np.linalg.norm(rest - p, axis=1)  # (remaining,)
+        # Pop leading waypoints already reached (closer than d_min), never the last one.
+        reached = dist < d_min
+        n_pop = len(rest) - 1 if reached.all() else int(np.argmin(reached))
+        self._start += n_pop
+        dist = dist[n_pop:]
+        # Contiguous run of waypoints within d_max.
+        beyond = dist > d_max
+        end = len(dist) if not beyond.any() else int(np.argmax(beyond))
+        window = dist[:end]
+        in_annulus = window >= d_min
+        if in_annulus.any():
+            cand = np.where(in_annulus, window, -np.inf)
+            k = len(cand) - 1 - int(np.argmax(cand[::-1]))  # furthest; ties -> later waypoint
+            self._start += k
+        idx = self._start
+        return self._route[idx].copy(), self._commands[idx]

@@ -1,0 +1,181 @@
+"""Heuristic multi-object tracker of §3.4: world-frame tracks s = [x, y, vx, vy], nearest-neighbour matching.
+
+Detections arrive in the ego frame as ``density_to_objects`` rows [x, y, heading, length, width, speed,
+prob] and are moved to the world frame with the ego pose at once, so tracks do not drift with ego motion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from idvs.control.config import TrackerConfig
+from idvs.control.perception import OBJ_HEADING, OBJ_LENGTH, OBJ_PROB, OBJ_SPEED, OBJ_WIDTH, OBJ_X, OBJ_Y
+from idvs.control.planner import ego_to_world, world_to_ego
+
+
+def smoothing_alpha(confidence: np.ndarray | float, scale: float = 0.4) -> np.ndarray:
+    """alpha = 0.4 * confidence (§3.4), clipped to [0, 1]."""
+    return np.clip(scale * np.asarray(confidence, dtype=np.float64), 0.0, 1.0)
+
+
+def smooth_velocity(v_meas: np.ndarray, v_prev: np.ndarray, alpha: np.ndarray | float) -> np.ndarray:
+    """v_smooth(t) = alpha v_measured(t) + (1 - alpha) v_smooth(t-1)   (§3.4); alpha broadcasts per row."""
+    a = np.asarray(alpha, dtype=np.float64)
+    if a.ndim == 1:
+        a = a[:, None]
+    return a * v_meas + (1.0 - a) * v_prev
+
+
+def greedy_match(cost: np.ndarray, gate: float) -> tuple[np.ndarray, np.ndarray]:
+    """Greedy nearest-neighbour assignment on an (M, N) distance matrix.
+
+    Pairs are taken in increasing distance (ties: row-major order) while both ends are free and the
+    distance is <= gate. Returns (track_idx, det_idx), equal-length int arrays.
+    """
+    if cost.size == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    flat = np.flatnonzero(cost.ravel() <= gate)
+    flat = flat[np.argsort(cost.ravel()[flat], kind="stable")]
+    rows, cols = np.divmod(flat, cost.shape[1])
+    used_r, used_c = set(), set()
+    mr, mc = [], []
+    for r, c in zip(rows.tolist(), cols.tolist(), strict=True):
+        if r not in used_r and c not in used_c:
+            used_r.add(r)
+            used_c.add(c)
+            mr.append(r)
+            mc.append(c)
+    return np.asarray(mr, np.int64), np.asarray(mc, np.int64)
+
+
+@dataclass(frozen=True)
+class TrackSet:
+    """A snapshot of the tracks, world frame. Index k of every array is the same track."""
+
+    ids: np.ndarray  # (M,) int64, unique, increasing with creation
+    xy: np.ndarray  # (M, 2) float64 [m] world position of the box centre
+    v: np.ndarray  # (M, 2) float64 [m/s] world velocity (smoothed)
+    heading: np.ndarray  # (M,) float64 [rad] world box heading, CCW from +x
+    length: np.ndarray  # (M,) float64 [m]
+    width: np.ndarray  # (M,) float64 [m]
+    confidence: np.ndarray  # (M,) float64, prob of the last matched detection
+    misses: np.ndarray  # (M,) int64, consecutive frames without a match
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    @property
+    def state(self) -> np.ndarray:
+        """(M, 4) [x, y, vx, vy], the paper's track state (§3.4)."""
+        return np.concatenate([self.xy, self.v], axis=1)
+
+    def extrapolate(self, t: float) -> np.ndarray:
+        """Constant-velocity positions (M, 2) after t seconds: p(t) = p + v t."""
+        return self.xy + self.v * t
+
+    def to_ego(self, ego_x: float, ego_y: float, ego_yaw: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(xy (M, 2), v (M, 2), heading (M,)) in the ego frame of the given pose."""
+        c, s = np.cos(ego_yaw), np.sin(ego_yaw)
+        rot = np.array([[c, -s], [s, c]])  # v_ego = R(-yaw) v_world = v_world @ R(yaw)
+        return world_to_ego(self.xy, ego_x, ego_y, ego_yaw), self.v @ rot, self.heading - ego_yaw
+
+    @staticmethod
+    def empty() -> TrackSet:
+        z = np.zeros(0)
+        return TrackSet(
+            np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2)), z, z, z, z, np.zeros(0, np.int64)
+        )
+
+
+# Columns of the tracker's internal (M, 10) state table.
+_X, _Y, _VX, _VY, _HEAD, _LEN, _WID, _CONF, _MISS, _ID = range(10)
+
+
+class Tracker:
+    """Tracks objects across frames (§3.4).
+
+    Per ``update``: (1) predict every track by constant velocity over dt; (2) move detections to the world
+    frame; (3) match predicted tracks to detections greedily by Euclidean distance within
+    ``match_gate``; (4) matched: position <- detection, v <- alpha v_meas + (1 - alpha) v_prev with
+    alpha = 0.4 * detection prob; box/heading/confidence <- detection; misses <- 0; (5) unmatched tracks:
+    misses += 1, deleted when misses > ``max_misses``; (6) unmatched detections start tracks with
+    v = v_meas ("detection") or 0 ("finite_difference", no history yet).
+
+    v_meas is speed * (cos h, sin h) with h the detection's world heading ("detection"), or
+    (p_det - p_track_prev) / dt ("finite_difference").
+    """
+
+    def __init__(self, config: TrackerConfig) -> None:
+        self.config = config
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every track and the clock."""
+        self._table = np.zeros((0, 10))  # (M, 10), columns _X.._ID
+        self._tracks = TrackSet.empty()
+        self._next_id = 0
+        self._last_t: float | None = None
+
+    @property
+    def tracks(self) -> TrackSet:
+        return self._tracks
+
+    def update(
+        self, detections: np.ndarray, ego_x: float, ego_y: float, ego_yaw: float, t: float
+    ) -> TrackSet:
+        """Advance to time t [s] with ego-frame detections (N, 7); returns the new TrackSet."""
+        cfg = self.config
+        det = np.asarray(detections, dtype=np.float64).reshape(-1, 7)
+        dt = cfg.nominal_dt if self._last_t is None or t <= self._last_t else t - self._last_t
+        self._last_t = t
+        old = self._table
+        tab = old.copy()
+        tab[:, _X : _Y + 1] += old[:, _VX : _VY + 1] * dt  # constant-velocity prediction
+        tab[:, _MISS] += 1.0
+
+        # Detections -> world frame: table rows for potential new tracks.
+        n = len(det)
+        new = np.empty((n, 10))
+        new[:, _X : _Y + 1] = ego_to_world(det[:, OBJ_X : OBJ_Y + 1], ego_x, ego_y, ego_yaw)
+        h = det[:, OBJ_HEADING] + ego_yaw
+        ch, sh = np.cos(h), np.sin(h)
+        new[:, _HEAD] = np.arctan2(sh, ch)  # wrapped to (-pi, pi]
+        new[:, _VX] = det[:, OBJ_SPEED] * ch
+        new[:, _VY] = det[:, OBJ_SPEED] * sh
+        new[:, _LEN], new[:, _WID], new[:, _CONF] = det[:, OBJ_LENGTH], det[:, OBJ_WIDTH], det[:, OBJ_PROB]
+        new[:, _MISS] = 0.0
+
+        dxy = tab[:, None, _X : _Y + 1] - new[None, :, _X : _Y + 1]  # (M, N, 2)
+        ti, di = greedy_match(np.sqrt(dxy[..., 0] ** 2 + dxy[..., 1] ** 2), cfg.match_gate)
+        if len(ti):
+            if cfg.velocity_source == "detection":
+                v_meas = new[di, _VX : _VY + 1]
+            else:
+                v_meas = (new[di, _X : _Y + 1] - old[ti, _X : _Y + 1]) / dt
+            alpha = smoothing_alpha(det[di, OBJ_PROB], cfg.alpha_scale)
+            v = smooth_velocity(v_meas, old[ti, _VX : _VY + 1], alpha)
+            ids = tab[ti, _ID]
+            tab[ti] = new[di]
+            tab[ti, _VX : _VY + 1] = v
+            tab[ti, _ID] = ids
+        unmatched = np.ones(n, bool)
+        unmatched[di] = False
+        new = new[unmatched]
+        if cfg.velocity_source != "detection":
+            new[:, _VX : _VY + 1] = 0.0
+        new[:, _ID] = np.arange(self._next_id, self._next_id + len(new))
+        self._next_id += len(new)
+        self._table = tab = np.concatenate([tab[tab[:, _MISS] <= cfg.max_misses], new])
+        self._tracks = TrackSet(
+            ids=tab[:, _ID].astype(np.int64),
+            xy=tab[:, _X : _Y + 1],
+            v=tab[:, _VX : _VY + 1],
+            heading=tab[:, _HEAD],
+            length=tab[:, _LEN],
+            width=tab[:, _WID],
+            confidence=tab[:, _CONF],
+            misses=tab[:, _MISS].astype(np.int64),
+        )
+        return self._tracks

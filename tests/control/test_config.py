@@ -1,0 +1,61 @@
+"""Controller config: YAML defaults, strict loading."""
+
+import pytest
+
+from idvs.control.config import (
+    DEFAULT_CONFIG_PATH,
+    ControllerConfig,
+    controller_config_from_dict,
+    load_controller_config,
+)
+
+
+def test_default_yaml_equals_dataclass_defaults():
+    assert load_controller_config() == ControllerConfig()
+
+
+def test_paper_constants():
+    c = ControllerConfig()
+    assert (c.planner.d_min, c.planner.d_max) == (4.0, 50.0)
+    assert c.collision.horizons == (0.0, 0.5, 0.75, 1.0, 1.5, 2.0)
+    assert (c.collision.buffer, c.collision.v_max, c.collision.emergency_min_distance) == (2.0, 6.5, 3.0)
+    assert (c.traffic.light_threshold, c.traffic.forced_crossover_steps) == (0.7, 1000)
+    assert (c.turn_pid.kp, c.turn_pid.ki, c.turn_pid.kd, c.turn_pid.n) == (1.25, 0.75, 0.3, 40)
+    assert (c.speed_pid.kp, c.speed_pid.ki, c.speed_pid.kd, c.speed_pid.n) == (5.0, 0.5, 1.0, 40)
+    assert c.tracker.alpha_scale == 0.4
+
+
+def test_unknown_key_names_file_and_field(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text("tracker:\n  match_gate: 2.0\n  bogus: 1\n")
+    with pytest.raises(ValueError, match=r"bad\.yaml.*tracker.*bogus"):
+        load_controller_config(p)
+    p.write_text("nonsense: 1\n")
+    with pytest.raises(ValueError, match=r"bad\.yaml.*nonsense"):
+        load_controller_config(p)
+
+
+def test_wrong_type_names_field(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text("planner:\n  d_min: fast\n")
+    with pytest.raises(ValueError, match=r"bad\.yaml: planner\.d_min.*float"):
+        load_controller_config(p)
+    p.write_text("traffic:\n  forced_crossover_steps: 10.5\n")
+    with pytest.raises(ValueError, match=r"traffic\.forced_crossover_steps.*int"):
+        load_controller_config(p)
+    p.write_text("tracker:\n  velocity_source: magic\n")
+    with pytest.raises(ValueError, match=r"tracker\.velocity_source"):
+        load_controller_config(p)
+
+
+def test_partial_override_and_invariants():
+    c = controller_config_from_dict({"turn_pid": {"kp": 2.0}, "collision": {"buffer": 2.5}})
+    assert c.turn_pid.kp == 2.0 and c.turn_pid.ki == 0.75 and c.collision.buffer == 2.5
+    with pytest.raises(ValueError, match="horizons"):
+        controller_config_from_dict({"collision": {"horizons": [0.0, 1.0]}})
+    with pytest.raises(ValueError, match="d_min"):
+        controller_config_from_dict({"planner": {"d_min": 60.0}})
+
+
+def test_default_path_exists():
+    assert DEFAULT_CONFIG_PATH.is_file()

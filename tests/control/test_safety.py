@@ -1,0 +1,155 @@
+"""Safety policy (§3.7, App. B): equations by hand, traffic state machine, occupancy and path sweep."""
+
+import numpy as np
+import pytest
+
+from idvs.control.config import CollisionConfig, TrafficRuleConfig
+from idvs.control.safety import (
+    SafetyRule,
+    TrafficRules,
+    appendix_b_speed,
+    buffered_distance,
+    emergency_brake,
+    fold_horizons,
+    path_clearance,
+    planned_path,
+    rasterize_boxes,
+)
+
+CC = CollisionConfig()
+
+
+@pytest.mark.parametrize(
+    "d05, d10, v, expected",
+    [
+        (10.0, 10.0, 0.0, 6.5),  # v_max binds
+        (2.0, 3.0, 2.0, 5.0),  # 4*2-2 = 6, 2*3-1 = 5
+        (2.0, 6.0, 4.0, 2.5),  # damping 1.5: 8-4-1.5 = 2.5, 12-2-1.5 = 8.5
+        (5.0, 4.0, 6.0, 1.5),  # damping 3.5: 20-6-3.5 = 10.5, 8-3-3.5 = 1.5
+        (0.5, 0.5, 3.0, 0.0),  # both negative -> max(0, .) clamp
+        (0.0, 0.0, 0.0, 0.0),
+    ],
+)
+def test_appendix_b_speed_by_hand(d05, d10, v, expected):
+    assert appendix_b_speed(d05, d10, v, v_max=6.5) == pytest.approx(expected)
+
+
+def test_emergency_brake_threshold():
+    assert emergency_brake(2.99, 0.0) and not emergency_brake(3.0, 0.0)  # max(3.0, v) = 3 at low speed
+    assert emergency_brake(5.0, 5.5) and not emergency_brake(5.5, 5.5)  # = v above 3 m/s
+
+
+def test_buffer_and_fold():
+    np.testing.assert_allclose(buffered_distance([1.5, 5.0]), [0.0, 3.0])
+    d = np.array([10.0, 8.0, 9.0, 7.0, 3.0, 5.0])
+    assert fold_horizons(d, CC.horizons) == (8.0, 3.0)  # min(d0, d0.5, d0.75); min over all
+
+
+def _rules(**kw):
+    return TrafficRules(TrafficRuleConfig(**kw))
+
+
+def test_forced_crossover_after_exactly_1000_stopped_steps():
+    r = _rules()
+    for k in range(1000):
+        dec = r.step(0.9, 0.9, 0.0, speed=0.0)
+        assert dec.stop and dec.rule is SafetyRule.RED_LIGHT, k
+    assert dec.red_stopped_steps == 1000
+    dec = r.step(0.9, 0.9, 0.0, speed=0.0)  # step 1001
+    assert not dec.stop and dec.rule is SafetyRule.FORCED_CROSSOVER
+    dec = r.step(0.9, 0.9, 0.0, speed=2.0)
+    assert not dec.stop and dec.rule is SafetyRule.FORCED_CROSSOVER
+    dec = r.step(0.9, 0.1, 0.0, speed=3.0)  # left the junction zone: crossover over, red not enforced
+    assert not dec.stop and dec.rule is SafetyRule.NONE and dec.crossover_steps_left == 0
+
+
+def test_red_counter_counts_only_stopped_steps_and_resets_on_green():
+    r = _rules()
+    for _ in range(10):
+        dec = r.step(0.9, 0.9, 0.0, speed=3.0)  # braking towards the line: not stopped
+    assert dec.stop and dec.red_stopped_steps == 0
+    for _ in range(5):
+        dec = r.step(0.9, 0.9, 0.0, speed=0.0)
+    assert dec.red_stopped_steps == 5
+    dec = r.step(0.1, 0.9, 0.0, speed=0.0)  # green
+    assert not dec.stop and dec.red_stopped_steps == 0
+
+
+def test_red_light_only_near_junction_and_above_0p7():
+    assert not _rules().step(0.9, 0.2, 0.0, 0.0).stop  # far from a junction
+    assert not _rules().step(0.7, 0.9, 0.0, 0.0).stop  # P > 0.7 strictly
+    assert _rules().step(0.71, 0.9, 0.0, 0.0).stop
+
+
+def test_stop_sign_full_stop_then_proceed_no_retrigger():
+    r = _rules(stop_sign_hold_steps=20)
+    for _ in range(5):  # approaching: stop demanded while moving
+        assert r.step(0.0, 0.0, 0.9, speed=2.0).rule is SafetyRule.STOP_SIGN
+    for _ in range(20):  # 20 stopped steps held
+        assert r.step(0.0, 0.0, 0.9, speed=0.0).stop
+    dec = r.step(0.0, 0.0, 0.9, speed=0.0)
+    assert not dec.stop and dec.stop_sign_state == "cleared"
+    for _ in range(50):  # the same sign still visible: not re-triggered
+        assert not r.step(0.0, 0.0, 0.9, speed=3.0).stop
+    r.step(0.0, 0.0, 0.1, speed=3.0)  # sign gone -> re-armed
+    assert r.step(0.0, 0.0, 0.9, speed=3.0).stop
+
+
+def _brute_force_grid(centers, h, length, width, cfg):
+    H, W = cfg.grid_shape
+    res = cfg.grid_resolution
+    X = cfg.grid_x_min + (np.arange(H) + 0.5) * res
+    Y = -cfg.grid_y_half + (np.arange(W) + 0.5) * res
+    ref = np.zeros((centers.shape[0], H, W), bool)
+    for t in range(centers.shape[0]):
+        for m in range(centers.shape[1]):
+            dx, dy = X[:, None] - centers[t, m, 0], Y[None] - centers[t, m, 1]
+            u = dx * np.cos(h[m]) + dy * np.sin(h[m])
+            w = -dx * np.sin(h[m]) + dy * np.cos(h[m])
+            ref[t] |= (np.abs(u) <= length[m] / 2 + res / 2 + 1e-9) & (
+                np.abs(w) <= width[m] / 2 + res / 2 + 1e-9
+            )
+    return ref
+
+
+def test_scanline_raster_equals_point_in_box():
+    rng = np.random.default_rng(1)
+    T, M = 3, 30
+    centers = np.stack([rng.uniform(-8, 38, (T, M)), rng.uniform(-22, 22, (T, M))], -1)
+    h = rng.uniform(-np.pi, np.pi, M)
+    h[:4] = [0.0, np.pi / 2, np.pi, -np.pi / 2]  # axis-aligned special cases
+    length, width = rng.uniform(0.3, 7, M), rng.uniform(0.3, 3, M)
+    grid = rasterize_boxes(centers, h, length, width, CC)
+    np.testing.assert_array_equal(grid, _brute_force_grid(centers, h, length, width, CC))
+
+
+def _static_box_clearance(x, y, speed, horizons=CC.horizons):
+    centers = np.array([[[x, y]]] * len(horizons), float)
+    grid = rasterize_boxes(centers, np.zeros(1), np.array([4.0]), np.array([2.0]), CC)
+    wp = np.stack([np.arange(1, 11) * 2.0, np.zeros(10)], 1)
+    return path_clearance(grid, planned_path(wp, CC.path_length, CC.path_step), horizons, speed, CC)
+
+
+def test_path_clearance_static_box_by_hand():
+    # box rear at 15 - 2 = 13 m, ego front at 2.5 m (+ v t): dist = 10.5 - v t, within one cell
+    dist = _static_box_clearance(15.0, 0.0, speed=4.0)
+    np.testing.assert_allclose(dist, 10.5 - 4.0 * np.asarray(CC.horizons), atol=0.3)
+    dist = _static_box_clearance(15.0, 0.0, speed=0.0)
+    np.testing.assert_allclose(dist, 10.5, atol=0.3)
+
+
+def test_path_clearance_off_path_and_passed():
+    free = CC.path_length - CC.ego_length / 2
+    np.testing.assert_allclose(_static_box_clearance(15.0, 4.0, 0.0), free)  # 4 m to the left: clear
+    d = _static_box_clearance(3.0, 0.0, 0.0)  # overlapping the ego's front: 0
+    assert d[0] == 0.0
+
+
+def test_planned_path_extends_and_degenerate():
+    p = planned_path(np.zeros((10, 2)), 30.0, 0.25)  # stopped: straight ahead
+    np.testing.assert_allclose(p.xy[-1], [30.0, 0.0])
+    np.testing.assert_allclose(p.tangent, np.tile([1.0, 0.0], (len(p.s), 1)))
+    wp = np.stack([np.zeros(10), np.arange(1, 11, dtype=float)], 1)  # heading left
+    p = planned_path(wp, 30.0, 0.25)
+    assert p.waypoint_length == pytest.approx(10.0)
+    np.testing.assert_allclose(p.xy[-1], [0.0, 30.0], atol=1e-9)
