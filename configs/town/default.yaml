@@ -22,7 +22,7 @@ town:
   arterial_speed_mps: 11.1
   parked_prob: 0.35
   parking_slot_m: 7.0
-  signal: {green_s: 16.0, yellow_s: 3.0, all_red_s: 2.0, ped_clearance_s: 6.0}
+  signal: {green_s: 14.0, yellow_s: 3.0, all_red_s: 1.5, ped_clearance_s: 9.0}
 traffic:
   n_vehicles: 64
   n_pedestrians: 26
@@ -31,5 +31,5 @@ traffic:
   min_spawn_dist_m: 35.0
   ped_speed_mps: [1.0, 1.6]
   cross_prob: 0.5
-  stuck_despawn_s: 40.0
+  stuck_despawn_s: 35.0
   speed_factor: [0.8, 1.05]

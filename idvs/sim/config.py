@@ -12,10 +12,10 @@ DT = 0.05  # [s] 20 Hz simulation and control, the paper's control loop (§3.7: 
 
 @dataclass(frozen=True)
 class SignalConfig:
-    green_s: float = 16.0  # [s]
+    green_s: float = 14.0  # [s]
     yellow_s: float = 3.0  # [s]
-    all_red_s: float = 2.0  # [s]
-    ped_clearance_s: float = 6.0  # [s] no new crossing starts this long before the walk phase ends
+    all_red_s: float = 1.5  # [s]
+    ped_clearance_s: float = 9.0  # [s] no new crossing starts this long before the walk phase ends
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ class TrafficConfig:
     min_spawn_dist_m: float = 35.0  # never spawn closer than this to the ego
     ped_speed_mps: tuple[float, float] = (1.0, 1.6)
     cross_prob: float = 0.5  # probability a pedestrian crosses at a corner
-    stuck_despawn_s: float = 40.0  # an NPC waiting longer than this at a junction entry is removed
+    stuck_despawn_s: float = 35.0  # an NPC standing still this long (and > 30 m from the ego) is removed
     speed_factor: tuple[float, float] = (0.8, 1.05)
 
 

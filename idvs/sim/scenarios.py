@@ -65,6 +65,11 @@ class ScenarioManager:
                 self.statics.append([90000 + k, at[0], at[1], yaw, DOUBLE_PARKED[0], DOUBLE_PARKED[1], 0.0, 1.0,
                                      DOUBLE_PARKED[2]])
                 self.blocked_lanes.add(lp.lane)
+                # the scenario owns the oncoming lane too: background traffic does not route into it,
+                # only the scenario's own oncoming cars use it (as CARLA's background activity clears
+                # scenario lanes)
+                e = w.town.edges[L.edge]
+                self.blocked_lanes.update(e.bwd if lp.lane in e.fwd else e.fwd)
                 s_route = float(route.s[route.project(at, 0, len(route.points))[0]])
                 self.items.append(ActiveScenario(sc, s_route - B_TRIGGER_M, data={"lane": lp.lane, "s": lp.s}))
             elif sc.kind == "C":

@@ -411,8 +411,10 @@ class TownBuilder:
                     ln.successors.append(ci)
 
     def _make_conflicts(self, jn: Junction) -> None:
-        """Two connectors of one junction conflict if their centre lines pass within 2.6 m (crossing or
-        merging), unless they leave from the same lane (then they queue instead)."""
+        """Two connectors of one junction conflict if their cars' bodies can touch: centre lines within
+        2.6 m where the lanes run (anti)parallel, within 4.0 m where they meet at an angle (a car turning
+        across another's path sweeps its corners wider), unless they leave from the same lane (then they
+        queue instead)."""
         conn = [self.lanes[i] for i in jn.connectors if self.lanes[i].kind in ("connector", "corner")]
         out: dict[int, set[int]] = {ln.idx: set() for ln in conn}
         for a_i, la in enumerate(conn):
@@ -421,7 +423,9 @@ class TownBuilder:
                     continue
                 pa, pb = la.pts[::2], lb.pts[::2]
                 d = np.linalg.norm(pa[:, None] - pb[None], axis=-1)
-                if d.min() < 2.6:
+                dh = np.abs(wrap_angle(la.heading[::2][:, None] - lb.heading[::2][None]))
+                angled = (dh > np.deg2rad(25)) & (dh < np.deg2rad(155))
+                if d.min() < 2.6 or (d[angled].min(initial=np.inf) < 4.0):
                     out[la.idx].add(lb.idx)
                     out[lb.idx].add(la.idx)
         jn.conflicts = {k: frozenset(v) for k, v in out.items()}

@@ -21,7 +21,7 @@ import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 
 from idvs.sim.config import DT, TrafficConfig
-from idvs.sim.signals import RED, YELLOW, SignalTiming
+from idvs.sim.signals import GREEN, RED, YELLOW, SignalTiming
 from idvs.sim.town import CONTROL_SIGNAL, CONTROL_STOP, CONTROL_YIELD, Town
 from idvs.sim.types import RoadOption
 
@@ -36,6 +36,7 @@ GAP_STOPLINE = 0.6  # [m] front bumper to stop line
 GAP_PED = 3.0  # [m] front bumper to a pedestrian
 LOOKAHEAD = 60.0  # [m]
 CORRIDOR = 25.0  # [m] path-corridor check length for pedestrians / the ego
+LEFT_WAIT_FRAC = 0.4  # unprotected left turners wait at this fraction of the turn for a gap
 SPAWN_SPACING = 9.0  # [m] minimum centre distance between a new NPC and any other vehicle
 
 
@@ -58,6 +59,7 @@ class NPC:
     v_factor: float
     route: list[int] = field(default_factory=list)  # upcoming lanes after `lane`
     wait: float = 0.0  # [s] waiting at a junction entry
+    still: float = 0.0  # [s] continuously below 0.1 m/s
     stopped_at_sign: bool = False
     x: float = 0.0
     y: float = 0.0
@@ -76,6 +78,7 @@ class Traffic:
         self.next_uid = 1000
         self.static_in_lane: dict[int, list[Occupant]] = {}  # scenario obstacles standing in lanes
         self.lanemap = lanemap
+        self._arm_conn: dict[tuple[int, int], frozenset[int]] = {}
         self._spawn_ok = np.array([ln.kind == "road" and ln.idx not in self.blocked for ln in town.lanes])
         self._lane_len = np.array([ln.length for ln in town.lanes])
 
@@ -154,13 +157,7 @@ class Traffic:
              ego_half_len: float, peds: np.ndarray) -> None:
         """Advance all NPCs by DT. `ego_lanes`: (lane, s) pairs the ego overlaps; `peds`: (m, 2) positions."""
         lanes = self.town.lanes
-        occ: dict[int, list[Occupant]] = {k: list(v) for k, v in self.static_in_lane.items()}
-        for i, npc in enumerate(self.npcs):
-            occ.setdefault(npc.lane, []).append(Occupant(npc.s, npc.v, npc.length / 2, i))
-        for lane, s in ego_lanes:
-            occ.setdefault(lane, []).append(Occupant(s, ego_v, ego_half_len, -1))
-        for v in occ.values():
-            v.sort(key=lambda o: o.s)
+        occ = self.occupancy(ego_lanes, ego_v, ego_half_len)
         conn_busy: set[int] = {ln for ln in occ if lanes[ln].kind in ("connector", "corner", "ring")}
         n = len(self.npcs)
         gap = np.full(n, 1e3)
@@ -206,6 +203,7 @@ class Traffic:
         ds = 0.5 * (v + v_new) * DT
         for i, npc in enumerate(self.npcs):
             npc.v = float(v_new[i])
+            npc.still = npc.still + DT if npc.v < 0.1 else 0.0
             npc.s += float(ds[i])
             while npc.s > lanes[npc.lane].length:
                 npc.s -= lanes[npc.lane].length
@@ -236,6 +234,12 @@ class Traffic:
         """Distance to a stop line the NPC must stop at (None = may proceed)."""
         lanes = self.town.lanes
         L = lanes[npc.lane]
+        if L.kind == "connector" and L.turn == RoadOption.LEFT and self.town.junctions[L.junction].kind == "signal":
+            # unprotected left: wait inside the junction at LEFT_WAIT_FRAC of the turn until oncoming is clear
+            s_wait = LEFT_WAIT_FRAC * L.length
+            if npc.s < s_wait and self.oncoming(self.town.junctions[L.junction], L, occ, t=t):
+                return s_wait - npc.s
+            return None
         if L.kind != "road":
             return None
         nxt = lanes[npc.route[0]]
@@ -255,8 +259,9 @@ class Traffic:
                 stop = True
             elif st == YELLOW:
                 stop = dist > npc.v**2 / (2 * IDM_COMFORT_DEC) + 2.0
-            if not stop and nxt.turn == RoadOption.LEFT and dist < 30.0:
-                stop = self._oncoming(jn, nxt, occ)
+            if not stop and nxt.turn == RoadOption.LEFT:
+                # enter and wait inside, one car at a time (the waiting point must be free)
+                stop = any(o.s < LEFT_WAIT_FRAC * nxt.length + 3.0 for o in occ.get(nxt.idx, ()))
         elif arm.control == CONTROL_STOP:
             if not npc.stopped_at_sign:
                 if dist < 4.0 and npc.v < 0.2:
@@ -264,11 +269,13 @@ class Traffic:
                 else:
                     stop = True
             if npc.stopped_at_sign and not stop:
-                stop = self._priority_traffic(jn, arm.d, occ)
+                stop = self.priority_traffic(jn, arm.d, occ)
         elif arm.control == CONTROL_YIELD and dist < 20.0:
-            stop = self._ring_traffic(jn, nxt, occ)
+            stop = self.ring_traffic(jn, nxt, occ)
         if not stop and dist < 15.0:
             conflicts = jn.conflicts.get(nxt.idx, frozenset())
+            if nxt.turn == RoadOption.LEFT and arm.control == CONTROL_SIGNAL:
+                conflicts = conflicts - self._from_arm(jn, (nxt.arm_in + 2) % 4)  # handled by waiting inside
             if conflicts & busy:
                 stop = True
             elif self._exit_full(npc, occ):
@@ -281,15 +288,44 @@ class Traffic:
             busy.add(nxt.idx)  # reserve: later NPCs in this step see the connector as taken
         return None
 
-    def _oncoming(self, jn, conn, occ) -> bool:
+    def _from_arm(self, jn, d: int) -> frozenset[int]:
+        key = (jn.id, d)
+        if key not in self._arm_conn:
+            self._arm_conn[key] = frozenset(c for c in jn.connectors if self.town.lanes[c].arm_in == d)
+        return self._arm_conn[key]
+
+    def occupancy(self, ego_lanes: list[tuple[int, float]] = (), ego_v: float = 0.0, ego_half_len: float = 2.45,
+                  ) -> dict[int, list[Occupant]]:
+        """Lane -> occupants sorted by s (NPCs, static in-lane obstacles, optionally the ego)."""
+        occ: dict[int, list[Occupant]] = {k: list(v) for k, v in self.static_in_lane.items()}
+        for i, npc in enumerate(self.npcs):
+            occ.setdefault(npc.lane, []).append(Occupant(npc.s, npc.v, npc.length / 2, i))
+        for lane, s in ego_lanes:
+            occ.setdefault(lane, []).append(Occupant(s, ego_v, ego_half_len, -1))
+        for v in occ.values():
+            v.sort(key=lambda o: o.s)
+        return occ
+
+    def oncoming(self, jn, conn, occ, base: float = 12.0, per_mps: float = 4.5, t: float | None = None) -> bool:
+        """Would oncoming traffic reach the junction within the gap (base + per_mps * v metres)?
+
+        Opposing left-turners do not conflict (right-hand traffic) and are ignored; at yellow/red an
+        oncoming vehicle that can still stop comfortably (d > v^2 / 2b + 2 m) is expected to stop.
+        """
         opp = jn.arms.get((conn.arm_in + 2) % 4)
         if opp is None:
             return False
         lanes = self.town.lanes
+        stopping = t is not None and opp.control == CONTROL_SIGNAL and \
+            self.timing.state(opp.group, t, jn.signal_offset) != GREEN
         for ln in opp.in_lanes:
             for o in occ.get(ln, ()):
                 d = lanes[ln].length - o.s
-                if d < 12.0 + 4.5 * o.v:
+                if o.who >= 0 and self.npcs[o.who].route and lanes[self.npcs[o.who].route[0]].turn == RoadOption.LEFT:
+                    continue
+                if stopping and d > o.v**2 / (2 * IDM_COMFORT_DEC) + 2.0:
+                    continue
+                if d < base + per_mps * o.v:
                     return True
         for ci in jn.connectors:
             c = lanes[ci]
@@ -297,18 +333,18 @@ class Traffic:
                 return True
         return False
 
-    def _priority_traffic(self, jn, stem: int, occ) -> bool:
+    def priority_traffic(self, jn, stem: int, occ, base: float = 10.0, per_mps: float = 4.0) -> bool:
         lanes = self.town.lanes
         for d, a in jn.arms.items():
             if d == stem:
                 continue
             for ln in a.in_lanes:
                 for o in occ.get(ln, ()):
-                    if lanes[ln].length - o.s < 10.0 + 4.0 * o.v:
+                    if lanes[ln].length - o.s < base + per_mps * o.v:
                         return True
         return False
 
-    def _ring_traffic(self, jn, entry, occ) -> bool:
+    def ring_traffic(self, jn, entry, occ) -> bool:
         lanes = self.town.lanes
         merge = entry.key[1]
         for ci in jn.connectors:
@@ -325,12 +361,12 @@ class Traffic:
         return False
 
     def _exit_full(self, npc: NPC, occ) -> bool:
-        """Do not block the box: the lane after the junction must have room."""
+        """Do not block the box: the first road lane after the junction must have room for this car."""
         lanes = self.town.lanes
-        for ln in npc.route[1:3]:
+        for ln in npc.route[1:8]:
             if lanes[ln].kind == "road":
                 os_ = occ.get(ln, ())
-                return bool(os_) and os_[0].s < 7.0 + os_[0].half_len and os_[0].v < 1.0
+                return bool(os_) and os_[0].s - os_[0].half_len < npc.length + 2.0 and os_[0].v < 2.0
         return False
 
     def _corridor(self, npc: NPC, objs: np.ndarray, radii: np.ndarray, skip: np.ndarray) -> float | None:
@@ -359,12 +395,14 @@ class Traffic:
 
     # ---------------------------------------------------------------------------------------- despawn
     def despawn_far(self, ego_xy: np.ndarray) -> None:
+        """Remove NPCs outside the bubble, and (like CARLA's traffic manager) NPCs stuck for
+        `stuck_despawn_s` that are not right next to the ego."""
         keep = []
         for npc in self.npcs:
             d = float(np.hypot(npc.x - ego_xy[0], npc.y - ego_xy[1]))
             if d > self.cfg.despawn_radius_m:
                 continue
-            if npc.wait > self.cfg.stuck_despawn_s and d > 40.0:
+            if npc.still > self.cfg.stuck_despawn_s and d > 30.0:
                 continue
             keep.append(npc)
         self.npcs = keep
