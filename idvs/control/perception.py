@@ -27,22 +27,29 @@ from enum import IntEnum
 
 import numpy as np
 
+from idvs.data.density import (  # the map layout lives with the labels (imports flow data -> control)
+    CELL,
+    DENSITY_CHANNELS,
+    DENSITY_R,
+    OBJ_HEADING,
+    OBJ_LENGTH,
+    OBJ_PROB,
+    OBJ_SPEED,
+    OBJ_WIDTH,
+    OBJ_X,
+    OBJ_Y,
+    DensityChannel,
+    cell_center,
+    cell_index,
+    in_map,
+    objects_to_density,
+)
+
+__all__ = ["CELL", "DENSITY_CHANNELS", "DENSITY_R", "N_WAYPOINTS", "OBJ_HEADING", "OBJ_LENGTH", "OBJ_PROB",
+           "OBJ_SPEED", "OBJ_WIDTH", "OBJ_X", "OBJ_Y", "DensityChannel", "Perception", "TrafficLight",
+           "cell_center", "cell_index", "density_to_objects", "in_map", "objects_to_density"]
+
 N_WAYPOINTS = 10  # L, predicted waypoints per frame (InterFuser, §3.6)
-DENSITY_R = 20  # R, density map rows = columns (20 x 20 x 7, §3.6)
-DENSITY_CHANNELS = 7
-CELL = 1.0  # [m] density map cell size (R cells over R metres, §3.6)
-
-
-class DensityChannel(IntEnum):
-    """Channel index of the object density map."""
-
-    PROB = 0
-    OFFSET_X = 1  # [m], ego x, from the cell centre
-    OFFSET_Y = 2  # [m], ego y, from the cell centre
-    HEADING = 3  # [rad], CCW relative to the ego's heading
-    LENGTH = 4  # [m]
-    WIDTH = 5  # [m]
-    SPEED = 6  # [m/s]
 
 
 class TrafficLight(IntEnum):
@@ -52,36 +59,6 @@ class TrafficLight(IntEnum):
     YELLOW = 1
     GREEN = 2
     NONE = 3
-
-
-# Columns of the (N, 7) array returned by ``density_to_objects``.
-OBJ_X, OBJ_Y, OBJ_HEADING, OBJ_LENGTH, OBJ_WIDTH, OBJ_SPEED, OBJ_PROB = range(7)
-
-
-def cell_center(i: int | np.ndarray, j: int | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Ego-frame centre (x, y) [m] of density cell (row i, column j).
-
-    x = (i + 0.5) * CELL,  y = (j + 0.5) * CELL - R * CELL / 2
-    """
-    i = np.asarray(i)
-    j = np.asarray(j)
-    return (i + 0.5) * CELL, (j + 0.5) * CELL - DENSITY_R * CELL / 2
-
-
-def cell_index(x: float | np.ndarray, y: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Inverse of ``cell_center``: the (row, column) of the cell containing ego point (x, y).
-
-    i = floor(x / CELL),  j = floor((y + R * CELL / 2) / CELL). Points outside the map give indices
-    outside [0, R); check with ``in_map``.
-    """
-    i = np.floor(np.asarray(x, dtype=np.float64) / CELL).astype(np.int64)
-    j = np.floor((np.asarray(y, dtype=np.float64) + DENSITY_R * CELL / 2) / CELL).astype(np.int64)
-    return i, j
-
-
-def in_map(i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """True where (i, j) is a valid density cell."""
-    return (i >= 0) & (i < DENSITY_R) & (j >= 0) & (j < DENSITY_R)
 
 
 def _check_array(name: str, a: object, shape: tuple[int, ...], dtype: type) -> np.ndarray:
@@ -162,8 +139,10 @@ _NB_DJ = np.array([0, 1, 2, 0, 2, 0, 1, 2])
 def density_to_objects(density: np.ndarray, threshold: float) -> np.ndarray:
     """Objects in a density map: cells whose existence prob is > threshold and a local 3x3 maximum.
 
-    Ties between neighbouring cells are broken in favour of the lower flat index (row-major), so each
-    plateau yields one object. Object centre = cell centre + offset (channels 1, 2); length, width and
+    As InterFuser's peak finder (``heatmap == maxpool3x3(heatmap)``), ties are kept: every cell of a plateau
+    is a peak. Sharp labels (the oracle: prob 1 in each object's cell) therefore keep objects standing in
+    neighbouring cells, and a blurred model output (unequal neighbours) still gives one peak.
+    Object centre = cell centre + offset (channels 1, 2); length, width and
     speed are clipped at 0.
 
     Returns (N, 7) float64 [x, y, heading, length, width, speed, prob] in the ego frame (OBJ_* columns),
@@ -180,9 +159,8 @@ def density_to_objects(density: np.ndarray, threshold: float) -> np.ndarray:
     pad = np.full((DENSITY_R + 2, DENSITY_R + 2), -np.inf, dtype=np.float32)
     pad[1:-1, 1:-1] = p
     pc = p[i, j][:, None]  # (N, 1)
-    # 8 neighbours: the first 4 precede the cell in row-major order (strict), the last 4 follow it.
     nb = pad[i[:, None] + _NB_DI, j[:, None] + _NB_DJ]  # (N, 8)
-    peak = np.all(pc > nb[:, :4], axis=1) & np.all(pc >= nb[:, 4:], axis=1)
+    peak = np.all(pc >= nb, axis=1)
     i, j = i[peak], j[peak]
     cells = density[i, j].astype(np.float64)  # (N, 7)
     cx, cy = cell_center(i, j)
@@ -195,27 +173,3 @@ def density_to_objects(density: np.ndarray, threshold: float) -> np.ndarray:
     out[:, OBJ_SPEED] = np.maximum(cells[:, DensityChannel.SPEED], 0.0)
     out[:, OBJ_PROB] = cells[:, DensityChannel.PROB]
     return out
-
-
-def objects_to_density(objects: np.ndarray) -> np.ndarray:
-    """Write ego-frame objects (N, 7) [x, y, heading, length, width, speed, prob] into a density map.
-
-    Each object goes to the cell containing its centre (offsets = centre - cell centre); objects outside
-    the map are dropped; where two share a cell the later one wins. The inverse of ``density_to_objects``
-    for well-separated objects; used by tests and the synthetic profiler (the simulator's oracle may use it).
-    """
-    density = np.zeros((DENSITY_R, DENSITY_R, DENSITY_CHANNELS), np.float32)
-    if len(objects) == 0:
-        return density
-    i, j = cell_index(objects[:, OBJ_X], objects[:, OBJ_Y])
-    ok = in_map(i, j)
-    objects, i, j = objects[ok], i[ok], j[ok]
-    cx, cy = cell_center(i, j)
-    density[i, j, DensityChannel.PROB] = objects[:, OBJ_PROB]
-    density[i, j, DensityChannel.OFFSET_X] = objects[:, OBJ_X] - cx
-    density[i, j, DensityChannel.OFFSET_Y] = objects[:, OBJ_Y] - cy
-    density[i, j, DensityChannel.HEADING] = objects[:, OBJ_HEADING]
-    density[i, j, DensityChannel.LENGTH] = objects[:, OBJ_LENGTH]
-    density[i, j, DensityChannel.WIDTH] = objects[:, OBJ_WIDTH]
-    density[i, j, DensityChannel.SPEED] = objects[:, OBJ_SPEED]
-    return density

@@ -49,13 +49,13 @@ def test_negative_offsets_round_trip():
 def test_density_peaks_and_threshold():
     d = _density()
     d[5, 5, 0], d[5, 6, 0] = 0.8, 0.6  # one blurred object -> one peak
-    d[10, 10, 0], d[10, 11, 0] = 0.7, 0.7  # plateau -> the lower (row-major) index wins
+    d[10, 10, 0], d[10, 11, 0] = 0.7, 0.7  # plateau -> both kept (InterFuser: heatmap == maxpool(heatmap))
     d[15, 2, 0] = 0.2  # below threshold
     d[..., DensityChannel.LENGTH] = -1.0  # clipped at 0
     out = density_to_objects(d, 0.3)
-    assert out.shape == (2, 7)
-    np.testing.assert_allclose(out[:, :2], [[5.5, -4.5], [10.5, 0.5]])
-    np.testing.assert_allclose(out[:, 6], [0.8, 0.7], rtol=1e-6)
+    assert out.shape == (3, 7)
+    np.testing.assert_allclose(out[:, :2], [[5.5, -4.5], [10.5, 0.5], [10.5, 1.5]])
+    np.testing.assert_allclose(out[:, 6], [0.8, 0.7, 0.7], rtol=1e-6)
     assert np.all(out[:, 3] == 0.0)
     assert density_to_objects(_density(), 0.3).shape == (0, 7)
 

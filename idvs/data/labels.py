@@ -1,0 +1,103 @@
+"""Training labels from ground truth — the one function behind both the dataset and the oracle.
+
+`make_labels(gt, world_waypoints, context)` gives, in the ego frame:
+- waypoints (L=10, 2): the expert's planned future positions at 0.5 s steps (its path and speed profile),
+- traffic_light (4,) one-hot red/yellow/green/none: the signal governing the ego's approach while the ego
+  is within LIGHT_RANGE_M before its stop line ("none" once past it or when no signal applies),
+- stop_sign: 1 while the ego's front is within STOP_SIGN_RANGE_M before a stop-sign line it approaches,
+- junction: 1 while the ego is within JUNCTION_RANGE_M before a junction's stop line or inside a junction,
+- density (R, R, 7): every vehicle and pedestrian whose centre lies in the R x R m grid ahead
+  (InterFuser's object density map; idvs.control.perception documents the layout).
+The oracle (idvs.control.oracle) wraps exactly these arrays into a `Perception`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from idvs.sim.routes import Route
+from idvs.sim.town import Town
+
+N_WAYPOINTS = 10  # L (InterFuser)
+WAYPOINT_DT = 0.5  # [s] between waypoints (2 Hz, InterFuser)
+DENSITY_R = 20  # R (InterFuser)
+LIGHT_RANGE_M = 40.0  # [m] before the stop line: the light "affects" the ego (CARLA trigger volume analogue)
+STOP_SIGN_RANGE_M = 8.0  # [m] front bumper to the stop line
+JUNCTION_RANGE_M = 25.0  # [m] ego centre to the next stop line / junction entry
+RED, YELLOW, GREEN, NONE = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class Labels:
+    waypoints: np.ndarray  # (L, 2) float32 [m] ego frame
+    traffic_light: np.ndarray  # (4,) float32 one-hot red, yellow, green, none
+    stop_sign: float
+    junction: float
+    density: np.ndarray  # (R, R, 7) float32
+
+
+@dataclass(frozen=True)
+class RouteContext:
+    """Where the ego is relative to the route's junctions (from the route and its progress)."""
+
+    dist_to_line: float  # [m] ego centre to the next junction entry along the route (inf if none)
+    next_kind: str  # kind of that junction ("signal" | "stop" | "roundabout" | "")
+    next_light: int  # RED/YELLOW/GREEN for a signalised approach, NONE otherwise
+    in_junction: bool
+
+
+def route_context(town: Town, route: Route, progress_m: float, gt_lights: np.ndarray, in_junction: bool,
+                  ) -> RouteContext:
+    for jp in route.junctions:
+        if jp.s_entry >= progress_m - 0.5:
+            light = NONE
+            if jp.kind == "signal":
+                rows = gt_lights[(gt_lights[:, 5] == jp.junction) & (gt_lights[:, 6] == jp.arm_in)]
+                if len(rows):
+                    light = int(rows[0, 4])
+            return RouteContext(jp.s_entry - progress_m, jp.kind, light, in_junction)
+        if jp.s_entry <= progress_m <= jp.s_exit:
+            in_junction = True
+    return RouteContext(np.inf, "", NONE, in_junction)
+
+
+def objects_in_grid(gt, ego_x: float, ego_y: float, ego_yaw: float, R: int = DENSITY_R) -> np.ndarray:
+    """Vehicles + pedestrians as (N, 7) ego-frame [x, y, heading, length, width, speed, prob=1] inside the map."""
+    rows = []
+    c, s = np.cos(ego_yaw), np.sin(ego_yaw)
+    for arr, is_ped in ((gt.vehicles, False), (gt.pedestrians, True)):
+        if len(arr) == 0:
+            continue
+        dx, dy = arr[:, 1] - ego_x, arr[:, 2] - ego_y
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        ok = (lx >= 0) & (lx < R) & (ly >= -R / 2) & (ly < R / 2)
+        if not ok.any():
+            continue
+        a = arr[ok]
+        head = (a[:, 3] - ego_yaw + np.pi) % (2 * np.pi) - np.pi
+        if is_ped:
+            length = width = np.full(len(a), 0.8)
+            speed = a[:, 4]
+        else:
+            length, width, speed = a[:, 4], a[:, 5], a[:, 6]
+        rows.append(np.stack([lx[ok], ly[ok], head, length, width, speed, np.ones(len(a))], axis=1))
+    return np.concatenate(rows) if rows else np.zeros((0, 7))
+
+
+def make_labels(gt, waypoints_world: np.ndarray, ctx: RouteContext) -> Labels:
+    from idvs.data.density import objects_to_density
+
+    e = gt.ego
+    c, s = np.cos(e.yaw), np.sin(e.yaw)
+    d = waypoints_world - np.array([e.x, e.y])
+    wp = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1).astype(np.float32)
+    tl = np.zeros(4, np.float32)
+    light = ctx.next_light if (ctx.next_kind == "signal" and ctx.dist_to_line <= LIGHT_RANGE_M) else NONE
+    tl[light] = 1.0
+    front_to_line = ctx.dist_to_line - gt.ego_size[0] / 2
+    stop = float(ctx.next_kind == "stop" and -0.5 <= front_to_line <= STOP_SIGN_RANGE_M)
+    junction = float(ctx.in_junction or (ctx.next_kind != "" and ctx.dist_to_line <= JUNCTION_RANGE_M))
+    density = objects_to_density(objects_in_grid(gt, e.x, e.y, e.yaw))
+    return Labels(wp, tl, stop, junction, density)
