@@ -114,6 +114,25 @@ def cmd_profile(args: argparse.Namespace) -> int:
     raise SystemExit(f"unknown profile target {args.target}")
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    from idvs.control.agent import resolve_agent
+    from idvs.eval.view import view_route
+
+    resolve_agent(args.agent)
+    _, specs = _load_routes(args.suite, args.seeds, args.world_config)
+    ids = [s.route_id for s in specs]
+    if args.route not in ids:
+        try:
+            spec = specs[int(args.route)]
+        except (ValueError, IndexError):
+            raise ConfigError(f"--route {args.route!r}: not a route id or index of suite {args.suite}; ids: {ids}") \
+                from None
+    else:
+        spec = specs[ids.index(args.route)]
+    print(json.dumps(view_route(spec, args.agent, Path(args.out), every=args.every, max_steps=args.max_steps)))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="idvs", description="InterFuserDVS reimplementation: closed-loop driving "
                                 "on a highway-env town with RGB, LiDAR and event cameras.")
@@ -139,6 +158,17 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--png", default=None, help="draw all routes over the town map")
     r.add_argument("--json", default=None, help="write the materialised route specs")
     r.set_defaults(fn=cmd_routes)
+
+    v = sub.add_parser("view", help="top-down video (.mp4/.gif) or PNG strip of one closed-loop drive")
+    v.add_argument("--agent", required=True)
+    v.add_argument("--suite", default="town_short")
+    v.add_argument("--route", required=True, help="route id or index within the suite")
+    v.add_argument("--seeds", type=_seeds, default=None)
+    v.add_argument("--world-config", default=None)
+    v.add_argument("--out", required=True, help="output .mp4, .gif or .png")
+    v.add_argument("--every", type=int, default=4, help="draw every k-th step")
+    v.add_argument("--max-steps", type=int, default=None)
+    v.set_defaults(fn=cmd_view)
 
     pr = sub.add_parser("profile", help="measure speed: sim (steps/s), controller (ms per step)")
     pr.add_argument("target", choices=["sim", "controller"])

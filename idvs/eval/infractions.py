@@ -35,7 +35,7 @@ class CriteriaConfig:
     max_id_time_s: float = 5.0  # CollisionTest.MAX_ID_TIME
     route_deviation_m: float = 30.0  # InRouteTest: farther than this from the route ends it (issue 2)
     blocked_s: float = 180.0  # no route progress this long ends the route (issue 2)
-    seconds_per_meter: float = 0.4  # Leaderboard 1.0 route_scenario.SECONDS_GIVEN_PER_METERS
+    seconds_per_meter: float = 0.8  # ours; Leaderboard 1.0 used 0.4 s/m
     min_timeout_s: float = 60.0  # ours: short routes still get a minute
     stop_speed_mps: float = 0.1  # RunningStopTest.SPEED_THRESHOLD
     stop_zone_m: float = 6.0  # distance before a stop line that counts as the stop zone

@@ -1,0 +1,288 @@
+"""The expert's privileged planner: a path along the route and a speed profile, turned into waypoints.
+
+It reads ground truth (it is the expert) and decides *where* and *how fast* to go; the hybrid safety
+controller then drives those waypoints exactly as it drives a model's. Per step:
+
+1. path: the route ahead from the ego's projection, 1 m spacing; during an overtake (scenario B) shifted
+   into the oncoming lane by a smooth lateral offset profile;
+2. hold points (stop before the line): red light, yellow when a comfortable stop is possible, an
+   unprotected left turn while oncoming traffic would arrive within the gap time (scenario A), a stop
+   sign until the full stop is made and the through road is clear, a roundabout entry while the ring is
+   busy, any junction whose conflicting connector is occupied;
+3. obstacles in the path corridor: a leader in the same direction caps the speed so the ego can stop
+   behind it, anything else (pedestrians — also at their constant-velocity positions 1 and 2 s ahead —
+   crossing or oncoming vehicles, static objects) is a hold point;
+4. speed profile v(s) = min(v_max, sqrt(a_lat / kappa), sqrt(2 a_dec (s_hold - s)), leader caps), and the
+   waypoints are the ego's positions at t = 0.5, 1.0, ..., 5.0 s integrating it with an acceleration limit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from idvs.sim.signals import RED, YELLOW
+from idvs.sim.traffic import LEFT_WAIT_FRAC
+from idvs.sim.types import RoadOption
+
+V_MAX = 6.5  # [m/s] App. B global speed limit
+A_LAT = 2.0  # [m/s2] curvature speed limit v = sqrt(a_lat / kappa)
+A_DEC = 2.5  # [m/s2] comfortable deceleration for stop points
+A_ACC = 2.0  # [m/s2] acceleration used to integrate the waypoints
+HORIZON_M = 60  # [m] path length planned
+STOP_MARGIN = 1.0  # [m] front bumper to the stop line when holding
+OBSTACLE_GAP = 3.0  # [m] bumper gap to a stopped obstacle
+LEFT_GAP_BASE, LEFT_GAP_PER_MPS = 14.0, 5.5  # [m], [s] oncoming traffic closer than base + per * v blocks a left
+STOP_PRIORITY_BASE, STOP_PRIORITY_PER_MPS = 12.0, 5.0
+OVERTAKE_OFFSET = 3.5  # [m] lateral shift into the oncoming lane (one lane width)
+OVERTAKE_RAMP = 11.0  # [m] length of each lateral ramp
+OVERTAKE_SPEED = 4.5  # [m/s] assumed mean speed during the manoeuvre
+OVERTAKE_MARGIN_S = 3.0  # [s] extra time the oncoming lane must stay clear
+N_WAYPOINTS, WAYPOINT_DT = 10, 0.5
+
+
+@dataclass
+class ExpertPlan:
+    path: np.ndarray  # (N, 2) world frame, 1 m apart, starting at the ego's projection on the route
+    v_limit: np.ndarray  # (N,) [m/s]
+    waypoints: np.ndarray  # (10, 2) world frame, positions at t = 0.5 ... 5.0 s
+    holds: list[tuple[float, str]] = field(default_factory=list)  # (s along path, reason)
+    overtaking: bool = False
+
+
+@dataclass
+class _Overtake:
+    s0: float  # route distance where the offset starts
+    s1: float  # route distance where it is back to zero
+    committed: bool = False
+
+
+class ExpertPlanner:
+    def __init__(self, world) -> None:
+        self.w = world
+        self.town = world.town
+        self.route = world.route
+        self._stopped_at: set[int] = set()  # junction passes (index) where the stop-sign stop was made
+        self._overtake: _Overtake | None = None
+
+    # ------------------------------------------------------------------------------------------- plan
+    def plan(self, gt) -> ExpertPlan:
+        route = self.route
+        e = gt.ego
+        ego_xy = np.array([e.x, e.y])
+        i0 = gt.route_index
+        # continuous projection of the ego on the route
+        i1 = min(i0 + 1, len(route.points) - 1)
+        seg = route.points[i1] - route.points[i0]
+        t = float(np.clip(np.dot(ego_xy - route.points[i0], seg) / max(float(np.dot(seg, seg)), 1e-9), 0, 1))
+        s_ego = float(route.s[i0] + t * (route.s[i1] - route.s[i0]))
+        s_path = s_ego + np.arange(0.0, HORIZON_M, 1.0)
+        s_path = s_path[s_path <= route.length]
+        if len(s_path) < 2:
+            s_path = np.array([s_ego, route.length + 0.5])
+        base = np.stack([np.interp(s_path, route.s, route.points[:, 0]),
+                         np.interp(s_path, route.s, route.points[:, 1])], axis=1)
+        tang = np.gradient(base, axis=0)
+        tang /= np.maximum(np.linalg.norm(tang, axis=1, keepdims=True), 1e-9)
+        left = np.stack([-tang[:, 1], tang[:, 0]], axis=1)
+        rel = s_path - s_ego
+        holds: list[tuple[float, str]] = []
+        caps = np.full(len(s_path), V_MAX)
+        # scenario B: obstacle in the lane -> overtake through the oncoming lane when it is clear
+        offset = self._overtake_offset(gt, s_ego, s_path, base, holds)
+        path = base + left * offset[:, None]
+        self._junction_holds(gt, s_ego, holds)
+        self._corridor(gt, path, rel, caps, holds, e.speed)
+        # speed profile
+        v = np.minimum(caps, _curvature_speed(path))
+        if s_path[-1] >= route.length - 0.5:  # stop at the route end
+            holds.append((route.length - s_ego, "route end"))
+        for s_hold, _ in holds:
+            v = np.minimum(v, np.sqrt(2 * A_DEC * np.clip(s_hold - rel, 0.0, None)))
+        wps = _integrate(path, rel, v, e.speed)
+        return ExpertPlan(path, v, wps, holds, self._overtake is not None and self._overtake.committed)
+
+    # ------------------------------------------------------------------------------------- junctions
+    def _junction_holds(self, gt, s_ego: float, holds: list) -> None:
+        w = self.w
+        town, tr = self.town, w.traffic
+        front = s_ego + gt.ego_size[0] / 2
+        for k, jp in enumerate(self.route.junctions):
+            if jp.s_exit < s_ego:
+                continue
+            jn = town.junctions[jp.junction]
+            if front > jp.s_entry + 0.5:  # inside the junction: only an unprotected left still waits
+                conn = town.lanes[jp.lanes[0]]
+                s_wait = jp.s_entry + LEFT_WAIT_FRAC * conn.length
+                if jp.kind == "signal" and jp.turn == RoadOption.LEFT and front < s_wait + 0.5 and \
+                        tr.oncoming(jn, conn, tr.occupancy(), LEFT_GAP_BASE, LEFT_GAP_PER_MPS, t=w.t):
+                    holds.append((s_wait - s_ego - gt.ego_size[0] / 2, "unprotected left: waiting for a gap"))
+                return
+            d_line = jp.s_entry - s_ego
+            if d_line > 45.0:
+                return
+            s_hold = d_line - gt.ego_size[0] / 2 - STOP_MARGIN
+            arm = jn.arms[jp.arm_in]
+            occ = tr.occupancy()
+            reason = ""
+            if jp.kind == "signal":
+                st = w.timing.state(arm.group, w.t, jn.signal_offset)
+                if st == RED:
+                    reason = "red light"
+                elif st == YELLOW and s_hold > gt.ego.speed**2 / (2 * 3.5) + 0.5:
+                    reason = "yellow light"
+                elif jp.turn == RoadOption.LEFT and any(o.s < LEFT_WAIT_FRAC * town.lanes[jp.lanes[0]].length + 3.0
+                                                         for o in occ.get(jp.lanes[0], ())):
+                    reason = "unprotected left: waiting point taken"
+            elif jp.kind == "stop" and arm.control == "stop":
+                if k not in self._stopped_at:
+                    if gt.ego.speed < 0.05 and s_hold < 2.5:
+                        self._stopped_at.add(k)
+                    else:
+                        reason = "stop sign"
+                if k in self._stopped_at and tr.priority_traffic(jn, arm.d, occ, STOP_PRIORITY_BASE,
+                                                                 STOP_PRIORITY_PER_MPS):
+                    reason = "stop sign: priority traffic"
+            elif jp.kind == "roundabout" and d_line < 20.0 and tr.ring_traffic(jn, town.lanes[jp.lanes[0]], occ):
+                reason = "roundabout: yield to the ring"
+            if not reason and d_line < 15.0:
+                busy = jn.conflicts.get(jp.lanes[0], frozenset())
+                if jp.kind == "signal" and jp.turn == RoadOption.LEFT:  # oncoming: handled by waiting inside
+                    busy = busy - frozenset(c for c in jn.connectors if town.lanes[c].arm_in == (jp.arm_in + 2) % 4)
+                if any(occ.get(c) for c in busy):
+                    reason = "junction: conflicting traffic inside"
+            if reason:
+                holds.append((s_hold, reason))
+            return
+
+    # ------------------------------------------------------------------------------------- overtake
+    def _overtake_offset(self, gt, s_ego: float, s_path: np.ndarray, base: np.ndarray, holds: list) -> np.ndarray:
+        ot = self._overtake
+        if ot is not None and s_ego > ot.s1:
+            self._overtake = ot = None
+        if ot is None:
+            ot = self._find_obstacle(gt, s_ego)
+            self._overtake = ot
+        if ot is None:
+            return np.zeros(len(s_path))
+        if not ot.committed:
+            if self._oncoming_clear(gt, s_ego, ot):
+                ot.committed = True
+            else:
+                holds.append((ot.s0 + OVERTAKE_RAMP - 2.0 - s_ego - gt.ego_size[0] / 2 - OBSTACLE_GAP,
+                              "overtake: oncoming lane busy"))
+                return np.zeros(len(s_path))
+        up = np.clip((s_path - ot.s0) / OVERTAKE_RAMP, 0, 1)
+        down = np.clip((ot.s1 - s_path) / OVERTAKE_RAMP, 0, 1)
+        prof = np.minimum(up, down)
+        return OVERTAKE_OFFSET * prof * prof * (3 - 2 * prof)
+
+    def _find_obstacle(self, gt, s_ego: float) -> _Overtake | None:
+        v = gt.vehicles
+        if len(v) == 0:
+            return None
+        static = v[v[:, 7] > 0]
+        route, town = self.route, self.town
+        for row in static:
+            i, d = route.project(row[1:3], gt.route_index, window=45)
+            if d > 1.2 or route.s[i] < s_ego + 2.0:
+                continue
+            lane = town.lanes[int(route.lane[i])]
+            if lane.kind != "road" or town.edges[lane.edge].n_lanes != 1:
+                continue
+            s_obs, half = float(route.s[i]), row[4] / 2
+            return _Overtake(s_obs - half - OVERTAKE_RAMP - 3.0, s_obs + half + OVERTAKE_RAMP + 3.0)
+        return None
+
+    def _oncoming_clear(self, gt, s_ego: float, ot: _Overtake) -> bool:
+        """No oncoming vehicle in the oncoming lane can reach the manoeuvre area before the ego leaves it."""
+        route = self.route
+        t_need = (ot.s1 - s_ego) / OVERTAKE_SPEED + OVERTAKE_MARGIN_S
+        v = gt.vehicles
+        moving = v[v[:, 7] == 0]
+        for row in moving:
+            i, d = route.project(row[1:3], gt.route_index, window=160)
+            if not (1.5 < d < 6.0):
+                continue
+            p, q = route.points[i], route.points[min(i + 1, len(route.points) - 1)]
+            tang = (q - p) / max(float(np.linalg.norm(q - p)), 1e-9)
+            rel = row[1:3] - p
+            lateral = -tang[1] * rel[0] + tang[0] * rel[1]
+            opposite = np.cos(row[3]) * tang[0] + np.sin(row[3]) * tang[1] < -0.5
+            if lateral <= 0 or not opposite:
+                continue
+            s_o = float(route.s[i])
+            if s_o < s_ego - 5.0:
+                continue
+            if s_o < ot.s1 + 5.0:
+                return False
+            if (s_o - ot.s1) / max(row[6], 0.5) < t_need:
+                return False
+        return True
+
+    # -------------------------------------------------------------------------------------- corridor
+    def _corridor(self, gt, path: np.ndarray, rel: np.ndarray, caps: np.ndarray, holds: list, v_ego: float) -> None:
+        L, W = gt.ego_size
+        h = np.arctan2(np.gradient(path[:, 1]), np.gradient(path[:, 0]))
+        objs = []
+        v = gt.vehicles
+        if len(v):
+            objs += [(r[1], r[2], r[3], r[4], r[5], r[6], r[7] > 0, False, 0.0) for r in v]
+        p = gt.pedestrians
+        for r in p:
+            for t in (0.0, 1.0, 2.0):
+                objs.append((r[1] + np.cos(r[3]) * r[4] * t, r[2] + np.sin(r[3]) * r[4] * t, r[3], 0.8, 0.8, 0.0,
+                             False, True, t))
+        if not objs:
+            return
+        O = np.array(objs, dtype=float)
+        near = np.hypot(O[:, 0] - path[0, 0], O[:, 1] - path[0, 1]) < HORIZON_M + 5
+        O = O[near]
+        if len(O) == 0:
+            return
+        dx = path[:, None, 0] - O[None, :, 0]  # (N, M)
+        dy = path[:, None, 1] - O[None, :, 1]
+        c, s = np.cos(O[:, 2])[None], np.sin(O[:, 2])[None]
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        margin = np.where(O[:, 7] > 0, 0.6, 0.35)[None]
+        hit = (np.abs(lx) < O[None, :, 3] / 2 + W / 2 + margin) & (np.abs(ly) < O[None, :, 4] / 2 + W / 2 + margin)
+        hit[rel < -0.5] = False
+        for m in np.nonzero(hit.any(axis=0))[0]:
+            k = int(np.argmax(hit[:, m]))
+            s_hit = float(rel[k])
+            if s_hit < L / 2 - 1.0:
+                continue  # already beside / overlapping the ego: the safety controller handles it
+            ped, t_pred = O[m, 7] > 0, O[m, 8]
+            if ped and t_pred > 0 and s_hit > v_ego * t_pred + 10.0:
+                continue  # the pedestrian will be there long before the ego
+            dh = abs((O[m, 2] - h[k] + np.pi) % (2 * np.pi) - np.pi)
+            gap = L / 2 + O[m, 3] / 2 + OBSTACLE_GAP
+            if not ped and O[m, 6] == 0 and dh < np.pi / 4 and O[m, 5] > 0.5:
+                vl = O[m, 5] * np.cos(dh)  # a leader: follow it
+                caps[:] = np.minimum(caps, np.sqrt(vl**2 + 2 * A_DEC * np.clip(s_hit - gap - rel, 0.0, None)))
+            else:
+                holds.append((s_hit - gap, "pedestrian" if ped else "obstacle in path"))
+
+
+def _curvature_speed(path: np.ndarray) -> np.ndarray:
+    h = np.unwrap(np.arctan2(np.gradient(path[:, 1]), np.gradient(path[:, 0])))
+    kappa = np.abs(np.gradient(h))  # per metre (1 m spacing)
+    kappa = np.maximum.reduce([kappa, np.roll(kappa, -2), np.roll(kappa, -4)])  # look a few metres ahead
+    return np.sqrt(A_LAT / np.maximum(kappa, 1e-6))
+
+
+def _integrate(path: np.ndarray, rel: np.ndarray, v_lim: np.ndarray, v0: float) -> np.ndarray:
+    """Positions at t = 0.5, ..., 5.0 s driving the speed profile with acceleration <= A_ACC."""
+    dt = 0.05
+    s, v = 0.0, float(v0)
+    out = []
+    steps = int(round(WAYPOINT_DT / dt))
+    for _ in range(N_WAYPOINTS):
+        for _ in range(steps):
+            cap = float(np.interp(s, rel, v_lim))
+            v = min(v + A_ACC * dt, cap)
+            s += v * dt
+        out.append(s)
+    sw = np.minimum(np.array(out), rel[-1])
+    return np.stack([np.interp(sw, rel, path[:, 0]), np.interp(sw, rel, path[:, 1])], axis=1)
