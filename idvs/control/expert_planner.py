@@ -100,6 +100,7 @@ class ExpertPlanner:
             holds.append((route.length - s_ego, "route end"))
         for s_hold, _ in holds:
             v = np.minimum(v, np.sqrt(2 * A_DEC * np.clip(s_hold - rel, 0.0, None)))
+        v = _brake_ahead(v, rel)
         wps = _integrate(path, rel, v, e.speed)
         return ExpertPlan(path, v, wps, holds, self._overtake is not None and self._overtake.committed)
 
@@ -266,10 +267,19 @@ class ExpertPlanner:
 
 
 def _curvature_speed(path: np.ndarray) -> np.ndarray:
+    """v <= sqrt(a_lat / kappa), kappa = |d heading / ds| on the 1 m spaced path."""
     h = np.unwrap(np.arctan2(np.gradient(path[:, 1]), np.gradient(path[:, 0])))
     kappa = np.abs(np.gradient(h))  # per metre (1 m spacing)
-    kappa = np.maximum.reduce([kappa, np.roll(kappa, -2), np.roll(kappa, -4)])  # look a few metres ahead
     return np.sqrt(A_LAT / np.maximum(kappa, 1e-6))
+
+
+def _brake_ahead(v: np.ndarray, rel: np.ndarray) -> np.ndarray:
+    """Backward pass: v(s) <= sqrt(v(s')^2 + 2 a_dec (s' - s)) for every s' > s, so the ego slows down
+    *before* a curve or a hold point instead of at it."""
+    out = v.copy()
+    for i in range(len(out) - 2, -1, -1):
+        out[i] = min(out[i], float(np.sqrt(out[i + 1] ** 2 + 2 * A_DEC * (rel[i + 1] - rel[i]))))
+    return out
 
 
 def _integrate(path: np.ndarray, rel: np.ndarray, v_lim: np.ndarray, v0: float) -> np.ndarray:

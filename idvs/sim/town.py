@@ -26,6 +26,8 @@ from idvs.sim.types import RoadOption
 
 LANE_DS = 0.5  # [m] sampling step of lane centre lines
 CONTROL_SIGNAL, CONTROL_STOP, CONTROL_NONE, CONTROL_YIELD = "signal", "stop", "none", "yield"
+STRAIGHT_CONFLICT_M = 2.6  # [m] centre-line distance below which two straight movements conflict
+TURN_CONFLICT_M = 3.8  # [m] the same when one of them turns
 
 
 @dataclass
@@ -412,9 +414,8 @@ class TownBuilder:
 
     def _make_conflicts(self, jn: Junction) -> None:
         """Two connectors of one junction conflict if their cars' bodies can touch: centre lines within
-        2.6 m where the lanes run (anti)parallel, within 4.0 m where they meet at an angle (a car turning
-        across another's path sweeps its corners wider), unless they leave from the same lane (then they
-        queue instead)."""
+        STRAIGHT_CONFLICT_M for two straight movements, within TURN_CONFLICT_M when one of them turns (an
+        angled car sweeps its corners wider), unless they leave from the same lane (then they queue)."""
         conn = [self.lanes[i] for i in jn.connectors if self.lanes[i].kind in ("connector", "corner")]
         out: dict[int, set[int]] = {ln.idx: set() for ln in conn}
         for a_i, la in enumerate(conn):
@@ -423,9 +424,8 @@ class TownBuilder:
                     continue
                 pa, pb = la.pts[::2], lb.pts[::2]
                 d = np.linalg.norm(pa[:, None] - pb[None], axis=-1)
-                dh = np.abs(wrap_angle(la.heading[::2][:, None] - lb.heading[::2][None]))
-                angled = (dh > np.deg2rad(25)) & (dh < np.deg2rad(155))
-                if d.min() < 2.6 or (d[angled].min(initial=np.inf) < 4.0):
+                turning = la.turn != RoadOption.STRAIGHT or lb.turn != RoadOption.STRAIGHT
+                if d.min() < (TURN_CONFLICT_M if turning else STRAIGHT_CONFLICT_M):
                     out[la.idx].add(lb.idx)
                     out[lb.idx].add(la.idx)
         jn.conflicts = {k: frozenset(v) for k, v in out.items()}

@@ -36,7 +36,7 @@ GAP_STOPLINE = 0.6  # [m] front bumper to stop line
 GAP_PED = 3.0  # [m] front bumper to a pedestrian
 LOOKAHEAD = 60.0  # [m]
 CORRIDOR = 25.0  # [m] path-corridor check length for pedestrians / the ego
-LEFT_WAIT_FRAC = 0.4  # unprotected left turners wait at this fraction of the turn for a gap
+LEFT_WAIT_FRAC = 0.3  # unprotected left turners wait at this fraction of the turn for a gap
 SPAWN_SPACING = 9.0  # [m] minimum centre distance between a new NPC and any other vehicle
 
 
@@ -92,10 +92,17 @@ class Traffic:
         self._extend(npc)
         return npc
 
+    def _open(self, lane: int) -> bool:
+        """A lane NPCs may route into: not blocked, and not a connector that only leads to blocked lanes."""
+        if lane in self.blocked:
+            return False
+        L = self.town.lanes[lane]
+        return L.kind == "road" or any(x not in self.blocked for x in L.successors)
+
     def _extend(self, npc: NPC) -> None:
         last = npc.route[-1] if npc.route else npc.lane
         while len(npc.route) < 4:
-            succ = [x for x in self.town.lanes[last].successors if x not in self.blocked]
+            succ = [x for x in self.town.lanes[last].successors if self._open(x)]
             if not succ:
                 succ = self.town.lanes[last].successors
             last = succ[int(self.rng.integers(len(succ)))]
