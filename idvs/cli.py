@@ -3,6 +3,9 @@
     idvs eval --agent expert --suite town_short [--seeds 1,2] [--workers 2] [--out DIR]
     idvs routes --suite town_long [--png FILE]
     idvs profile sim --suite town_long [--steps N]
+    idvs collect --recipe train --out DIR --workers 2 [--frames K] [--rig tiny]
+    idvs data check DIR
+    idvs view sample DIR --index I --out FILE.png
 """
 
 from __future__ import annotations
@@ -114,8 +117,47 @@ def cmd_profile(args: argparse.Namespace) -> int:
     raise SystemExit(f"unknown profile target {args.target}")
 
 
+def cmd_collect(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from idvs.data.collect import collect, load_collect_config
+
+    cfg = load_collect_config(args.config)
+    cfg = replace(cfg, recipe=args.recipe or cfg.recipe, rig=args.rig or cfg.rig)
+    if args.frames is not None and args.frames < 1:
+        raise ConfigError(f"--frames must be >= 1, got {args.frames}")
+    collect(Path(args.out), cfg, workers=args.workers, frames=args.frames, seeds=args.seeds,
+            max_routes=args.max_routes, world_config=args.world_config, progress=not args.quiet)
+    return 0
+
+
+def cmd_data(args: argparse.Namespace) -> int:
+    from idvs.data.shards import check_dataset
+
+    frames, problems = check_dataset(Path(args.dir), verify=not args.no_checksum)
+    for p in problems:
+        print(f"DAMAGED {p}")
+    if problems:
+        print(f"idvs data check: {len(problems)} damaged file(s) in {args.dir}", file=sys.stderr)
+        return 1
+    print(f"idvs data check: {args.dir} OK, {frames} frames")
+    return 0
+
+
+def cmd_view_sample(args: argparse.Namespace) -> int:
+    from idvs.data.contact import write_contact_sheet
+
+    print(f"wrote {write_contact_sheet(Path(args.dir), args.index, Path(args.out))}")
+    return 0
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     from idvs.control.agent import resolve_agent
+
+    missing = [f"--{n}" for n in ("agent", "route", "out") if getattr(args, n) is None]
+    if missing:
+        raise ConfigError(f"idvs view: the following arguments are required: {', '.join(missing)} "
+                          "(or `idvs view sample DIR --index I --out FILE.png`)")
     from idvs.eval.view import view_route
 
     resolve_agent(args.agent)
@@ -160,15 +202,41 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(fn=cmd_routes)
 
     v = sub.add_parser("view", help="top-down video (.mp4/.gif) or PNG strip of one closed-loop drive")
-    v.add_argument("--agent", required=True)
+    v.add_argument("--agent", default=None, help="required unless `view sample`")
     v.add_argument("--suite", default="town_short")
-    v.add_argument("--route", required=True, help="route id or index within the suite")
+    v.add_argument("--route", default=None, help="route id or index within the suite")
     v.add_argument("--seeds", type=_seeds, default=None)
     v.add_argument("--world-config", default=None)
-    v.add_argument("--out", required=True, help="output .mp4, .gif or .png")
+    v.add_argument("--out", default=None, help="output .mp4, .gif or .png")
     v.add_argument("--every", type=int, default=4, help="draw every k-th step")
     v.add_argument("--max-steps", type=int, default=None)
     v.set_defaults(fn=cmd_view)
+    vsub = v.add_subparsers(dest="view_what", required=False)
+    vs = vsub.add_parser("sample", help="contact sheet of one dataset frame (views, DVS, LiDAR, labels)")
+    vs.add_argument("dir", help="dataset directory (with manifest.json)")
+    vs.add_argument("--index", type=int, default=0, help="frame index in the dataset")
+    vs.add_argument("--out", required=True, help="output .png")
+    vs.set_defaults(fn=cmd_view_sample)
+
+    c = sub.add_parser("collect", help="expert drives training routes with noise injection; writes shards")
+    c.add_argument("--recipe", default=None, help="collection recipe suite (default from the config: train)")
+    c.add_argument("--out", required=True, help="dataset directory (rerun with the same --out to resume)")
+    c.add_argument("--workers", type=int, default=1, help="episodes in parallel, each in its own process")
+    c.add_argument("--frames", type=int, default=None, help="stop after K saved frames in total")
+    c.add_argument("--rig", default=None, help="sensor rig: tiny | paper | YAML path (default from the config)")
+    c.add_argument("--config", default=None, help="collection YAML (default configs/data/collect.yaml)")
+    c.add_argument("--seeds", type=_seeds, default=None, help="route seeds (default: the recipe's)")
+    c.add_argument("--max-routes", type=int, default=None, help="only the first M routes")
+    c.add_argument("--world-config", default=None)
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
+    c.set_defaults(fn=cmd_collect)
+
+    d = sub.add_parser("data", help="dataset tools: check")
+    dsub = d.add_subparsers(dest="data_cmd", required=True)
+    dc = dsub.add_parser("check", help="validate every shard (checksum, keys, shapes); non-zero exit if damaged")
+    dc.add_argument("dir")
+    dc.add_argument("--no-checksum", action="store_true", help="skip sha256 (structure checks only)")
+    dc.set_defaults(fn=cmd_data)
 
     pr = sub.add_parser("profile", help="measure speed: sim (steps/s), controller (ms per step)")
     pr.add_argument("target", choices=["sim", "controller"])
@@ -183,11 +251,12 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     args = build_parser().parse_args(argv)
     from idvs.control.agent import AgentError
+    from idvs.data.shards import ShardError
     from idvs.sim.routes import RouteError
 
     try:
         return int(args.fn(args) or 0)
-    except (ConfigError, RouteError, AgentError) as e:
+    except (ConfigError, RouteError, AgentError, ShardError) as e:
         print(f"idvs: error: {e}", file=sys.stderr)
         return 2
 

@@ -1,0 +1,203 @@
+"""The torch Dataset over collected shards: one item = one saved frame as a typed `Sample`.
+
+    ds = DrivingDataset("data/train")                    # reads manifest.json, opens shards lazily
+    dl = DataLoader(ds, batch_size=8, num_workers=2, collate_fn=collate, persistent_workers=True)
+    for batch in dl: batch.rgb_front  # (B, 3, H, W) float32, normalised
+
+Every shard is validated the first time a process opens it (size, sha256, keys, dtypes, shapes, frame
+count; ``idvs.data.shards.open_shard``): a damaged shard raises ``ShardError`` naming the file, never a
+substituted frame. Stored (uncompressed) members are memory-mapped, so an item reads only its own bytes.
+
+Normalisation lives here and only here (``Normalizer``, constants in ``configs/data/collect.yaml``,
+section ``dataset``); an agent feeding a model at run time uses the same ``Normalizer``:
+
+    rgb    x = (rgb / 255 - mean) / std                      (3, H, W) per channel, ImageNet constants
+    dvs    x = clip(count, 0, m) / m                         (2, H, W) (OFF, ON), m = event_clip
+    lidar  x = count / max_per_cell                          (2, B, B) equals lidar.bev_from_config
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from idvs.configio import CONFIG_DIR, load
+from idvs.data import shards as sh
+
+
+@dataclass(frozen=True)
+class NormConfig:
+    rgb_mean: tuple[float, float, float] = (0.485, 0.456, 0.406)  # ImageNet (timm backbones)
+    rgb_std: tuple[float, float, float] = (0.229, 0.224, 0.225)
+    event_clip: float = 4.0  # [events] per pixel and polarity
+
+    def __post_init__(self) -> None:
+        assert self.event_clip > 0 and all(s > 0 for s in self.rgb_std)
+
+
+def load_norm_config(path: str | Path | None = None) -> NormConfig:
+    return load(NormConfig, path or CONFIG_DIR / "data" / "collect.yaml", section="dataset")
+
+
+class Normalizer:
+    """uint8 sensor arrays -> float32 model inputs (the module docstring gives the equations)."""
+
+    def __init__(self, cfg: NormConfig, lidar_max_per_cell: int) -> None:
+        self.cfg = cfg
+        self.mean = torch.tensor(cfg.rgb_mean, dtype=torch.float32).view(3, 1, 1)
+        self.std = torch.tensor(cfg.rgb_std, dtype=torch.float32).view(3, 1, 1)
+        self.lidar_scale = 1.0 / lidar_max_per_cell
+
+    def rgb(self, img: np.ndarray) -> torch.Tensor:
+        """(H, W, 3) uint8 -> (3, H, W) float32."""
+        x = torch.from_numpy(np.array(img)).permute(2, 0, 1).float().div_(255.0)
+        return x.sub_(self.mean).div_(self.std)
+
+    def rgb_inverse(self, x: torch.Tensor) -> np.ndarray:
+        """(3, H, W) normalised -> (H, W, 3) uint8 (pictures)."""
+        y = (x * self.std + self.mean).clamp(0, 1).mul(255).round().to(torch.uint8)
+        return y.permute(1, 2, 0).numpy()
+
+    def dvs(self, frame: np.ndarray) -> torch.Tensor:
+        """(2, H, W) uint8 counts -> (2, H, W) float32 in [0, 1]."""
+        m = self.cfg.event_clip
+        return torch.from_numpy(np.array(frame)).float().clamp_(0, m).div_(m)
+
+    def lidar(self, counts: np.ndarray) -> torch.Tensor:
+        """(2, B, B) uint8 counts -> (2, B, B) float32 in [0, 1]."""
+        return torch.from_numpy(np.array(counts)).float().mul_(self.lidar_scale)
+
+
+@dataclass
+class Sample:
+    """One frame (or a batch after `collate`: every tensor gains a leading B). Ego frame, SI units."""
+
+    rgb_front: torch.Tensor  # (3, Hf, Hf) float32 normalised
+    rgb_left: torch.Tensor  # (3, S, S)
+    rgb_right: torch.Tensor  # (3, S, S)
+    rgb_focus: torch.Tensor  # (3, Fo, Fo)
+    dvs_front: torch.Tensor  # (2, H, W) float32 (OFF, ON) in [0, 1], sensor resolution
+    dvs_left: torch.Tensor  # (2, Hs, Ws)
+    dvs_right: torch.Tensor  # (2, Hs, Ws)
+    lidar: torch.Tensor  # (2, B, B) float32 in [0, 1], below / above split_z
+    speed: torch.Tensor  # () float32 [m/s]
+    command: torch.Tensor  # () int64 RoadOption
+    target_point: torch.Tensor  # (2,) float32 [m] ego frame
+    lighting: torch.Tensor  # () int64 index into shards.LIGHTING_NAMES
+    noise_active: torch.Tensor  # () bool: the executed steer was disturbed (labels are clean)
+    waypoints: torch.Tensor  # (10, 2) float32 [m] ego frame
+    traffic_light: torch.Tensor  # (4,) float32 one-hot red, yellow, green, none
+    stop_sign: torch.Tensor  # () float32
+    junction: torch.Tensor  # () float32
+    density: torch.Tensor  # (20, 20, 7) float32 (idvs.data.density layout)
+    index: torch.Tensor  # () int64 dataset index
+    events: dict[str, torch.Tensor] | None = None  # view -> (N, 4) int64 x, y, t [us], p (with_events)
+
+    def to(self, device: torch.device | str) -> Sample:
+        kw = {f.name: getattr(self, f.name) for f in fields(self)}
+        for k, v in kw.items():
+            if isinstance(v, torch.Tensor):
+                kw[k] = v.to(device, non_blocking=True)
+        return Sample(**kw)
+
+
+_TENSOR_FIELDS = [f.name for f in fields(Sample) if f.name != "events"]
+
+
+def collate(items: list[Sample]) -> Sample:
+    """Stack every tensor field; events (variable length) become per-view lists of (N_i, 4) tensors."""
+    kw = {k: torch.stack([getattr(s, k) for s in items]) for k in _TENSOR_FIELDS}
+    ev = None
+    if items[0].events is not None:
+        ev = {v: [s.events[v] for s in items] for v in items[0].events}
+    return Sample(**kw, events=ev)
+
+
+def events_tensor(ev: np.ndarray) -> torch.Tensor:
+    """(N,) EVENT_DTYPE -> (N, 4) int64 x, y, t [us], p."""
+    out = np.empty((len(ev), 4), np.int64)
+    out[:, 0], out[:, 1], out[:, 2], out[:, 3] = ev["x"], ev["y"], ev["t"], ev["p"]
+    return torch.from_numpy(out)
+
+
+class DrivingDataset(Dataset):
+    """Frames of every shard the manifest of `root` lists, in manifest order."""
+
+    def __init__(self, root: str | Path, verify: bool = True, with_events: bool = False,
+                 norm: NormConfig | None = None, max_open: int = 64) -> None:
+        self.root = Path(root)
+        self.manifest = sh.read_manifest(self.root)
+        self.schema = sh.manifest_schema(self.manifest)
+        self.shards = sh.manifest_shards(self.manifest)
+        self.verify, self.with_events = verify, with_events
+        self.norm = Normalizer(norm or load_norm_config(), int(self.manifest["rig"]["lidar"]["bev_max_per_cell"]))
+        self.starts = np.concatenate([[0], np.cumsum([s.frames for s in self.shards])]).astype(np.int64)
+        self.max_open = max_open  # LRU of open shards (memory-mapped: cheap; deflated shards sit in RAM)
+        self._open: OrderedDict[int, dict[str, np.ndarray]] = OrderedDict()
+
+    def __len__(self) -> int:
+        return int(self.starts[-1])
+
+    def __getstate__(self) -> dict:  # workers re-open (and re-verify) shards themselves, never copy memmaps
+        return {**self.__dict__, "_open": OrderedDict()}
+
+    def locate(self, index: int) -> tuple[int, int]:
+        """Dataset index -> (shard number, frame within the shard)."""
+        if not 0 <= index < len(self):
+            raise IndexError(f"index {index} out of range for {len(self)} frames in {self.root}")
+        k = int(np.searchsorted(self.starts, index, side="right") - 1)
+        return k, int(index - self.starts[k])
+
+    def shard(self, k: int) -> dict[str, np.ndarray]:
+        if k in self._open:
+            self._open.move_to_end(k)
+            return self._open[k]
+        s = self.shards[k]
+        self._open[k] = sh.open_shard(self.root / s.file, self.schema, s, verify=self.verify)
+        while len(self._open) > self.max_open:
+            self._open.popitem(last=False)
+        return self._open[k]
+
+    def raw(self, index: int) -> dict[str, np.ndarray]:
+        """The stored arrays of one frame (uint8 images, counts, events), unnormalised (pictures, debugging)."""
+        k, j = self.locate(index)
+        a = self.shard(k)
+        out = {}
+        for key, spec in self.schema.items():
+            if spec.kind == "frame":
+                out[key] = np.asarray(a[key][j])
+            elif spec.kind == "events":
+                off = a[f"{key}_offsets"]
+                out[key] = np.asarray(a[key][off[j]:off[j + 1]])
+        out["episode"] = np.array(self.shards[k].file)
+        return out
+
+    def __getitem__(self, index: int) -> Sample:
+        k, j = self.locate(int(index))
+        a = self.shard(k)
+        n = self.norm
+
+        def f32(key: str) -> torch.Tensor:
+            return torch.from_numpy(np.array(a[key][j], dtype=np.float32))
+
+        events = None
+        if self.with_events:
+            events = {}
+            for v in sh.VIEWS:
+                off = a[f"events_{v}_offsets"]
+                events[v] = events_tensor(a[f"events_{v}"][off[j]:off[j + 1]])
+        return Sample(
+            rgb_front=n.rgb(a["rgb_front"][j]), rgb_left=n.rgb(a["rgb_left"][j]), rgb_right=n.rgb(a["rgb_right"][j]),
+            rgb_focus=n.rgb(a["rgb_focus"][j]), dvs_front=n.dvs(a["evframe_front"][j]),
+            dvs_left=n.dvs(a["evframe_left"][j]), dvs_right=n.dvs(a["evframe_right"][j]),
+            lidar=n.lidar(a["lidar_bev"][j]), speed=f32("speed"),
+            command=torch.tensor(int(a["command"][j]), dtype=torch.int64), target_point=f32("target_point"),
+            lighting=torch.tensor(int(a["lighting"][j]), dtype=torch.int64),
+            noise_active=torch.tensor(bool(a["noise_active"][j])), waypoints=f32("waypoints"),
+            traffic_light=f32("traffic_light"), stop_sign=f32("stop_sign"), junction=f32("junction"),
+            density=f32("density"), index=torch.tensor(int(index), dtype=torch.int64), events=events)

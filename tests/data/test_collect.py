@@ -1,0 +1,125 @@
+"""Collection: a tiny run gives a valid manifest and loadable shards; resume; noise touches control only."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from idvs.configio import ConfigError
+from idvs.data import shards as sh
+from idvs.data.collect import CollectConfig, NoiseConfig, SteeringNoise, collect, load_collect_config
+from idvs.sim.types import Control
+
+TINY = 12
+
+
+def make_tiny_dataset(root: Path) -> Path:
+    """TINY frames of the first train route, tiny rig (shared by the data tests)."""
+    collect(root, load_collect_config(), workers=1, frames=TINY, max_routes=1, progress=False)
+    return root
+
+
+@pytest.fixture(scope="module")
+def tiny_dataset(tmp_path_factory) -> Path:
+    return make_tiny_dataset(tmp_path_factory.mktemp("ds") / "tiny")
+
+
+def copy_dataset(src: Path, dst: Path) -> Path:
+    shutil.copytree(src, dst)
+    return dst
+
+
+def test_tiny_collection_manifest_and_shards(tiny_dataset):
+    m = sh.read_manifest(tiny_dataset)
+    assert m["schema_version"] == sh.SCHEMA_VERSION and m["rig"]["name"] == "tiny" and m["frames"] == TINY
+    assert m["save_hz"] == pytest.approx(10.0)
+    (ep,) = m["episodes"].values()
+    assert ep["status"] == "truncated" and ep["frames"] == TINY and ep["lighting"] == "noon"
+    assert ep["route"]["route_id"].startswith("train_")
+    schema = sh.manifest_schema(m)
+    (info,) = sh.manifest_shards(m)
+    a = sh.open_shard(tiny_dataset / info.file, schema, info)
+    assert a["rgb_front"].shape == (TINY, 96, 96, 3) and a["rgb_front"].dtype == np.uint8
+    assert a["rgb_left"].shape == (TINY, 64, 64, 3) and a["rgb_focus"].shape == (TINY, 64, 64, 3)
+    assert a["lidar_bev"].shape == (TINY, 2, 96, 96) and a["lidar_bev"].max() <= 5
+    assert a["evframe_front"].shape == (TINY, 2, 96, 128) and a["evframe_left"].shape == (TINY, 2, 72, 96)
+    assert a["waypoints"].shape == (TINY, 10, 2) and a["density"].shape == (TINY, 20, 20, 7)
+    assert np.all(np.diff(a["step"]) == 2)  # 10 Hz
+    off = a["events_front_offsets"]
+    assert off[-1] == len(a["events_front"]) and len(a["events_front"]) > 0
+    j = TINY - 1  # events of frame j lie in the 0.1 s window before its step
+    ev = a["events_front"][off[j]:off[j + 1]]
+    t_frame = int(round(a["step"][j] * 0.05 * 1e6))
+    assert ev["t"].max() <= t_frame and ev["t"].min() > t_frame - 100_000
+    assert sh.check_dataset(tiny_dataset) == (TINY, [])
+
+
+def test_evaluation_suite_refused(tmp_path):
+    with pytest.raises(ConfigError, match="not a collection recipe"):
+        collect(tmp_path / "x", replace(load_collect_config(), recipe="town_short"), frames=2, progress=False)
+
+
+def test_resume_skips_finished_routes(tmp_path):
+    cfg = replace(load_collect_config(), max_frames_per_route=4)
+    root = tmp_path / "ds"
+    m = collect(root, cfg, frames=8, max_routes=2, progress=False)
+    assert [e["status"] for e in m["episodes"].values()] == ["frame cap", "frame cap"]
+    assert [e["lighting"] for e in m["episodes"].values()] == ["noon", "dusk"]  # lighting cycled over routes
+    stamps = {p.name: p.stat().st_mtime_ns for p in root.glob("*.npz")}
+    m2 = collect(root, cfg, frames=8, max_routes=2, progress=False)  # nothing left to do
+    assert m2["episodes"] == m["episodes"]
+    (root / ".tmp-999-train_99.p000.npz").write_bytes(b"half")  # what a killed run leaves
+    m3 = collect(root, cfg, frames=12, max_routes=3, progress=False)
+    assert len(m3["episodes"]) == 3 and m3["frames"] == 12
+    assert {p.name: p.stat().st_mtime_ns for p in root.glob("*.npz") if p.name in stamps} == stamps
+    assert not list(root.glob(".tmp-*"))
+    assert sh.check_dataset(root) == (12, [])
+
+
+def test_two_workers(tmp_path):
+    m = collect(tmp_path / "ds", load_collect_config(), workers=2, frames=6, max_routes=2, progress=False)
+    assert m["frames"] == 6 and sum(e["frames"] for e in m["episodes"].values()) == 6
+    assert sh.check_dataset(tmp_path / "ds")[1] == []
+
+
+def test_steering_noise_schedule():
+    n = SteeringNoise(NoiseConfig(interval_s=(1.0, 1.0), duration_s=0.5, steer_min=0.3, steer_max=0.3),
+                      np.random.default_rng(0))
+    offs = np.array([n.offset(k * 0.05, 5.0) for k in range(60)])
+    active = offs != 0
+    assert not active[:20].any() and active[20:30].all() and not active[30:50].any()  # 1 s gap, 0.5 s on
+    assert np.abs(offs).max() == pytest.approx(0.3, abs=0.02)
+    c, on = n.apply(Control(steer=0.95, throttle=0.5), 50 * 0.05 + 0.2, 5.0)
+    assert not on or c.steer <= 1.0
+
+
+def test_noise_changes_executed_control_not_labels(tmp_path):
+    base = replace(load_collect_config(), save_every=1)  # every step saved: frame j = the first noisy step
+    noise = NoiseConfig(interval_s=(0.4, 0.4), duration_s=0.6, steer_min=0.5, steer_max=0.5, min_speed=0.0)
+    runs = {}
+    for name, enabled in (("clean", False), ("noisy", True)):
+        cfg = replace(base, noise=replace(noise, enabled=enabled))
+        collect(tmp_path / name, cfg, frames=14, max_routes=1, progress=False)
+        m = sh.read_manifest(tmp_path / name)
+        (info,) = sh.manifest_shards(m)
+        runs[name] = sh.open_shard(tmp_path / name / info.file, sh.manifest_schema(m), info)
+    c, n = runs["clean"], runs["noisy"]
+    on = n["noise_active"]
+    assert on.any() and not c["noise_active"].any()
+    j = int(np.argmax(on))  # first disturbed frame: same state in both runs up to here
+    assert n["control_executed"][j, 0] != pytest.approx(n["control_expert"][j, 0])
+    assert np.array_equal(n["control_expert"][:j + 1], c["control_expert"][:j + 1])
+    for key in ("waypoints", "traffic_light", "density", "junction", "stop_sign", "target_point"):
+        assert np.array_equal(n[key][:j + 1], c[key][:j + 1]), key  # labels are the expert's clean ones
+    assert np.array_equal(c["control_executed"], c["control_expert"])
+    assert json.loads((tmp_path / "noisy" / "manifest.json").read_text())["config"]["noise"]["enabled"]
+
+
+def test_config_rejects_unknown_preset():
+    with pytest.raises(ValueError, match="lighting_cycle"):
+        CollectConfig(lighting_cycle=("noon", "fog"))
