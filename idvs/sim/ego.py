@@ -23,7 +23,7 @@ class EgoVehicle(Vehicle):
     THROTTLE_ACC = 3.5  # [m/s2] at full throttle
     BRAKE_DEC = 8.0  # [m/s2] at full brake
     DRAG = 0.03  # [1/s] rolling + air drag, linearised
-    MAX_STEER = np.deg2rad(70.0)  # [rad] front-wheel angle at |steer| = 1: CARLA's Lincoln MKZ (InterFuser's PID gains assume it)
+    MAX_STEER = np.deg2rad(70.0)  # [rad] front-wheel angle at |steer| = 1, CARLA's Lincoln MKZ (InterFuser's gains)
     STEER_RATE = np.deg2rad(180.0)  # [rad/s] steering actuator rate limit
     MAX_SPEED = 20.0  # [m/s]
     MIN_SPEED = 0.0
