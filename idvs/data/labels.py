@@ -23,7 +23,7 @@ from idvs.sim.town import Town
 N_WAYPOINTS = 10  # L (InterFuser)
 WAYPOINT_DT = 0.5  # [s] between waypoints (2 Hz, InterFuser)
 DENSITY_R = 20  # R (InterFuser)
-LIGHT_RANGE_M = 40.0  # [m] before the stop line: the light "affects" the ego (CARLA trigger volume analogue)
+LIGHT_RANGE_M = 6.0  # [m] ego centre to the stop line: the light "affects" the ego (CARLA trigger volume analogue)
 STOP_SIGN_RANGE_M = 8.0  # [m] front bumper to the stop line
 JUNCTION_RANGE_M = 25.0  # [m] ego centre to the next stop line / junction entry
 RED, YELLOW, GREEN, NONE = 0, 1, 2, 3
