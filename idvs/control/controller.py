@@ -54,18 +54,23 @@ def curvature_speed(path: PlannedPath, span: float, chord: float, max_lateral_ac
     step = float(path.s[1] - path.s[0])
     stride = max(1, round(chord / step))
     n = int(max(span, 2 * chord) / step) + 1
-    t = path.tangent[:n:stride]  # (P, 2) unit tangents, chord apart
-    if len(t) < 2:
+    idx = np.arange(0, min(n, len(path.s)), stride)  # samples chord apart
+    if len(idx) < 2:
         return math.inf
-    a, b = t[:-1], t[1:]
-    dtheta = np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1])
-    kappa = float(np.abs(dtheta).max()) / (stride * step)
+    pc = path.pieces
+    tz = pc.direction[np.searchsorted(pc.stop, idx, side="right")]  # their unit tangents, complex
+    r = tz[1:] * tz[:-1].conj()  # (t_i . t_j) + i (t_i x t_j)
+    kappa = float(np.abs(np.arctan2(r.imag, r.real)).max()) / (stride * step)
     return math.sqrt(max_lateral_accel / kappa) if kappa > 1e-9 else math.inf
 
 
 @dataclass(frozen=True)
 class ControllerDebug:
-    """What a visualiser needs from one step. Ego frame unless noted."""
+    """What a visualiser needs from one step. Ego frame unless noted.
+
+    ``occupancy`` (the (T, H, W) grid of the predicted boxes) is rasterised only when first read: the
+    collision check itself is analytic (``idvs.control.safety.corridor_clearance``).
+    """
 
     target_ego: np.ndarray  # (2,) [m] route target given to step()
     command: Command
@@ -83,23 +88,35 @@ class ControllerDebug:
     traffic: TrafficDecision
     tracks: TrackSet  # world frame
     n_detections: int
-    occupancy: np.ndarray  # (T, H, W) bool, see idvs.control.safety for the cell convention
     grid_extent: tuple[float, float, float, float]  # (x_min, x_max, y_min, y_max) [m]
     grid_resolution: float  # [m]
-    path_xy: np.ndarray  # (M, 2) [m] swept planned path
     pid_throttle: float  # the PID's proposal before the override
     pid_brake: bool
+    collision: CollisionResult  # the collision check's intermediate results (boxes, path, lazy grid)
+
+    @property
+    def occupancy(self) -> np.ndarray:
+        """(T, H, W) bool, see idvs.control.safety for the cell convention; rasterised on first access."""
+        return self.collision.grid
+
+    @property
+    def path_xy(self) -> np.ndarray:
+        """(M, 2) [m] swept planned path samples."""
+        return self.collision.path.xy
 
     @property
     def grid_shape(self) -> tuple[int, ...]:
-        return tuple(self.occupancy.shape)
+        return (len(self.horizons), *self.collision.config.grid_shape)
 
 
 class HybridController:
     """Waypoints + traffic state + density map -> Control (steer +1 = right, CARLA convention)."""
 
-    def __init__(self, config: ControllerConfig) -> None:
+    def __init__(self, config: ControllerConfig, eager_occupancy: bool = False) -> None:
+        """``eager_occupancy``: rasterise ``ControllerDebug.occupancy`` inside ``step`` (otherwise on
+        first access; the grid is for debugging and visualisation only)."""
         self.config = config
+        self.eager_occupancy = eager_occupancy
         t, s = config.turn_pid, config.speed_pid
         self.turn_pid = PIDController(t.kp, t.ki, t.kd, t.n)
         self.speed_pid = PIDController(s.kp, s.ki, s.kd, s.n)
@@ -126,39 +143,48 @@ class HybridController:
             raise ValueError(f"perception must be a Perception, got {type(perception).__name__}")
         if not isinstance(ego, EgoState):
             raise ValueError(f"ego must be an EgoState, got {type(ego).__name__}")
-        pose = (ego.x, ego.y, ego.yaw, ego.speed, ego.t)
-        if not all(math.isfinite(v) for v in pose) or ego.speed < 0:
+        speed = ego.speed
+        if not (
+            math.isfinite(ego.x) and math.isfinite(ego.y) and math.isfinite(ego.yaw)
+            and math.isfinite(speed) and math.isfinite(ego.t) and speed >= 0
+        ):
             raise ValueError(f"ego state must be finite with speed >= 0, got {ego}")
         target = np.asarray(route_target_ego_xy, dtype=np.float64)
-        if target.shape != (2,) or not np.all(np.isfinite(target)):
+        if target.shape != (2,):
+            raise ValueError(f"route_target_ego_xy must be a finite (2,) point, got {route_target_ego_xy!r}")
+        tx, ty = target.tolist()
+        if not (math.isfinite(tx) and math.isfinite(ty)):
             raise ValueError(f"route_target_ego_xy must be a finite (2,) point, got {route_target_ego_xy!r}")
         try:
             command = Command(int(command))
         except ValueError as e:
             raise ValueError(f"command must be a Command (1..6), got {command!r}") from e
-        speed = float(ego.speed)
+        speed = float(speed)
 
         detections = density_to_objects(perception.density, cfg.tracker.detect_threshold)
         tracks = self.tracker.update(detections, ego.x, ego.y, ego.yaw, ego.t)
 
         # Lateral: InterFuser's aim point between the first two waypoints.
         wp = perception.waypoints.astype(np.float64)  # (L, 2)
-        aim = (wp[0] + wp[1]) / 2.0
-        if np.linalg.norm(aim) < cfg.lateral.aim_min_distance and np.linalg.norm(target) > 0:
-            aim = target
-        theta = heading_error(aim)
+        (x0, y0), (x1, y1) = wp[:2].tolist()
+        ax, ay = (x0 + x1) / 2.0, (y0 + y1) / 2.0
+        if math.hypot(ax, ay) < cfg.lateral.aim_min_distance and math.hypot(tx, ty) > 0:
+            ax, ay = tx, ty
+        theta = math.atan2(ay, ax)  # heading_error
         e_steer = steer_error(theta) if speed >= cfg.lateral.min_speed else 0.0
         steer = min(1.0, max(-1.0, self.turn_pid.step(e_steer)))
 
         # Safety: collision check (App. B) and traffic rules (§3.7).
         col: CollisionResult = collision_check(tracks, ego.x, ego.y, ego.yaw, speed, wp, cfg.collision)
+        if self.eager_occupancy:
+            _ = col.grid
         traffic = self.rules.step(
             perception.p_red_or_yellow, perception.junction, perception.stop_sign, speed
         )
 
         # Longitudinal proposal.
         lon = cfg.longitudinal
-        v_wp = waypoint_speed(wp, lon.waypoint_dt)
+        v_wp = math.hypot(x1 - x0, y1 - y0) / lon.waypoint_dt  # waypoint_speed
         v_curve = curvature_speed(
             col.path, col.path.waypoint_length, lon.curvature_chord, lon.max_lateral_accel
         )
@@ -189,7 +215,7 @@ class HybridController:
         debug = ControllerDebug(
             target_ego=target,
             command=command,
-            aim_ego=np.asarray(aim, dtype=np.float64),
+            aim_ego=np.array([ax, ay]),
             heading_error=theta,
             v_waypoints=v_wp,
             v_curve=v_curve,
@@ -203,11 +229,10 @@ class HybridController:
             traffic=traffic,
             tracks=tracks,
             n_detections=len(detections),
-            occupancy=col.grid,
             grid_extent=(c.grid_x_min, c.grid_x_max, -c.grid_y_half, c.grid_y_half),
             grid_resolution=c.grid_resolution,
-            path_xy=col.path.xy,
             pid_throttle=pid_throttle,
             pid_brake=bool(pid_brake),
+            collision=col,
         )
         return Control(steer=steer, throttle=throttle, brake=brake), debug

@@ -1,9 +1,12 @@
 """Heuristic safety policy (§3.7, App. B): traffic rules and model-based collision avoidance.
 
 (a) ``TrafficRules``: the red-light state machine with the Forced Crossover timeout, and stop signs.
-(b) Collision avoidance: tracks extrapolated at constant velocity to each horizon t, rasterised into an
-    ego-frame occupancy grid (T, H, W), the ego's planned path swept against it, then App. B's desired
-    speed and emergency brake. Every equation is a small pure function below.
+(b) Collision avoidance: tracks extrapolated at constant velocity to each horizon t, the ego's planned
+    path swept against the predicted boxes, then App. B's desired speed and emergency brake. The sweep is
+    analytic (``corridor_clearance``: exact corridor-segment vs oriented-box tests per path sample, no
+    grid); the occupancy grid of the boxes (``rasterize_boxes``) and the grid sweep (``path_clearance``)
+    are kept for debugging / visualisation and as the reference the analytic check is tested against
+    (they agree to within one grid cell). Every equation is a small pure function below.
 
 Occupancy grid (ego frame): slice k is horizon ``horizons[k]``; row r covers x in
 [x_min + r res, x_min + (r + 1) res), column c covers y in [-y_half + c res, -y_half + (c + 1) res).
@@ -176,41 +179,152 @@ class TrafficRules:
 
 
 @dataclass(frozen=True)
+class PathPieces:
+    """The straight pieces of a ``PlannedPath`` polyline, for the analytic collision check.
+
+    Piece p starts at arc length ``s0[p]`` at point ``start[p]`` with unit direction ``direction[p]``
+    (complex x + iy); path samples ``first[p] <= m < stop[p]`` lie on it, at start + direction (s_m - s0).
+    """
+
+    start: np.ndarray  # (P,) complex128 [m]
+    direction: np.ndarray  # (P,) complex128, unit
+    s0: np.ndarray  # (P,) [m]
+    first: np.ndarray  # (P,) int64, first sample index on the piece
+    stop: np.ndarray  # (P,) int64, one past the last sample index on the piece
+
+    @staticmethod
+    def from_samples(s: np.ndarray, xy: np.ndarray, tangent: np.ndarray) -> PathPieces:
+        """One piece per sample: exact for any sampled path (polyline or not)."""
+        idx = np.arange(len(s))
+        return PathPieces(
+            start=xy[:, 0] + 1j * xy[:, 1],
+            direction=tangent[:, 0] + 1j * tangent[:, 1],
+            s0=np.asarray(s, dtype=np.float64),
+            first=idx,
+            stop=idx + 1,
+        )
+
+
+@dataclass(frozen=True)
 class PlannedPath:
-    """The ego's planned path, ego frame, resampled at a fixed arc-length step from the ego's centre."""
+    """The ego's planned path, ego frame, resampled at a fixed arc-length step from the ego's centre.
+
+    Stored as its straight pieces; the samples' ``xy`` and ``tangent`` are computed on first access.
+    """
 
     s: np.ndarray  # (M,) [m] arc length, s[0] = 0 at the ego's centre
-    xy: np.ndarray  # (M, 2) [m]
-    tangent: np.ndarray  # (M, 2) unit tangents
     waypoint_length: float  # [m] arc length covered by the waypoints (the rest is the straight extension)
+    pieces: PathPieces
+
+    @functools.cached_property
+    def piece_index(self) -> np.ndarray:
+        """(M,) int64: the piece each sample lies on."""
+        pc = self.pieces
+        return np.repeat(np.arange(len(pc.s0)), pc.stop - pc.first)
+
+    @functools.cached_property
+    def tangent(self) -> np.ndarray:
+        """(M, 2) unit tangents."""
+        return self.pieces.direction.view(np.float64).reshape(-1, 2)[self.piece_index]
+
+    @functools.cached_property
+    def xy(self) -> np.ndarray:
+        """(M, 2) [m] sample positions."""
+        i, pc = self.piece_index, self.pieces
+        start = pc.start.view(np.float64).reshape(-1, 2)
+        return start[i] + self.tangent * (self.s - pc.s0[i])[:, None]
+
+
+@functools.lru_cache(maxsize=8)
+def _arc_samples(length: float, step: float) -> np.ndarray:
+    s = np.arange(0.0, length + 1e-9, step)
+    s.flags.writeable = False
+    return s
 
 
 def planned_path(waypoints: np.ndarray, length: float, step: float) -> PlannedPath:
     """Polyline (0, 0) -> waypoints, points closer than 1 cm to the previous dropped, extended straight
     along its last direction (+x if the waypoints are degenerate) to ``length``, resampled every ``step``.
     """
-    pts = np.empty((len(waypoints) + 2, 2))  # origin, waypoints, extension end
+    n_wp = len(waypoints)
+    pts = np.empty((n_wp + 2, 2))  # origin, waypoints, extension end
     pts[0] = 0.0
     pts[1:-1] = waypoints
-    d = pts[1:-1] - pts[:-2]
-    seg = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
-    keep = np.flatnonzero(seg > 1e-2) + 1
-    pts = np.concatenate([pts[:1], pts[keep], pts[-1:]])
-    seg = seg[keep - 1]
-    wp_length = float(seg.sum())
-    if len(seg) == 0:
-        pts[-1] = (length, 0.0)
-    else:
-        last_dir = (pts[-2] - pts[-3]) / seg[-1]
-        pts[-1] = pts[-2] + last_dir * max(length - wp_length, step)
+    pts[-1] = pts[-2]  # placeholder: the extension end is set below
     d = pts[1:] - pts[:-1]  # (P, 2)
-    seg = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
-    s_pts = np.concatenate([[0.0], np.cumsum(seg)])
-    s = np.arange(0.0, length + 1e-9, step)  # (M,)
-    i = np.minimum(np.searchsorted(s_pts, s, side="right") - 1, len(seg) - 1)
-    tangent = d[i] / seg[i, None]
-    xy = pts[i] + tangent * (s - s_pts[i])[:, None]
-    return PlannedPath(s=s, xy=xy, tangent=tangent, waypoint_length=wp_length)
+    d *= d
+    seg = np.sqrt(d[:, 0] + d[:, 1])
+    keep = seg[:-1] > 1e-2
+    dropped = not keep.all()
+    if dropped:
+        idx = np.flatnonzero(keep) + 1
+        pts = np.concatenate([pts[:1], pts[idx], pts[-1:]])
+        seg = np.concatenate([seg[idx - 1], seg[-1:]])  # distances to the raw predecessors, as before
+    wp_length = float(seg[:-1].sum())
+    if len(seg) == 1:
+        ex, ey = length, 0.0
+    else:
+        (x2, y2), (x1, y1) = pts[-3:-1].tolist()
+        seg_last = float(seg[-2])
+        ext = max(length - wp_length, step)
+        ex, ey = x1 + (x1 - x2) / seg_last * ext, y1 + (y1 - y2) / seg_last * ext
+        ex_d, ey_d = ex - x1, ey - y1
+    pts[-1] = ex, ey
+    d = pts[1:] - pts[:-1]
+    if dropped:  # piece lengths between the kept points
+        sq = d * d
+        seg = np.sqrt(sq[:, 0] + sq[:, 1])
+    else:
+        if len(seg) == 1:
+            ex_d, ey_d = ex, ey
+        seg[-1] = math.sqrt(ex_d * ex_d + ey_d * ey_d)
+    direction = d / seg[:, None]  # (P, 2)
+    s_pts = np.cumsum(seg)
+    s_pts[1:] = s_pts[:-1]
+    s_pts[0] = 0.0  # piece start arc lengths (P,)
+    s = _arc_samples(float(length), float(step))
+    first = np.searchsorted(s, s_pts, side="left")  # samples with s_pts[p] <= s < s_pts[p + 1]
+    stop = np.empty_like(first)
+    stop[:-1] = first[1:]
+    stop[-1] = len(s)  # the last piece also takes any sample beyond its end
+    pieces = PathPieces(
+        start=pts[:-1].view(np.complex128)[:, 0],
+        direction=direction.view(np.complex128)[:, 0],
+        s0=s_pts,
+        first=first,
+        stop=stop,
+    )
+    return PlannedPath(s=s, waypoint_length=wp_length, pieces=pieces)
+
+
+def _as_complex(xy: np.ndarray) -> np.ndarray:
+    """(..., 2) float64 -> (...) complex128 x + iy, a view where the layout allows."""
+    try:
+        return xy.view(np.complex128)[..., 0]
+    except ValueError:  # last axis not contiguous, or not float64
+        xy = np.asarray(xy, dtype=np.float64)
+        return xy[..., 0] + 1j * xy[..., 1]
+
+
+@functools.lru_cache(maxsize=8)
+def _horizon_table(horizons: tuple[float, ...]) -> tuple[np.ndarray, tuple[int, ...], int]:
+    """(horizons (T, 1) array, indices of the horizons < 1.0 s, index of 0.0 s). Read-only."""
+    h = np.asarray(horizons, dtype=np.float64)[:, None]
+    h.flags.writeable = False
+    return h, tuple(k for k, t in enumerate(horizons) if t < 1.0), horizons.index(0.0)
+
+
+def predict_centers(
+    tracks: TrackSet, ego_x: float, ego_y: float, ego_yaw: float, horizons: tuple[float, ...]
+) -> tuple[np.ndarray, np.ndarray]:
+    """``predict_boxes`` in complex form: centres (T, M) complex128 x + iy and headings (M,), ego frame.
+
+    p_ego = (p_world - p_ego_world) exp(-i yaw), v_ego = v_world exp(-i yaw), p_k(t) = p_k + v_k t.
+    """
+    rot = complex(math.cos(ego_yaw), -math.sin(ego_yaw))
+    p = (_as_complex(tracks.xy) - complex(ego_x, ego_y)) * rot  # (M,)
+    v = _as_complex(tracks.v) * rot
+    return p + v * _horizon_table(tuple(horizons))[0], tracks.heading - ego_yaw
 
 
 def predict_boxes(
@@ -220,9 +334,8 @@ def predict_boxes(
 
     p_k(t) = p_k + v_k t. Returns centres (T, M, 2), headings (M,), lengths (M,), widths (M,).
     """
-    xy, v, heading = tracks.to_ego(ego_x, ego_y, ego_yaw)
-    t = np.asarray(horizons)[:, None, None]  # (T, 1, 1)
-    return xy[None] + v[None] * t, heading, tracks.length, tracks.width
+    cz, heading = predict_centers(tracks, ego_x, ego_y, ego_yaw, horizons)
+    return cz.view(np.float64).reshape(*cz.shape, 2), heading, tracks.length, tracks.width
 
 
 def rasterize_boxes(
@@ -328,9 +441,106 @@ def corridor_offsets(cfg: CollisionConfig) -> np.ndarray:
     return lat
 
 
+def corridor_clearance(
+    centers: np.ndarray,
+    heading: np.ndarray,
+    length: np.ndarray,
+    width: np.ndarray,
+    path: PlannedPath,
+    horizons: tuple[float, ...],
+    speed: float,
+    cfg: CollisionConfig,
+    grow: float | None = None,
+) -> np.ndarray:
+    """Raw distance dist(p_ego(t), p_obs(t)) [m] per horizon (T,), analytically, without a grid.
+
+    The check of ``path_clearance`` on the ``rasterize_boxes`` grid, exact instead of sampled on cells:
+    path sample m is hit at horizon t when its corridor cross-section, the segment p_m +- half n_m
+    (half = ego_width/2 + lateral_margin, n_m the left normal), intersects a predicted box (centre c,
+    axes e_u along its heading and e_w, half-extents a, b grown by ``grow``, default res/2 as the grid's
+    cell-centre convention). Separating axes e_u, e_w and the segment's normal (the path tangent d):
+
+        |(p - c).e_u| <= a + half |d.e_w|,  |(p - c).e_w| <= b + half |d.e_u|,
+        |(p - c).d| <= a |d.e_u| + b |d.e_w|.
+
+    On a straight piece of the path p = q + d sigma, so each condition is |alpha + beta sigma| <= L, an
+    interval of sigma; their intersection is the exact hit interval of the piece, and the first path
+    sample inside it (and at or beyond the ego's rear at t) is that piece's first hit. Vectorised over
+    horizons x boxes x pieces, in complex arithmetic (rotation = multiplication by exp(-i heading)).
+    dist = max(0, s* - (s_e + ego_length/2)) with s* the first hit sample over all boxes, as in
+    ``path_clearance``, or the free-path value; unlike the grid the check has no spatial extent limit.
+    """
+    cz = _as_complex(np.ascontiguousarray(centers, dtype=np.float64))  # (T, N)
+    return _clearance(cz, heading, length, width, path, horizons, speed, cfg, grow)
+
+
+def _clearance(
+    cz: np.ndarray,
+    heading: np.ndarray,
+    length: np.ndarray,
+    width: np.ndarray,
+    path: PlannedPath,
+    horizons: tuple[float, ...],
+    speed: float,
+    cfg: CollisionConfig,
+    grow: float | None = None,
+) -> np.ndarray:
+    """``corridor_clearance`` with the box centres as (T, N) complex x + iy."""
+    s = path.s
+    n_s = len(s)
+    step = float(s[1] - s[0])
+    half_len = cfg.ego_length / 2
+    s_e = speed * _horizon_table(tuple(horizons))[0][:, 0]  # (T,)
+    front = s_e + half_len
+    free = np.maximum(0.0, float(s[-1]) - front)
+    n_obj = cz.shape[1]
+    if n_obj == 0:
+        return free
+    g = cfg.grid_resolution / 2 if grow is None else float(grow)
+    half = cfg.ego_width / 2 + cfg.lateral_margin
+    pc = path.pieces
+    k = 1.0 / step  # arc length is measured in path samples below
+    # Piece p: p(s) = o_p + d_p s with o_p = start_p - d_p s0_p, so hit intervals come out in s itself.
+    org = pc.start - pc.direction * pc.s0  # (P,)
+    rot = np.exp(-1j * np.asarray(heading, dtype=np.float64))  # (N,) world -> box frame
+    # Each condition is |alpha + beta s| <= L, i.e. s in centre -+ radius with centre = -alpha / beta,
+    # radius = L / |beta| (beta ~ 0: huge bounds). Per (box, piece): beta_u, beta_w = d.e_u, d.e_w.
+    beta = (pc.direction * rot[:, None]).view(np.float64).reshape(n_obj, -1, 2)  # (N, P, 2)
+    abs_beta = np.abs(beta)
+    inv = np.where(abs_beta < 1e-9, 1e-9, beta)
+    np.divide(-k, inv, out=inv)  # -1 / beta [samples / m]
+    ab = np.empty((n_obj, 1, 2))  # grown half-extents a, b
+    ab[:, 0, 0] = length
+    ab[:, 0, 1] = width
+    ab *= 0.5
+    ab += g
+    # Radii in samples (the 1e-9 keeps boundary contacts): L_u = a + half |d.e_w|, L_w = b + half |d.e_u|,
+    # L_t = a |d.e_u| + b |d.e_w| (beta_t = 1).
+    rad = (ab + half * abs_beta[..., ::-1]) * np.abs(inv) + 1e-9  # (N, P, 2)
+    abs_beta *= ab
+    rad_t = (abs_beta[..., 0] + abs_beta[..., 1]) * k + 1e-9  # (N, P)
+    # Centres: alpha = o_p - c in the box frame (u + i w) and along the piece (t).
+    rel = org - cz[:, :, None]  # (T, N, P)
+    mid_t = (rel * (pc.direction.conj() * -k)).real
+    rel *= rot[:, None]
+    mid = rel.view(np.float64).reshape(*rel.shape, 2)
+    mid *= inv  # (T, N, P, 2)
+    lo = np.maximum(mid[..., 0] - rad[..., 0], mid[..., 1] - rad[..., 1])  # exact hit interval of s
+    np.maximum(lo, mid_t - rad_t, out=lo)  # (T, N, P) [samples]
+    hi = np.minimum(mid[..., 0] + rad[..., 0], mid[..., 1] + rad[..., 1])
+    np.minimum(hi, mid_t + rad_t, out=hi)
+    # First sample of each piece inside [lo, hi], on the piece and at or beyond the ego's rear at t.
+    rear = np.ceil((s_e - half_len) * k - 1e-9)  # (T,)
+    np.maximum(lo, np.maximum(pc.first, rear[:, None])[:, None], out=lo)
+    np.minimum(hi, pc.stop - 1, out=hi)
+    m_lo = np.ceil(lo, out=lo)
+    m_hit = np.where(m_lo <= hi, m_lo, n_s).min(axis=(1, 2))  # (T,); m_lo <= hi <=> m_lo <= floor(hi)
+    return np.where(m_hit < n_s, np.maximum(0.0, m_hit * step - front), free)
+
+
 @dataclass(frozen=True)
 class CollisionResult:
-    """Everything the collision check computed this step."""
+    """Everything the collision check computed this step; the occupancy grid is rasterised on demand."""
 
     dist: np.ndarray  # (T,) [m] raw bumper-to-obstacle distance along the path per horizon
     d: np.ndarray  # (T,) [m] buffered d_t = max(0, dist - buffer), App. B
@@ -339,8 +549,18 @@ class CollisionResult:
     d_safe: float  # [m] min_t d_t (§3.7)
     v_cmd: float  # [m/s] App. B desired speed (0 under emergency brake)
     emergency: bool  # d_0 < max(3.0, v)
-    grid: np.ndarray  # (T, H, W) bool occupancy, ego frame
     path: PlannedPath
+    centers: np.ndarray  # (T, M, 2) [m] predicted box centres per horizon, ego frame
+    heading: np.ndarray  # (M,) [rad] box headings, ego frame
+    length: np.ndarray  # (M,) [m]
+    width: np.ndarray  # (M,) [m]
+    config: CollisionConfig
+
+    @functools.cached_property
+    def grid(self) -> np.ndarray:
+        """(T, H, W) bool occupancy, ego frame (module docstring), rasterised on first access (debug and
+        visualisation only: the check itself is ``corridor_clearance``)."""
+        return rasterize_boxes(self.centers, self.heading, self.length, self.width, self.config)
 
 
 def collision_check(
@@ -352,24 +572,28 @@ def collision_check(
     waypoints: np.ndarray,
     cfg: CollisionConfig,
 ) -> CollisionResult:
-    """Model-based collision avoidance (§3.7, App. B) for one step."""
-    centers, heading, length, width = predict_boxes(tracks, ego_x, ego_y, ego_yaw, cfg.horizons)
-    grid = rasterize_boxes(centers, heading, length, width, cfg)
+    """Model-based collision avoidance (§3.7, App. B) for one step (analytic path check, no grid)."""
+    cz, heading = predict_centers(tracks, ego_x, ego_y, ego_yaw, cfg.horizons)
     path = planned_path(waypoints, cfg.path_length, cfg.path_step)
-    dist = path_clearance(grid, path, cfg.horizons, speed, cfg)
-    d = buffered_distance(dist, cfg.buffer)
-    d_05, d_10 = fold_horizons(d, cfg.horizons)
-    d_0 = float(d[cfg.horizons.index(0.0)])
-    emergency = emergency_brake(d_0, speed, cfg.emergency_min_distance)
+    dist = _clearance(cz, heading, tracks.length, tracks.width, path, cfg.horizons, speed, cfg)
+    d = np.maximum(dist - cfg.buffer, 0.0)  # buffered_distance
+    dl = d.tolist()
+    _, below_1s, k0 = _horizon_table(cfg.horizons)
+    d_05, d_10 = min(dl[k] for k in below_1s), min(dl)  # fold_horizons
+    emergency = emergency_brake(dl[k0], speed, cfg.emergency_min_distance)
     v_cmd = 0.0 if emergency else appendix_b_speed(d_05, d_10, speed, cfg.v_max, cfg.damping_speed)
     return CollisionResult(
         dist=dist,
         d=d,
         d_05=d_05,
         d_10=d_10,
-        d_safe=float(d.min()),
+        d_safe=d_10,
         v_cmd=v_cmd,
         emergency=emergency,
-        grid=grid,
         path=path,
+        centers=cz.view(np.float64).reshape(*cz.shape, 2),
+        heading=heading,
+        length=tracks.length,
+        width=tracks.width,
+        config=cfg,
     )

@@ -6,18 +6,19 @@ prob] and are moved to the world frame with the ego pose at once, so tracks do n
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from idvs.control.config import TrackerConfig
 from idvs.control.perception import OBJ_HEADING, OBJ_LENGTH, OBJ_PROB, OBJ_SPEED, OBJ_WIDTH, OBJ_X, OBJ_Y
-from idvs.control.planner import ego_to_world, world_to_ego
+from idvs.control.planner import world_to_ego
 
 
 def smoothing_alpha(confidence: np.ndarray | float, scale: float = 0.4) -> np.ndarray:
     """alpha = 0.4 * confidence (§3.4), clipped to [0, 1]."""
-    return np.clip(scale * np.asarray(confidence, dtype=np.float64), 0.0, 1.0)
+    return np.minimum(np.maximum(scale * np.asarray(confidence, dtype=np.float64), 0.0), 1.0)
 
 
 def smooth_velocity(v_meas: np.ndarray, v_prev: np.ndarray, alpha: np.ndarray | float) -> np.ndarray:
@@ -36,18 +37,19 @@ def greedy_match(cost: np.ndarray, gate: float) -> tuple[np.ndarray, np.ndarray]
     """
     if cost.size == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    flat = np.flatnonzero(cost.ravel() <= gate)
-    flat = flat[np.argsort(cost.ravel()[flat], kind="stable")]
-    rows, cols = np.divmod(flat, cost.shape[1])
+    flat_cost = cost.ravel()
+    flat = (flat_cost <= gate).nonzero()[0]
+    n_cols = cost.shape[1]
     used_r, used_c = set(), set()
     mr, mc = [], []
-    for r, c in zip(rows.tolist(), cols.tolist(), strict=True):
+    for f in flat[flat_cost[flat].argsort(kind="stable")].tolist():
+        r, c = divmod(f, n_cols)
         if r not in used_r and c not in used_c:
             used_r.add(r)
             used_c.add(c)
             mr.append(r)
             mc.append(c)
-    return np.asarray(mr, np.int64), np.asarray(mc, np.int64)
+    return np.array(mr, np.int64), np.array(mc, np.int64)
 
 
 @dataclass(frozen=True)
@@ -91,6 +93,7 @@ class TrackSet:
 
 # Columns of the tracker's internal (M, 10) state table.
 _X, _Y, _VX, _VY, _HEAD, _LEN, _WID, _CONF, _MISS, _ID = range(10)
+_DET_BOX = [OBJ_LENGTH, OBJ_WIDTH, OBJ_PROB]  # detection columns copied to _LEN, _WID, _CONF
 
 
 class Tracker:
@@ -138,36 +141,46 @@ class Tracker:
         # Detections -> world frame: table rows for potential new tracks.
         n = len(det)
         new = np.empty((n, 10))
-        new[:, _X : _Y + 1] = ego_to_world(det[:, OBJ_X : OBJ_Y + 1], ego_x, ego_y, ego_yaw)
+        c, s = math.cos(ego_yaw), math.sin(ego_yaw)  # ego_to_world: p R(yaw)^T + p_ego
+        xy = det[:, OBJ_X : OBJ_Y + 1] @ np.array([[c, s], [-s, c]])
+        xy += (ego_x, ego_y)
+        new[:, _X : _Y + 1] = xy
         h = det[:, OBJ_HEADING] + ego_yaw
         ch, sh = np.cos(h), np.sin(h)
         new[:, _HEAD] = np.arctan2(sh, ch)  # wrapped to (-pi, pi]
-        new[:, _VX] = det[:, OBJ_SPEED] * ch
-        new[:, _VY] = det[:, OBJ_SPEED] * sh
-        new[:, _LEN], new[:, _WID], new[:, _CONF] = det[:, OBJ_LENGTH], det[:, OBJ_WIDTH], det[:, OBJ_PROB]
+        spd = det[:, OBJ_SPEED]
+        new[:, _VX] = spd * ch
+        new[:, _VY] = spd * sh
+        new[:, _LEN : _CONF + 1] = det[:, _DET_BOX]  # length, width, prob
         new[:, _MISS] = 0.0
 
-        dxy = tab[:, None, _X : _Y + 1] - new[None, :, _X : _Y + 1]  # (M, N, 2)
-        ti, di = greedy_match(np.sqrt(dxy[..., 0] ** 2 + dxy[..., 1] ** 2), cfg.match_gate)
+        if len(tab) and n:
+            dxy = tab[:, None, _X : _Y + 1] - new[None, :, _X : _Y + 1]  # (M, N, 2)
+            dxy *= dxy
+            ti, di = greedy_match(np.sqrt(dxy[..., 0] + dxy[..., 1]), cfg.match_gate)
+        else:
+            ti = di = np.zeros(0, np.int64)
         if len(ti):
             if cfg.velocity_source == "detection":
                 v_meas = new[di, _VX : _VY + 1]
             else:
                 v_meas = (new[di, _X : _Y + 1] - old[ti, _X : _Y + 1]) / dt
-            alpha = smoothing_alpha(det[di, OBJ_PROB], cfg.alpha_scale)
-            v = smooth_velocity(v_meas, old[ti, _VX : _VY + 1], alpha)
-            ids = tab[ti, _ID]
-            tab[ti] = new[di]
-            tab[ti, _VX : _VY + 1] = v
-            tab[ti, _ID] = ids
-        unmatched = np.ones(n, bool)
-        unmatched[di] = False
-        new = new[unmatched]
+            alpha = smoothing_alpha(det[di, OBJ_PROB], cfg.alpha_scale)[:, None]
+            rows = new[di]
+            rows[:, _VX : _VY + 1] = alpha * v_meas + (1.0 - alpha) * old[ti, _VX : _VY + 1]  # smooth_velocity
+            rows[:, _ID] = tab[ti, _ID]
+            tab[ti] = rows
+            unmatched = np.ones(n, bool)
+            unmatched[di] = False
+            new = new[unmatched]
         if cfg.velocity_source != "detection":
             new[:, _VX : _VY + 1] = 0.0
         new[:, _ID] = np.arange(self._next_id, self._next_id + len(new))
         self._next_id += len(new)
-        self._table = tab = np.concatenate([tab[tab[:, _MISS] <= cfg.max_misses], new])
+        alive = tab[:, _MISS] <= cfg.max_misses
+        if not alive.all():
+            tab = tab[alive]
+        self._table = tab = np.concatenate([tab, new]) if len(new) else tab
         self._tracks = TrackSet(
             ids=tab[:, _ID].astype(np.int64),
             xy=tab[:, _X : _Y + 1],
