@@ -36,6 +36,7 @@ GAP_STOPLINE = 0.6  # [m] front bumper to stop line
 GAP_PED = 3.0  # [m] front bumper to a pedestrian
 LOOKAHEAD = 60.0  # [m]
 CORRIDOR = 25.0  # [m] path-corridor check length for pedestrians / the ego
+COURTESY_S = 6.0  # [s] through traffic at a stop-sign junction lets in a car that has waited this long
 LEFT_WAIT_FRAC = 0.3  # unprotected left turners wait at this fraction of the turn for a gap
 SPAWN_SPACING = 9.0  # [m] minimum centre distance between a new NPC and any other vehicle
 
@@ -79,6 +80,8 @@ class Traffic:
         self.static_in_lane: dict[int, list[Occupant]] = {}  # scenario obstacles standing in lanes
         self.lanemap = lanemap
         self._arm_conn: dict[tuple[int, int], frozenset[int]] = {}
+        self._stem_wait: dict[int, float] = {}
+        self._ego_xy = np.zeros(2)
         self._spawn_ok = np.array([ln.kind == "road" and ln.idx not in self.blocked for ln in town.lanes])
         self._lane_len = np.array([ln.length for ln in town.lanes])
 
@@ -164,7 +167,9 @@ class Traffic:
              ego_half_len: float, peds: np.ndarray) -> None:
         """Advance all NPCs by DT. `ego_lanes`: (lane, s) pairs the ego overlaps; `peds`: (m, 2) positions."""
         lanes = self.town.lanes
+        self._ego_xy = np.asarray(ego_xy, dtype=float)
         occ = self.occupancy(ego_lanes, ego_v, ego_half_len)
+        self._update_stem_waits(occ)
         conn_busy: set[int] = {ln for ln in occ if lanes[ln].kind in ("connector", "corner", "ring")}
         n = len(self.npcs)
         gap = np.full(n, 1e3)
@@ -277,6 +282,9 @@ class Traffic:
                     stop = True
             if npc.stopped_at_sign and not stop:
                 stop = self.priority_traffic(jn, arm.d, occ)
+        elif jn.kind == "stop" and self._stem_wait.get(jn.id, 0.0) > COURTESY_S and dist > 2.0 and \
+                dist > npc.v**2 / (2 * IDM_COMFORT_DEC):
+            stop = True  # courtesy: let a car that has waited at the stop sign in
         elif arm.control == CONTROL_YIELD and dist < 20.0:
             stop = self.ring_traffic(jn, nxt, occ)
         if not stop and dist < 15.0:
@@ -294,6 +302,17 @@ class Traffic:
         if dist < 3.0:
             busy.add(nxt.idx)  # reserve: later NPCs in this step see the connector as taken
         return None
+
+    def _update_stem_waits(self, occ) -> None:
+        """Seconds that some vehicle (NPC or ego) has been standing at each stop-sign line."""
+        lanes = self.town.lanes
+        for jn in self.town.junctions:
+            if jn.kind != "stop" or np.hypot(*(jn.center - self._ego_xy)) > 150.0:
+                continue
+            waiting = any(lanes[ln].length - o.s < 8.0 and o.v < 0.3
+                          for a in jn.arms.values() if a.control == CONTROL_STOP
+                          for ln in a.in_lanes for o in occ.get(ln, ()))
+            self._stem_wait[jn.id] = self._stem_wait.get(jn.id, 0.0) + DT if waiting else 0.0
 
     def _from_arm(self, jn, d: int) -> frozenset[int]:
         key = (jn.id, d)
@@ -347,7 +366,10 @@ class Traffic:
                 continue
             for ln in a.in_lanes:
                 for o in occ.get(ln, ()):
-                    if lanes[ln].length - o.s < base + per_mps * o.v:
+                    d = lanes[ln].length - o.s
+                    if o.v < 0.3:
+                        continue  # standing (queued, or letting us in at its line): not coming
+                    if d < base + per_mps * o.v:
                         return True
         return False
 
