@@ -336,7 +336,8 @@ class Traffic:
         """Would oncoming traffic reach the junction within the gap (base + per_mps * v metres)?
 
         Opposing left-turners do not conflict (right-hand traffic) and are ignored; at yellow/red an
-        oncoming vehicle that can still stop comfortably (d > v^2 / 2b + 2 m) is expected to stop.
+        oncoming vehicle that can still stop comfortably (d > v^2 / 2b + 2 m) is expected to stop; a
+        standing oncoming vehicle yields to whoever is already inside the junction.
         """
         opp = jn.arms.get((conn.arm_in + 2) % 4)
         if opp is None:
@@ -351,6 +352,8 @@ class Traffic:
                     continue
                 if stopping and d > o.v**2 / (2 * IDM_COMFORT_DEC) + 2.0:
                     continue
+                if o.v < 0.3:
+                    continue  # standing: it yields to whoever is already in the junction
                 if d < base + per_mps * o.v:
                     return True
         for ci in jn.connectors:
