@@ -436,6 +436,8 @@ class Traffic:
                 continue
             if npc.still > self.cfg.stuck_despawn_s and d > 30.0:
                 continue
+            if npc.still > 10.0 and any(o.s > npc.s for o in self.static_in_lane.get(npc.lane, ())):
+                continue  # queued behind a scenario obstacle it can never pass (NPCs do not overtake)
             keep.append(npc)
         self.npcs = keep
 
