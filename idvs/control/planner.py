@@ -7,17 +7,10 @@ from enum import IntEnum
 import numpy as np
 
 from idvs.control.config import PlannerConfig
+from idvs.sim.types import RoadOption
 
-
-class Command(IntEnum):
-    """High-level navigation command, numbered as CARLA's ``RoadOption``."""
-
-    LEFT = 1
-    RIGHT = 2
-    STRAIGHT = 3
-    LANEFOLLOW = 4
-    CHANGELANELEFT = 5
-    CHANGELANERIGHT = 6
+# High-level navigation command, numbered as CARLA's ``RoadOption`` (the route's commands, idvs.sim.types).
+Command = IntEnum("Command", {name: value for value, name in RoadOption.NAMES.items() if value > 0})
 
 
 def _rotation(yaw: float) -> np.ndarray:
