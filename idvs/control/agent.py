@@ -15,6 +15,7 @@ receives `set_privileged(world)` — only the expert and the label generator do 
 from __future__ import annotations
 
 import importlib
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,7 +39,7 @@ class GlobalPlan:
     commands: np.ndarray  # (K,) RoadOption ints
 
 
-class AutonomousAgent:
+class AutonomousAgent(ABC):
     """Base class. Subclasses override `sensors` and `run_step`."""
 
     privileged: bool = False
@@ -57,11 +58,12 @@ class AutonomousAgent:
     def set_privileged(self, world: Any) -> None:
         raise AgentError(f"{type(self).__name__} is not a privileged agent")
 
+    @abstractmethod
     def run_step(self, input_data: dict[str, tuple[int, Any]], timestamp: float) -> Control:
-        raise NotImplementedError  # abstract
+        """One 20 Hz step: sensor readings in, actuator command out."""
 
-    def destroy(self) -> None:
-        pass
+    def destroy(self) -> None:  # noqa: B027 (optional hook, like the Leaderboard's)
+        """Release resources at the end of a route (optional)."""
 
 
 AGENTS: dict[str, str] = {
