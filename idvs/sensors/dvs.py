@@ -19,7 +19,7 @@ Refractory period ``R`` (``refractory_us``). After an event at ``t_e`` the pixel
 ``t_e + R``; crossings inside that window are dropped. At the end of the window the reference is
 reset to the log level there, ``L_ref <- L(t_e + R)`` (not to a multiple of C). This is the behaviour
 v2e's own note calls correct ("the reference level ... should reset to the value at the end of the
-refractory period", the David Howe / Brian McReynolds TODO in ``v2ecore/emulator.py``) and what the
+refractory period", the David Howe / Brian McReynolds to-do note in ``v2ecore/emulator.py``) and what the
 leaky ESIM variants implement; v2e's code itself advances the reference only by emitted events.
 Within one render interval this makes the events periodic::
 
