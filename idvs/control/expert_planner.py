@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from idvs.control import lane_change
 from idvs.sim.signals import RED, YELLOW
 from idvs.sim.traffic import LEFT_WAIT_FRAC
 from idvs.sim.types import RoadOption
@@ -65,6 +66,7 @@ class ExpertPlanner:
         self.route = world.route
         self._stopped_at: set[int] = set()  # junction passes (index) where the stop-sign stop was made
         self._overtake: _Overtake | None = None
+        self._lane_changes = lane_change.find_lane_changes(self.route, self.town)
 
     # ------------------------------------------------------------------------------------------- plan
     def plan(self, gt) -> ExpertPlan:
@@ -92,6 +94,7 @@ class ExpertPlanner:
         # scenario B: obstacle in the lane -> overtake through the oncoming lane when it is clear
         offset = self._overtake_offset(gt, s_ego, s_path, base, holds)
         path = base + left * offset[:, None]
+        path = self._lane_changes_path(gt, s_ego, s_path, path, holds, caps)
         self._junction_holds(gt, s_ego, holds)
         self._corridor(gt, path, rel, caps, holds, e.speed)
         # speed profile
@@ -151,11 +154,28 @@ class ExpertPlanner:
                 busy = jn.conflicts.get(jp.lanes[0], frozenset())
                 if jp.kind == "signal" and jp.turn == RoadOption.LEFT:  # oncoming: handled by waiting inside
                     busy = busy - frozenset(c for c in jn.connectors if town.lanes[c].arm_in == (jp.arm_in + 2) % 4)
+                elif jp.kind == "signal":  # oncoming left turners waiting at their point yield to the ego
+                    busy = busy - tr.yielding_lefts(jn, jp.arm_in, occ)
                 if any(occ.get(c) for c in busy):
                     reason = "junction: conflicting traffic inside"
             if reason:
                 holds.append((s_hold, reason))
             return
+
+    # ---------------------------------------------------------------------------------- lane changes
+    def _lane_changes_path(self, gt, s_ego: float, s_path: np.ndarray, path: np.ndarray, holds: list,
+                           caps: np.ndarray) -> np.ndarray:
+        half = gt.ego_size[0] / 2
+        for lc in self._lane_changes:
+            if max(lc.s_start + lc.length, lc.s_route + lane_change.LANE_CHANGE_LEN) < s_ego or \
+                    lc.s_earliest > s_path[-1]:
+                continue
+            dec = lane_change.update(lc, self.town, gt, s_ego + half)
+            if dec.hold is not None:
+                holds.append((dec.hold - s_ego - half, "lane change: target lane busy"))
+                caps[:] = np.minimum(caps, dec.v_cap)
+            path = lane_change.reshape_path(lc, self.town, s_path, path)
+        return path
 
     # ------------------------------------------------------------------------------------- overtake
     def _overtake_offset(self, gt, s_ego: float, s_path: np.ndarray, base: np.ndarray, holds: list) -> np.ndarray:

@@ -36,6 +36,13 @@ GAP_STOPLINE = 0.6  # [m] front bumper to stop line
 GAP_PED = 3.0  # [m] front bumper to a pedestrian
 LOOKAHEAD = 60.0  # [m]
 CORRIDOR = 25.0  # [m] path-corridor check length for pedestrians / the ego
+EGO_DISC_R = 1.1  # [m] radius of each of the discs that stand for the ego's body in an NPC's corridor check
+EGO_DISC_AT = np.array([-1.0, 0.0, 1.0])  # disc centres in units of (half length - radius) along the ego
+MERGE_LAT = 4.5  # [m] at most this far from the lane it signals for (beside it)
+MERGE_MAX_V = 1.0  # [m/s] only a waiting ego is let in
+MERGE_MAX_DH = np.radians(35.0)
+MERGE_RANGE = 20.0  # [m]
+LEFT_COURTESY_LINE_M = 8.0  # [m] an oncoming car standing this close to its line for COURTESY_S is let go first
 COURTESY_S = 6.0  # [s] through traffic at a stop-sign junction lets in a car that has waited this long
 LEFT_WAIT_FRAC = 0.3  # unprotected left turners wait at this fraction of the turn for a gap
 SPAWN_SPACING = 9.0  # [m] minimum centre distance between a new NPC and any other vehicle
@@ -82,6 +89,7 @@ class Traffic:
         self._arm_conn: dict[tuple[int, int], frozenset[int]] = {}
         self._stem_wait: dict[int, float] = {}
         self._ego_xy = np.zeros(2)
+        self._ego_still = 0.0  # [s] the ego continuously standing
         self._spawn_ok = np.array([ln.kind == "road" and ln.idx not in self.blocked for ln in town.lanes])
         self._lane_len = np.array([ln.length for ln in town.lanes])
 
@@ -164,10 +172,12 @@ class Traffic:
 
     # --------------------------------------------------------------------------------------------- step
     def step(self, t: float, ego_xy: np.ndarray, ego_v: float, ego_yaw: float, ego_lanes: list[tuple[int, float]],
-             ego_half_len: float, peds: np.ndarray) -> None:
-        """Advance all NPCs by DT. `ego_lanes`: (lane, s) pairs the ego overlaps; `peds`: (m, 2) positions."""
+             ego_half_len: float, peds: np.ndarray, ego_signal: int = -1) -> None:
+        """Advance all NPCs by DT. `ego_lanes`: (lane, s) pairs the ego overlaps; `peds`: (m, 2) positions;
+        `ego_signal`: the lane the ego's indicator asks to merge into (-1: none)."""
         lanes = self.town.lanes
         self._ego_xy = np.asarray(ego_xy, dtype=float)
+        self._ego_still = self._ego_still + DT if ego_v < 0.1 else 0.0
         occ = self.occupancy(ego_lanes, ego_v, ego_half_len)
         self._update_stem_waits(occ)
         conn_busy: set[int] = {ln for ln in occ if lanes[ln].kind in ("connector", "corner", "ring")}
@@ -175,10 +185,15 @@ class Traffic:
         gap = np.full(n, 1e3)
         v_lead = np.zeros(n)
         d0 = np.full(n, GAP_VEHICLE)
-        corridor_objs = np.concatenate([peds.reshape(-1, 2), ego_xy.reshape(1, 2)]) if True else None
-        obj_r = np.concatenate([np.full(len(peds), 0.4), [1.1]])
+        # the ego's body as three discs along its heading (rear, centre, front): an NPC merging behind it
+        # must see its rear, not only its centre
+        ego_dir = np.array([np.cos(ego_yaw), np.sin(ego_yaw)])
+        ego_discs = np.asarray(ego_xy, float)[None] + np.outer(EGO_DISC_AT * max(ego_half_len - EGO_DISC_R, 0.0),
+                                                                  ego_dir)
+        corridor_objs = np.concatenate([peds.reshape(-1, 2), ego_discs])
+        obj_r = np.concatenate([np.full(len(peds), 0.4), np.full(len(ego_discs), EGO_DISC_R)])
         obj_is_ego = np.zeros(len(obj_r), bool)
-        obj_is_ego[-1] = True
+        obj_is_ego[len(peds):] = True
         ego_in_chain = {lane for lane, _ in ego_lanes}
         if n:  # objects in a box ahead of each NPC (cheap prefilter for the path-corridor check)
             pos = np.array([[v.x, v.y] for v in self.npcs])
@@ -188,8 +203,12 @@ class Traffic:
             lx = c * d[..., 0] + s_ * d[..., 1]
             ly = -s_ * d[..., 0] + c * d[..., 1]
             near_obj = (lx > 0.0) & (lx < CORRIDOR + 2.0) & (np.abs(ly) < 2.5 + 0.45 * lx)
+        merging = self._merging_ego(ego_xy, ego_v, ego_yaw, ego_half_len, ego_signal)
         for i, npc in enumerate(self.npcs):
             g, vl, dd = self._leader(npc, i, occ)
+            mg = merging.get(i)
+            if mg is not None and mg < g:
+                g, vl, dd = mg, ego_v, GAP_VEHICLE
             sg = self._junction_stop(npc, t, occ, conn_busy)
             if sg is not None and sg < g:
                 g, vl, dd = sg, 0.0, GAP_STOPLINE
@@ -224,6 +243,31 @@ class Traffic:
                 npc.wait = 0.0
                 self._extend(npc)
             self._place(npc)
+
+    def _merging_ego(self, ego_xy, ego_v: float, ego_yaw: float, ego_half_len: float, signal: int) -> dict[int, float]:
+        """NPC index -> centre distance to the ego for NPCs that let the ego merge in front of them.
+
+        Courtesy, as drivers do for a car with its indicator on: the ego's route needs it in lane `signal`
+        (the neighbour of the lane it is in, see World._signal), it waits slow beside that lane, and the NPC
+        in that lane has not yet reached it (its front behind the ego's rear): the NPC treats the ego as
+        its leader and stops behind it, which opens the gap."""
+        out: dict[int, float] = {}
+        if signal < 0 or ego_v > MERGE_MAX_V or not self.npcs:
+            return out
+        L = self.town.lanes[signal]
+        d = np.hypot(L.pts[:, 0] - ego_xy[0], L.pts[:, 1] - ego_xy[1])
+        k = int(np.argmin(d))
+        dh = abs((ego_yaw - float(L.heading_u[k]) + np.pi) % (2 * np.pi) - np.pi)
+        if d[k] > MERGE_LAT or dh > MERGE_MAX_DH:
+            return out
+        s_ego = float(L.s[k])
+        for i, npc in enumerate(self.npcs):
+            if npc.lane != signal:
+                continue
+            ahead = s_ego - npc.s
+            if npc.length / 2 < ahead - ego_half_len + 1.0 and ahead < MERGE_RANGE:
+                out[i] = ahead - ego_half_len
+        return out
 
     def _leader(self, npc: NPC, i: int, occ: dict[int, list[Occupant]]) -> tuple[float, float, float]:
         """Centre distance to the nearest occupant ahead along the NPC's lanes (plus its half length)."""
@@ -291,6 +335,8 @@ class Traffic:
             conflicts = jn.conflicts.get(nxt.idx, frozenset())
             if nxt.turn == RoadOption.LEFT and arm.control == CONTROL_SIGNAL:
                 conflicts = conflicts - self._from_arm(jn, (nxt.arm_in + 2) % 4)  # handled by waiting inside
+            elif arm.control == CONTROL_SIGNAL:
+                conflicts = conflicts - self.yielding_lefts(jn, nxt.arm_in, occ)
             if conflicts & busy:
                 stop = True
             elif self._exit_full(npc, occ):
@@ -313,6 +359,21 @@ class Traffic:
                           for a in jn.arms.values() if a.control == CONTROL_STOP
                           for ln in a.in_lanes for o in occ.get(ln, ()))
             self._stem_wait[jn.id] = self._stem_wait.get(jn.id, 0.0) + DT if waiting else 0.0
+
+    def _standing_s(self, o: Occupant) -> float:
+        return self._ego_still if o.who == -1 else (self.npcs[o.who].still if o.who >= 0 else 0.0)
+
+    def yielding_lefts(self, jn, arm_in: int, occ) -> frozenset[int]:
+        """Connectors of the opposite arm's unprotected left turn whose occupants all stand at or before
+        their waiting point: they yield to traffic from `arm_in`, so they do not block it."""
+        out = []
+        opp = (arm_in + 2) % 4
+        for ci in jn.connectors:
+            c = self.town.lanes[ci]
+            if c.arm_in == opp and c.turn == RoadOption.LEFT and \
+                    all(o.s < LEFT_WAIT_FRAC * c.length + 0.5 for o in occ.get(ci, ())):
+                out.append(ci)
+        return frozenset(out)
 
     def _from_arm(self, jn, d: int) -> frozenset[int]:
         key = (jn.id, d)
@@ -353,6 +414,8 @@ class Traffic:
                 if stopping and d > o.v**2 / (2 * IDM_COMFORT_DEC) + 2.0:
                     continue
                 if o.v < 0.3:
+                    if d < LEFT_COURTESY_LINE_M and self._standing_s(o) > COURTESY_S:
+                        return True  # it has waited long enough at the line: the left turner lets it go
                     continue  # standing: it yields to whoever is already in the junction
                 if d < base + per_mps * o.v:
                     return True

@@ -31,6 +31,7 @@ from idvs.sim.types import Control, EgoState
 
 GT_RADIUS_M = 90.0  # ground-truth actor lists cover this radius around the ego
 RESPAWN_EVERY = 10  # steps between despawn / respawn passes
+SIGNAL_AHEAD_M = 30.0  # [m] the ego signals a lane change its route makes within this distance
 
 
 @dataclass(frozen=True)
@@ -136,7 +137,7 @@ class World:
         ego_xy = self.ego.position
         ego_lane_s = [(lp, s) for lp, s in self._ego_lane_s]
         self.traffic.step(self.t, ego_xy, self.ego.speed, self.ego.heading, ego_lane_s, self.ego.LENGTH / 2,
-                          self.peds.positions())
+                          self.peds.positions(), self._signal())
         self.t += DT
         self.steps += 1
         if self.steps % RESPAWN_EVERY == 0:
@@ -144,6 +145,20 @@ class World:
             self.peds.despawn_far(ego_xy)
             self.traffic.spawn_around(ego_xy)
             self.peds.spawn_around(ego_xy)
+
+    def _signal(self) -> int:
+        """The ego's indicator: the neighbour lane its route moves into within SIGNAL_AHEAD_M (-1: none).
+
+        It comes from the route, which every agent is given, not from the agent's internals."""
+        lanes = self.town.lanes
+        i0 = self.route_index
+        i1 = int(np.searchsorted(self.route.s, self.progress_m + SIGNAL_AHEAD_M))
+        ahead = set(int(x) for x in np.unique(self.route.lane[i0:i1 + 1]))
+        for ln in self._ego_lanes:
+            for side in (lanes[ln].left, lanes[ln].right):
+                if side is not None and side >= 0 and side in ahead:
+                    return int(side)
+        return -1
 
     def _localise(self) -> None:
         xy = self.ego.position
