@@ -17,6 +17,8 @@ from idvs.sim.signals import SignalTiming
 from idvs.sim.town import CONTROL_SIGNAL, Town
 
 WALK, TO_CROSS, WAIT, CROSS, HIDDEN, JAYWALK = range(6)
+PROBE_M = 0.8  # [m] a pedestrian looks this far ahead for a car in its way ...
+PROBE_MARGIN_M = 0.4  # [m] ... with this margin around the car's box, and waits while there is one
 GAIT_HZ_PER_MPS = 1.2  # [steps/s per m/s] limb cycle rate (for rendering moving limbs)
 
 
@@ -98,11 +100,16 @@ class Pedestrians:
         self.peds.append(ped)
         return ped
 
-    def step(self, t: float, ego_route_s: float) -> None:
+    def step(self, t: float, ego_route_s: float, vehicles: np.ndarray | None = None) -> None:
+        """Advance by DT. `vehicles`: (n, 5) x, y, yaw, length, width of the cars a pedestrian must not walk
+        into (the ego and NPCs): a pedestrian whose next PROBE_M is inside one (plus PROBE_MARGIN_M) waits."""
         self._tick += 1
-        for p in self.peds:
+        blocked = self._blocked(vehicles)
+        for k, p in enumerate(self.peds):
             p.cooldown = max(p.cooldown - DT, 0.0)
             moving = True
+            if blocked[k] and p.mode in (WALK, TO_CROSS, CROSS, JAYWALK):
+                continue
             if p.mode == HIDDEN:
                 moving = False
                 if ego_route_s >= p.trigger_s:
@@ -135,6 +142,20 @@ class Pedestrians:
                     self._rejoin(p)
             if moving:
                 p.phase = (p.phase + GAIT_HZ_PER_MPS * p.speed * DT) % 1.0
+
+    def _blocked(self, vehicles: np.ndarray | None) -> np.ndarray:
+        n = len(self.peds)
+        if vehicles is None or len(vehicles) == 0 or n == 0:
+            return np.zeros(n, bool)
+        P = np.array([[p.x, p.y, p.yaw] for p in self.peds])
+        probe = P[:, :2] + PROBE_M * np.stack([np.cos(P[:, 2]), np.sin(P[:, 2])], axis=1)
+        V = np.asarray(vehicles, float)
+        d = probe[:, None, :] - V[None, :, :2]  # (peds, vehicles, 2)
+        c, s_ = np.cos(V[:, 2])[None], np.sin(V[:, 2])[None]
+        lx = c * d[..., 0] + s_ * d[..., 1]
+        ly = -s_ * d[..., 0] + c * d[..., 1]
+        inside = (np.abs(lx) < V[None, :, 3] / 2 + PROBE_MARGIN_M) & (np.abs(ly) < V[None, :, 4] / 2 + PROBE_MARGIN_M)
+        return inside.any(axis=1)
 
     def _set_pos(self, p: Ped, q: np.ndarray) -> None:
         dx, dy = q[0] - p.x, q[1] - p.y

@@ -43,6 +43,7 @@ MERGE_MAX_V = 1.0  # [m/s] only a waiting ego is let in
 MERGE_MAX_DH = np.radians(35.0)
 MERGE_RANGE = 20.0  # [m]
 LEFT_COURTESY_LINE_M = 8.0  # [m] an oncoming car standing this close to its line for COURTESY_S is let go first
+STANDING_V = 1.0  # [m/s] at a stop-sign junction, slower than this counts as standing (creeping to the line)
 COURTESY_S = 6.0  # [s] through traffic at a stop-sign junction lets in a car that has waited this long
 LEFT_WAIT_FRAC = 0.3  # unprotected left turners wait at this fraction of the turn for a gap
 SPAWN_SPACING = 9.0  # [m] minimum centre distance between a new NPC and any other vehicle
@@ -326,9 +327,9 @@ class Traffic:
                     stop = True
             if npc.stopped_at_sign and not stop:
                 stop = self.priority_traffic(jn, arm.d, occ)
-        elif jn.kind == "stop" and self._stem_wait.get(jn.id, 0.0) > COURTESY_S and dist > 2.0 and \
-                dist > npc.v**2 / (2 * IDM_COMFORT_DEC):
-            stop = True  # courtesy: let a car that has waited at the stop sign in
+        elif jn.kind == "stop" and self._stem_wait.get(jn.id, 0.0) > COURTESY_S and \
+                (npc.v < 0.5 or (dist > 2.0 and dist > npc.v**2 / (2 * IDM_COMFORT_DEC))):
+            stop = True  # courtesy: let a car that has waited at the stop sign in (and stay stopped until it has)
         elif arm.control == CONTROL_YIELD and dist < 20.0:
             stop = self.ring_traffic(jn, nxt, occ)
         if not stop and dist < 15.0:
@@ -355,7 +356,7 @@ class Traffic:
         for jn in self.town.junctions:
             if jn.kind != "stop" or np.hypot(*(jn.center - self._ego_xy)) > 150.0:
                 continue
-            waiting = any(lanes[ln].length - o.s < 8.0 and o.v < 0.3
+            waiting = any(lanes[ln].length - o.s < 8.0 and o.v < STANDING_V
                           for a in jn.arms.values() if a.control == CONTROL_STOP
                           for ln in a.in_lanes for o in occ.get(ln, ()))
             self._stem_wait[jn.id] = self._stem_wait.get(jn.id, 0.0) + DT if waiting else 0.0
@@ -431,12 +432,14 @@ class Traffic:
             if d == stem:
                 continue
             for ln in a.in_lanes:
-                for o in occ.get(ln, ()):
-                    d = lanes[ln].length - o.s
-                    if o.v < 0.3:
-                        continue  # standing (queued, or letting us in at its line): not coming
-                    if d < base + per_mps * o.v:
-                        return True
+                if not occ.get(ln):
+                    continue
+                o = max(occ[ln], key=lambda x: x.s)  # the first in the lane: those behind it queue behind it
+                d = lanes[ln].length - o.s
+                if o.v < STANDING_V:
+                    continue  # standing or creeping (queued, or letting us in at its line): not coming
+                if d < base + per_mps * o.v:
+                    return True
         return False
 
     def ring_traffic(self, jn, entry, occ) -> bool:

@@ -133,7 +133,7 @@ class World:
         self.ego.apply(control, DT)
         self._localise()
         self.scenarios.update(self.t, self.progress_m)
-        self.peds.step(self.t, self.progress_m)
+        self.peds.step(self.t, self.progress_m, self._vehicle_boxes())
         ego_xy = self.ego.position
         ego_lane_s = [(lp, s) for lp, s in self._ego_lane_s]
         self.traffic.step(self.t, ego_xy, self.ego.speed, self.ego.heading, ego_lane_s, self.ego.LENGTH / 2,
@@ -145,6 +145,12 @@ class World:
             self.peds.despawn_far(ego_xy)
             self.traffic.spawn_around(ego_xy)
             self.peds.spawn_around(ego_xy)
+
+    def _vehicle_boxes(self) -> np.ndarray:
+        """(n, 5) x, y, yaw, length, width of the ego and the NPCs (what pedestrians must not walk into)."""
+        rows = [[self.ego.position[0], self.ego.position[1], self.ego.heading, self.ego.LENGTH, self.ego.WIDTH]]
+        rows += [[v.x, v.y, v.yaw, v.length, v.width] for v in self.traffic.npcs]
+        return np.array(rows, float)
 
     def _signal(self) -> int:
         """The ego's indicator: the neighbour lane its route moves into within SIGNAL_AHEAD_M (-1: none).

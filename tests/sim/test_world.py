@@ -115,3 +115,22 @@ def test_density_and_lighting(suites):
     veh, ped = np.mean(counts, axis=0)
     assert veh >= 20 and ped >= 10
     assert w.lighting().base_preset == "noon"
+
+
+def test_pedestrian_does_not_walk_into_a_standing_car(suites):
+    """A jaywalker heading straight at the standing ego stops short of its body; without cars it walks on."""
+    w = World(suites["town_short"][0])
+    w.traffic.npcs.clear()
+    w.peds.peds.clear()
+    e, yaw = w.ego.position.copy(), w.ego.heading
+    side = np.array([-np.sin(yaw), np.cos(yaw)])
+    start, target = e + 5.0 * side, e - 5.0 * side  # walk across the ego's middle
+    ped = w.peds.add_hidden(start, target, trigger_s=-1.0, speed=1.4)
+    for _ in range(120):  # 6 s: enough to cross 10 m without the car
+        w.step(Control(0.0, 0.0, 1.0))
+    gap = float(np.dot(np.array([ped.x, ped.y]) - e, side))
+    assert w.ego.WIDTH / 2 < gap < w.ego.WIDTH / 2 + 1.5  # waiting beside the car, not inside it
+    ped2 = w.peds.add_hidden(e + 40 * side, e + 30 * side, trigger_s=-1.0, speed=1.4)
+    for _ in range(60):
+        w.step(Control(0.0, 0.0, 1.0))
+    assert np.hypot(ped2.x - (e + 30 * side)[0], ped2.y - (e + 30 * side)[1]) < 7.0  # a free path: it walks
