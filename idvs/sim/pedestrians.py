@@ -19,6 +19,7 @@ from idvs.sim.town import CONTROL_SIGNAL, Town
 WALK, TO_CROSS, WAIT, CROSS, HIDDEN, JAYWALK = range(6)
 PROBE_M = 0.8  # [m] a pedestrian looks this far ahead for a car in its way ...
 PROBE_MARGIN_M = 0.4  # [m] ... with this margin around the car's box, and waits while there is one
+TURN_BACK_S = 3.0  # [s] a sidewalk walker blocked this long turns back
 GAIT_HZ_PER_MPS = 1.2  # [steps/s per m/s] limb cycle rate (for rendering moving limbs)
 
 
@@ -38,6 +39,8 @@ class Ped:
     yaw: float = 0.0
     phase: float = 0.0  # gait phase [0, 1)
     trigger_s: float = -1.0  # HIDDEN: route distance that releases the pedestrian
+    blocked: bool = False  # waiting for a car in its way (reports speed 0)
+    blocked_s: float = 0.0
 
 
 class Pedestrians:
@@ -102,14 +105,20 @@ class Pedestrians:
 
     def step(self, t: float, ego_route_s: float, vehicles: np.ndarray | None = None) -> None:
         """Advance by DT. `vehicles`: (n, 5) x, y, yaw, length, width of the cars a pedestrian must not walk
-        into (the ego and NPCs): a pedestrian whose next PROBE_M is inside one (plus PROBE_MARGIN_M) waits."""
+        into (the world passes the ego): a pedestrian whose next PROBE_M is inside one (plus PROBE_MARGIN_M)
+        waits (speed 0 in `arrays`); on a sidewalk it turns back after TURN_BACK_S."""
         self._tick += 1
         blocked = self._blocked(vehicles)
         for k, p in enumerate(self.peds):
             p.cooldown = max(p.cooldown - DT, 0.0)
             moving = True
-            if blocked[k] and p.mode in (WALK, TO_CROSS, CROSS, JAYWALK):
+            p.blocked = bool(blocked[k]) and p.mode in (WALK, TO_CROSS, CROSS, JAYWALK)
+            if p.blocked:
+                p.blocked_s += DT
+                if p.mode == WALK and p.blocked_s > TURN_BACK_S:  # the car stays: walk the other way
+                    p.direction, p.blocked_s = -p.direction, 0.0
                 continue
+            p.blocked_s = 0.0
             if p.mode == HIDDEN:
                 moving = False
                 if ego_route_s >= p.trigger_s:
@@ -190,5 +199,6 @@ class Pedestrians:
         """(n, 7) id, x, y, yaw, speed, gait phase, mode."""
         if not self.peds:
             return np.zeros((0, 7))
-        return np.array([[p.uid, p.x, p.y, p.yaw, p.speed if p.mode not in (WAIT, HIDDEN) else 0.0, p.phase, p.mode]
+        return np.array([[p.uid, p.x, p.y, p.yaw, p.speed if p.mode not in (WAIT, HIDDEN) and not p.blocked else 0.0,
+                          p.phase, p.mode]
                          for p in self.peds])

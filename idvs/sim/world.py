@@ -147,10 +147,12 @@ class World:
             self.peds.spawn_around(ego_xy)
 
     def _vehicle_boxes(self) -> np.ndarray:
-        """(n, 5) x, y, yaw, length, width of the ego and the NPCs (what pedestrians must not walk into)."""
-        rows = [[self.ego.position[0], self.ego.position[1], self.ego.heading, self.ego.LENGTH, self.ego.WIDTH]]
-        rows += [[v.x, v.y, v.yaw, v.length, v.width] for v in self.traffic.npcs]
-        return np.array(rows, float)
+        """(1, 5) x, y, yaw, length, width of the ego: what pedestrians must not walk into.
+
+        Only the ego: NPCs already stop for pedestrians in their corridor, and a pedestrian that also waited
+        for an NPC would deadlock with it."""
+        return np.array([[self.ego.position[0], self.ego.position[1], self.ego.heading, self.ego.LENGTH,
+                          self.ego.WIDTH]], float)
 
     def _signal(self) -> int:
         """The ego's indicator: the neighbour lane its route moves into within SIGNAL_AHEAD_M (-1: none).
