@@ -25,7 +25,8 @@ render:
 model:
   key: 0.18                 # [-] auto-exposure target: the log-average luminance maps to 18 % of full scale (mid grey)
   meter_eps: 1.0e-6         # [rel] added before the log in metering (keeps black pixels finite)
-  tau_s: 0.4                # [s] auto-exposure time constant (first-order lag in log exposure; ~1 s to settle 90 %)
+  tau_s: 0.8                # [s] auto-exposure time constant (first-order lag in log exposure; 1.8 s to settle 90 %:
+                            #     an automotive AE takes seconds at a tunnel exit; ours, not from the paper)
   exposure_min: 0.02        # [1/rel] fastest exposure: a surface 50x brighter than the noon sky saturates
   exposure_max: 2000.0      # [1/rel] slowest exposure (night, tunnel)
   read_noise: 1.0e-3        # [full scale] read-noise floor; dynamic range = 20 log10(1 / 1e-3) = 60 dB (SPEC §3)

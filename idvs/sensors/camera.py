@@ -84,7 +84,7 @@ class RenderConfig:
 class CameraModelConfig:
     key: float = 0.18
     meter_eps: float = 1e-6
-    tau_s: float = 0.4
+    tau_s: float = 0.8
     exposure_min: float = 0.02
     exposure_max: float = 2000.0
     read_noise: float = 1e-3

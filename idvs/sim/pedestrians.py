@@ -19,7 +19,8 @@ from idvs.sim.town import CONTROL_SIGNAL, Town
 WALK, TO_CROSS, WAIT, CROSS, HIDDEN, JAYWALK = range(6)
 PROBE_M = 0.8  # [m] a pedestrian looks this far ahead for a car in its way ...
 PROBE_MARGIN_M = 0.4  # [m] ... with this margin around the car's box, and waits while there is one
-TURN_BACK_S = 3.0  # [s] a sidewalk walker blocked this long turns back
+TURN_BACK_S = 3.0  # [s] a pedestrian blocked this long by the ego turns back (sidewalk, crosswalk) ...
+TURN_BACK_M = 3.0  # [m] ... or steps back this far (walking to a crosswalk, jaywalking)
 GAIT_HZ_PER_MPS = 1.2  # [steps/s per m/s] limb cycle rate (for rendering moving limbs)
 
 
@@ -115,8 +116,8 @@ class Pedestrians:
             p.blocked = bool(blocked[k]) and p.mode in (WALK, TO_CROSS, CROSS, JAYWALK)
             if p.blocked:
                 p.blocked_s += DT
-                if p.mode == WALK and p.blocked_s > TURN_BACK_S:  # the car stays: walk the other way
-                    p.direction, p.blocked_s = -p.direction, 0.0
+                if p.blocked_s > TURN_BACK_S:  # the car stays: go back the way it came
+                    self._turn_back(p)
                 continue
             p.blocked_s = 0.0
             if p.mode == HIDDEN:
@@ -151,6 +152,20 @@ class Pedestrians:
                     self._rejoin(p)
             if moving:
                 p.phase = (p.phase + GAIT_HZ_PER_MPS * p.speed * DT) % 1.0
+
+    def _turn_back(self, p: Ped) -> None:
+        p.blocked_s = 0.0
+        p.yaw = float(np.arctan2(-np.sin(p.yaw), -np.cos(p.yaw)))  # face away (the probe looks this way now)
+        if p.mode == WALK:
+            p.direction = -p.direction
+        elif p.mode == CROSS:  # back to the kerb it started from
+            start = p.target
+            jn, arm, a, b = self.crosswalks[p.cross]
+            p.target = a if np.allclose(start, b) else b
+            p._end = start  # type: ignore[attr-defined]
+        else:  # TO_CROSS / JAYWALK: step back, then rejoin the sidewalk
+            p.mode = JAYWALK
+            p.target = np.array([p.x, p.y]) + TURN_BACK_M * np.array([np.cos(p.yaw), np.sin(p.yaw)])
 
     def _blocked(self, vehicles: np.ndarray | None) -> np.ndarray:
         n = len(self.peds)

@@ -118,7 +118,10 @@ def test_density_and_lighting(suites):
 
 
 def test_pedestrian_does_not_walk_into_a_standing_car(suites):
-    """A jaywalker heading straight at the standing ego stops short of its body; without cars it walks on."""
+    """A jaywalker heading straight at the standing ego stops short of its body, then turns back; a
+    pedestrian with a free path walks on."""
+    from idvs.sim.pedestrians import TURN_BACK_S
+
     w = World(suites["town_short"][0])
     w.traffic.npcs.clear()
     w.peds.peds.clear()
@@ -126,10 +129,14 @@ def test_pedestrian_does_not_walk_into_a_standing_car(suites):
     side = np.array([-np.sin(yaw), np.cos(yaw)])
     start, target = e + 5.0 * side, e - 5.0 * side  # walk across the ego's middle
     ped = w.peds.add_hidden(start, target, trigger_s=-1.0, speed=1.4)
-    for _ in range(120):  # 6 s: enough to cross 10 m without the car
+    gaps = []
+    for _ in range(int((5.0 / 1.4 + TURN_BACK_S + 2.0) / 0.05)):
         w.step(Control(0.0, 0.0, 1.0))
-    gap = float(np.dot(np.array([ped.x, ped.y]) - e, side))
-    assert w.ego.WIDTH / 2 < gap < w.ego.WIDTH / 2 + 1.5  # waiting beside the car, not inside it
+        gaps.append(float(np.dot(np.array([ped.x, ped.y]) - e, side)))
+    gaps = np.array(gaps)
+    assert gaps.min() > w.ego.WIDTH / 2  # never inside the car
+    assert gaps.min() < w.ego.WIDTH / 2 + 1.5  # it came up to the car and waited there
+    assert gaps[-1] > gaps.min() + 1.0  # then it went back
     ped2 = w.peds.add_hidden(e + 40 * side, e + 30 * side, trigger_s=-1.0, speed=1.4)
     for _ in range(60):
         w.step(Control(0.0, 0.0, 1.0))
