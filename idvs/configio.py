@@ -42,6 +42,10 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
     args = typing.get_args(tp)
     if tp is Any:
         return value
+    if origin is typing.Literal:
+        if value not in args:
+            raise ConfigError(f"{where}: expected one of {list(args)}, got {value!r}")
+        return value
     if origin in (typing.Union, types.UnionType):
         if value is None and type(None) in args:
             return None
@@ -110,8 +114,8 @@ def from_dict(cls: type[T], data: dict, where: str = "") -> T:
         return cls(**kwargs)
     except TypeError as e:
         raise ConfigError(f"{where}: {e}") from None
-    except ValueError as e:
-        raise ConfigError(f"{where}: {e}") from None
+    except (ValueError, AssertionError) as e:  # __post_init__ invariants
+        raise ConfigError(f"{where}: invalid {cls.__name__}: {e}") from None
 
 
 def load(cls: type[T], path: str | Path, section: str | None = None) -> T:

@@ -8,16 +8,13 @@ reimplementation where paper and InterFuser are silent.
 
 from __future__ import annotations
 
-import dataclasses
-import types
-import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
+from idvs.configio import CONFIG_DIR, ConfigError, from_dict, read_yaml, to_dict
 
-DEFAULT_CONFIG_PATH = Path(__file__).resolve().parents[2] / "configs" / "control" / "default.yaml"
+DEFAULT_CONFIG_PATH = CONFIG_DIR / "control" / "default.yaml"
 
 
 @dataclass(frozen=True)
@@ -160,88 +157,30 @@ class ControllerConfig:
 
 def config_to_dict(cfg: Any) -> dict[str, Any]:
     """Plain dict (tuples as lists) for saving the resolved config as YAML."""
-
-    def conv(v: Any) -> Any:
-        if isinstance(v, tuple):
-            return [conv(x) for x in v]
-        if isinstance(v, dict):
-            return {k: conv(x) for k, x in v.items()}
-        return v
-
-    return conv(dataclasses.asdict(cfg))
-
-
-def _join(where: str, key: str) -> str:
-    return f"{where} {key}" if where.endswith(":") else f"{where}.{key}"
-
-
-def _coerce(value: Any, tp: Any, where: str) -> Any:
-    origin = typing.get_origin(tp)
-    if dataclasses.is_dataclass(tp):
-        return _build(tp, value, where)
-    if origin is Literal:
-        if value not in typing.get_args(tp):
-            raise ValueError(f"{where}: expected one of {typing.get_args(tp)}, got {value!r}")
-        return value
-    if origin is tuple:
-        if not isinstance(value, list | tuple):
-            raise ValueError(f"{where}: expected a list, got {type(value).__name__}")
-        (elem, _) = typing.get_args(tp)
-        return tuple(_coerce(v, elem, f"{where}[{k}]") for k, v in enumerate(value))
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ValueError(f"{where}: expected a float, got {type(value).__name__} {value!r}")
-        return float(value)
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f"{where}: expected an int, got {type(value).__name__} {value!r}")
-        return value
-    if tp in (bool, str):
-        if not isinstance(value, tp):
-            raise ValueError(f"{where}: expected {tp.__name__}, got {type(value).__name__} {value!r}")
-        return value
-    if isinstance(tp, types.UnionType):  # pragma: no cover - no unions in the schema today
-        raise ValueError(f"{where}: union types are not supported")
-    raise ValueError(f"{where}: unsupported field type {tp!r}")
-
-
-def _build(cls: type, data: Any, where: str) -> Any:
-    if not isinstance(data, dict):
-        raise ValueError(f"{where}: expected a mapping for {cls.__name__}, got {type(data).__name__}")
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise ValueError(f"{where}: unknown key(s) {unknown} for {cls.__name__}; allowed: {sorted(names)}")
-    kwargs = {k: _coerce(v, hints[k], _join(where, k)) for k, v in data.items()}
-    try:
-        return cls(**kwargs)
-    except (TypeError, AssertionError) as e:
-        raise ValueError(f"{where}: invalid {cls.__name__}: {e}") from e
+    return to_dict(cfg)
 
 
 def controller_config_from_dict(data: dict[str, Any], source: str = "<dict>") -> ControllerConfig:
     """Build a ControllerConfig from a (possibly partial) nested mapping; missing keys keep defaults.
 
-    A partial sub-mapping (e.g. only ``turn_pid.kp``) is merged over that section's defaults.
+    A partial sub-mapping (e.g. only ``turn_pid.kp``) is merged over that section's defaults. Errors are
+    ``idvs.configio.ConfigError`` (a ValueError) naming the source and the dotted field.
     """
     if not isinstance(data, dict):
-        raise ValueError(f"{source}: expected a mapping at the top level, got {type(data).__name__}")
+        raise ConfigError(f"{source}: expected a mapping at the top level, got {type(data).__name__}")
     defaults = config_to_dict(ControllerConfig())
     unknown = sorted(set(data) - set(defaults))
     if unknown:
-        raise ValueError(f"{source}: unknown key(s) {unknown}; allowed: {sorted(defaults)}")
-    merged = {k: ({**defaults[k], **v} if isinstance(v, dict) else v) for k, v in data.items()}
-    merged = {**defaults, **merged}
-    return _build(ControllerConfig, merged, f"{source}:")
+        raise ConfigError(f"{source}: unknown key(s) {unknown}; allowed: {sorted(defaults)}")
+    merged = {k: ({**defaults[k], **v} if isinstance(v, dict) and isinstance(defaults[k], dict) else v)
+              for k, v in data.items()}
+    return from_dict(ControllerConfig, {**defaults, **merged}, source)
 
 
 def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
     """Load the controller config from YAML (default ``configs/control/default.yaml``).
 
-    Raises ValueError naming the file and the dotted field on an unknown key or a wrong type.
+    Raises ConfigError (a ValueError) naming the file and the dotted field on an unknown key or a wrong type.
     """
     p = Path(path) if path is not None else DEFAULT_CONFIG_PATH
-    with open(p) as f:
-        data = yaml.safe_load(f) or {}
-    return controller_config_from_dict(data, source=str(p))
+    return controller_config_from_dict(read_yaml(p) or {}, source=str(p))

@@ -38,10 +38,10 @@ def test_unknown_key_names_file_and_field(tmp_path):
 def test_wrong_type_names_field(tmp_path):
     p = tmp_path / "bad.yaml"
     p.write_text("planner:\n  d_min: fast\n")
-    with pytest.raises(ValueError, match=r"bad\.yaml: planner\.d_min.*float"):
+    with pytest.raises(ValueError, match=r"bad\.yaml.*planner\.d_min.*number"):
         load_controller_config(p)
     p.write_text("traffic:\n  forced_crossover_steps: 10.5\n")
-    with pytest.raises(ValueError, match=r"traffic\.forced_crossover_steps.*int"):
+    with pytest.raises(ValueError, match=r"traffic\.forced_crossover_steps.*integer"):
         load_controller_config(p)
     p.write_text("tracker:\n  velocity_source: magic\n")
     with pytest.raises(ValueError, match=r"tracker\.velocity_source"):
