@@ -43,6 +43,7 @@ MERGE_MAX_V = 1.0  # [m/s] only a waiting ego is let in
 MERGE_MAX_DH = np.radians(35.0)
 MERGE_RANGE = 20.0  # [m]
 LEFT_COURTESY_LINE_M = 8.0  # [m] an oncoming car standing this close to its line for COURTESY_S is let go first
+SIGN_STOP_BUMPER_M = 1.6  # [m] a full stop at a stop sign counts with the front bumper this close to the line
 STANDING_V = 1.0  # [m/s] at a stop-sign junction, slower than this counts as standing (creeping to the line)
 COURTESY_S = 6.0  # [s] through traffic at a stop-sign junction lets in a car that has waited this long
 LEFT_WAIT_FRAC = 0.3  # unprotected left turners wait at this fraction of the turn for a gap
@@ -321,7 +322,7 @@ class Traffic:
                 stop = any(o.s < LEFT_WAIT_FRAC * nxt.length + 3.0 for o in occ.get(nxt.idx, ()))
         elif arm.control == CONTROL_STOP:
             if not npc.stopped_at_sign:
-                if dist < 4.0 and npc.v < 0.2:
+                if dist - npc.length / 2 < SIGN_STOP_BUMPER_M and npc.v < 0.2:  # front bumper at the line
                     npc.stopped_at_sign = True
                 else:
                     stop = True
@@ -332,6 +333,9 @@ class Traffic:
             stop = True  # courtesy: let a car that has waited at the stop sign in (and stay stopped until it has)
         elif arm.control == CONTROL_YIELD and dist < 20.0:
             stop = self.ring_traffic(jn, nxt, occ)
+        if not stop and jn.kind == "stop" and arm.control != CONTROL_STOP and nxt.turn == RoadOption.LEFT and \
+                dist < 15.0:
+            stop = self.oncoming(jn, nxt, occ)  # a left turn off the through road yields to oncoming traffic
         if not stop and dist < 15.0:
             conflicts = jn.conflicts.get(nxt.idx, frozenset())
             if nxt.turn == RoadOption.LEFT and arm.control == CONTROL_SIGNAL:
