@@ -62,3 +62,50 @@ def test_a_waiting_signalling_ego_is_let_in(suites):
     assert tr._merging_ego(ego_xy, 5.0, yaw, 2.45, dst.idx) == {}  # a moving ego merges on its own gap
     npc.s = 49.0  # already beside the ego: it does not stop
     assert tr._merging_ego(ego_xy, 0.0, yaw, 2.45, dst.idx) == {}
+
+
+def _npc_at(tr, lane, s, length, route):
+    npc = tr.add_npc(lane, s, 0.0, route)
+    npc.length, npc.v = length, 0.0
+    return npc
+
+
+def test_a_long_truck_registers_its_stop_at_a_stop_sign(suites):
+    w = World(suites["town_short"][0])
+    tr, jn = w.traffic, _stop_junction(w)
+    tr.npcs.clear()
+    arm = next(a for a in jn.arms.values() if a.control == "stop")
+    ln = arm.in_lanes[0]
+    L = w.town.lanes[ln]
+    conn = next(c for c in L.successors if w.town.lanes[c].junction == jn.id)
+    truck = _npc_at(tr, ln, L.length - 7.5 / 2 - 0.6, 7.5, [conn])  # front bumper 0.6 m from the line
+    tr._junction_stop(truck, 0.0, {ln: [Occupant(truck.s, 0.0, 3.75, 0)]}, set())
+    assert truck.stopped_at_sign
+
+
+def test_a_left_turn_off_the_through_road_yields_to_oncoming_traffic(suites):
+    w = World(suites["town_short"][0])
+    tr = w.traffic
+    tr.npcs.clear()
+    lanes = w.town.lanes
+    for jn in (j for j in w.town.junctions if j.kind == "stop"):
+        for d, arm in jn.arms.items():
+            opp = jn.arms.get((d + 2) % 4)
+            if arm.control == "stop" or opp is None or not opp.in_lanes:
+                continue
+            for ln in arm.in_lanes:
+                lefts = [c for c in lanes[ln].successors if lanes[c].turn == RoadOption.LEFT]
+                if lefts:
+                    break
+            else:
+                continue
+            L = lanes[ln]
+            npc = _npc_at(tr, ln, L.length - 8.0, 4.6, [lefts[0]])
+            npc.v = 3.0
+            own = Occupant(npc.s, 3.0, 2.3, 0)
+            o_ln = opp.in_lanes[0]
+            coming = Occupant(lanes[o_ln].length - 20.0, 6.0, 2.3, -1)  # the ego, 20 m out at 6 m/s
+            assert tr._junction_stop(npc, 0.0, {ln: [own], o_ln: [coming]}, set()) is not None
+            assert tr._junction_stop(npc, 0.0, {ln: [own]}, set()) is None
+            return
+    raise AssertionError("no stop junction with a left turn off its through road")
