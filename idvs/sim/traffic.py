@@ -419,7 +419,7 @@ class Traffic:
                 if stopping and d > o.v**2 / (2 * IDM_COMFORT_DEC) + 2.0:
                     continue
                 if o.v < 0.3:
-                    if d < LEFT_COURTESY_LINE_M and self._standing_s(o) > COURTESY_S:
+                    if not stopping and d < LEFT_COURTESY_LINE_M and self._standing_s(o) > COURTESY_S:
                         return True  # it has waited long enough at the line: the left turner lets it go
                     continue  # standing: it yields to whoever is already in the junction
                 if d < base + per_mps * o.v:
