@@ -31,6 +31,7 @@ LET_PASS_MIN_V = 3.0  # [m/s] a slower car alongside (a queue) is not followed d
 EARLIEST_M = 3.0  # [m] after the start of the source lane
 LANE_HALF_WIDTH = 1.9  # [m] a vehicle centre this close to the target lane centre line is in that lane
 END_MARGIN_M = 5.0  # [m] the manoeuvre must end this far before the target piece ends
+NEAR_M = 60.0  # [m] target-lane vehicles farther than this from the ego are not looked at
 DECIDE_M = 3.0  # [m] the start point slides ahead of the ego's front while the target lane is busy
 
 
@@ -68,10 +69,6 @@ def find_lane_changes(route, town) -> list[LaneChange]:
     return out
 
 
-def _lane_point(lane, s: np.ndarray) -> np.ndarray:
-    return np.stack([np.interp(s, lane.s, lane.pts[:, 0]), np.interp(s, lane.s, lane.pts[:, 1])], axis=1)
-
-
 def reshape_path(lc: LaneChange, town, s_path: np.ndarray, path: np.ndarray) -> np.ndarray:
     """Replace the route's blend: committed, a blend that starts at lc.s_start; not yet, the source lane as
     far as it goes, so nothing in the target lane counts as in the path."""
@@ -84,8 +81,8 @@ def reshape_path(lc: LaneChange, town, s_path: np.ndarray, path: np.ndarray) -> 
     if not m.any():
         return path
     s_lane = lc.s_lane + (s_path[m] - lc.s_route)
-    q = _lane_point(src, s_lane)
-    p = _lane_point(town.lanes[lc.dst], s_lane)
+    q = src.point_at(s_lane).T  # (M, 2)
+    p = town.lanes[lc.dst].point_at(s_lane).T
     if lc.committed:
         beta = np.clip((s_path[m] - lc.s_start) / lc.length, 0.0, 1.0)
         beta = beta * beta * (3 - 2 * beta)
@@ -106,14 +103,14 @@ def _target_lane_vehicles(lc: LaneChange, town, gt) -> list[tuple[float, float, 
     e = gt.ego
     i_e = int(np.argmin(np.hypot(dst.pts[:, 0] - e.x, dst.pts[:, 1] - e.y)))
     s_e = float(dst.s[i_e])
-    near = v[np.hypot(v[:, 1] - e.x, v[:, 2] - e.y) < 60.0]
-    out = []
-    for row in near:
-        d = np.hypot(dst.pts[:, 0] - row[1], dst.pts[:, 1] - row[2])
-        k = int(np.argmin(d))
-        if d[k] <= LANE_HALF_WIDTH:
-            out.append((float(dst.s[k]) - s_e, float(row[6]), gt.ego_size[0] / 2 + row[4] / 2))
-    return out
+    near = v[np.hypot(v[:, 1] - e.x, v[:, 2] - e.y) < NEAR_M]
+    if len(near) == 0:
+        return []
+    d = np.hypot(dst.pts[None, :, 0] - near[:, 1, None], dst.pts[None, :, 1] - near[:, 2, None])  # (V, n_pts)
+    k = np.argmin(d, axis=1)
+    inside = d[np.arange(len(near)), k] <= LANE_HALF_WIDTH
+    half = gt.ego_size[0] / 2 + near[:, 4] / 2
+    return [(float(dst.s[k[m]]) - s_e, float(near[m, 6]), float(half[m])) for m in np.nonzero(inside)[0]]
 
 
 def _blocks(ds: float, v: float, half: float, v_ego: float) -> bool:

@@ -107,7 +107,7 @@ class Pedestrians:
     def step(self, t: float, ego_route_s: float, vehicles: np.ndarray | None = None) -> None:
         """Advance by DT. `vehicles`: (n, 5) x, y, yaw, length, width of the cars a pedestrian must not walk
         into (the world passes the ego): a pedestrian whose next PROBE_M is inside one (plus PROBE_MARGIN_M)
-        waits (speed 0 in `arrays`); on a sidewalk it turns back after TURN_BACK_S."""
+        waits (speed 0 in `arrays`) and turns back after TURN_BACK_S (see _turn_back)."""
         self._tick += 1
         blocked = self._blocked(vehicles)
         for k, p in enumerate(self.peds):

@@ -164,7 +164,7 @@ class World:
         ahead = set(int(x) for x in np.unique(self.route.lane[i0:i1 + 1]))
         for ln in self._ego_lanes:
             for side in (lanes[ln].left, lanes[ln].right):
-                if side is not None and side >= 0 and side in ahead:
+                if side >= 0 and side in ahead:
                     return int(side)
         return -1
 
