@@ -24,7 +24,6 @@ import numpy as np
 
 from idvs.control import lane_change
 from idvs.sim.signals import RED, YELLOW
-from idvs.sim.traffic import LEFT_WAIT_FRAC
 from idvs.sim.types import RoadOption
 
 V_MAX = 6.5  # [m/s] App. B global speed limit
@@ -118,7 +117,7 @@ class ExpertPlanner:
             jn = town.junctions[jp.junction]
             if front > jp.s_entry + 0.5:  # inside the junction: only an unprotected left still waits
                 conn = town.lanes[jp.lanes[0]]
-                s_wait = jp.s_entry + LEFT_WAIT_FRAC * conn.length
+                s_wait = jp.s_entry + conn.wait_s
                 if jp.kind == "signal" and jp.turn == RoadOption.LEFT and front < s_wait + 0.5 and \
                         tr.oncoming(jn, conn, tr.occupancy(), LEFT_GAP_BASE, LEFT_GAP_PER_MPS, t=w.t):
                     holds.append((s_wait - s_ego - gt.ego_size[0] / 2, "unprotected left: waiting for a gap"))
@@ -136,7 +135,7 @@ class ExpertPlanner:
                     reason = "red light"
                 elif st == YELLOW and s_hold > gt.ego.speed**2 / (2 * 3.5) + 0.5:
                     reason = "yellow light"
-                elif jp.turn == RoadOption.LEFT and any(o.s < LEFT_WAIT_FRAC * town.lanes[jp.lanes[0]].length + 3.0
+                elif jp.turn == RoadOption.LEFT and any(o.s < town.lanes[jp.lanes[0]].wait_s + 3.0
                                                          for o in occ.get(jp.lanes[0], ())):
                     reason = "unprotected left: waiting point taken"
             elif jp.kind == "stop" and arm.control == "stop":

@@ -28,6 +28,9 @@ LANE_DS = 0.5  # [m] sampling step of lane centre lines
 CONTROL_SIGNAL, CONTROL_STOP, CONTROL_NONE, CONTROL_YIELD = "signal", "stop", "none", "yield"
 STRAIGHT_CONFLICT_M = 2.6  # [m] centre-line distance below which two straight movements conflict
 TURN_CONFLICT_M = 3.8  # [m] the same when one of them turns
+LEFT_WAIT_FRAC = 0.3  # an unprotected left turner waits at most this fraction of the turn into the junction
+LEFT_WAIT_CLEAR_M = 0.8  # [m] ... and with its body this far clear of the opposite arm's straight / right paths
+LEFT_WAIT_CAR = (4.8, 2.0)  # [m] length, width of the car (the waiter) and of the oncoming car that passes it
 
 
 @dataclass
@@ -51,6 +54,7 @@ class Lane:
     left: int = -1  # same-direction neighbour lane to the left (lane change), -1 if none
     right: int = -1
     in_tunnel: bool = False
+    wait_s: float = -1.0  # left connectors at signals: front-bumper arc length where the turner waits for a gap
 
     def __post_init__(self) -> None:
         self.heading_u = np.unwrap(self.heading)  # continuous heading for interpolation
@@ -197,6 +201,8 @@ class TownBuilder:
         self._link_successors()
         for jn in self.junctions:
             self._make_conflicts(jn)
+            if jn.kind == "signal":
+                self._make_left_waits(jn)
         parked = self._parked_cars()
         tunnels = self._tunnels()
         loops = self._sidewalk_loops()
@@ -429,6 +435,39 @@ class TownBuilder:
                     out[la.idx].add(lb.idx)
                     out[lb.idx].add(la.idx)
         jn.conflicts = {k: frozenset(v) for k, v in out.items()}
+
+    def _make_left_waits(self, jn: Junction) -> None:
+        """Waiting point of each unprotected left turn: the furthest front-bumper arc length (at most
+        LEFT_WAIT_FRAC of the turn) at which a LEFT_WAIT_CAR box leaves LEFT_WAIT_CLEAR_M between itself and a
+        car of the same size on any straight / right path of the opposite arm. A turner waiting there
+        blocks nobody it yields to (the oncoming car's path is clear of it, with margin)."""
+        length, width = LEFT_WAIT_CAR
+        for ci in jn.connectors:
+            c = self.lanes[ci]
+            if c.turn != RoadOption.LEFT:
+                continue
+            opp = [self.lanes[o].pts for o in jn.connectors
+                   if self.lanes[o].arm_in == (c.arm_in + 2) % 4 and self.lanes[o].turn != RoadOption.LEFT]
+            if not opp:
+                c.wait_s = LEFT_WAIT_FRAC * c.length
+                continue
+            P = np.concatenate(opp)
+            s_max = LEFT_WAIT_FRAC * c.length
+            c.wait_s = 0.0
+            for s_b in np.arange(0.0, s_max + 1e-6, 0.25):
+                s_c = s_b - length / 2  # centre; before the connector it stands on the (straight) road lane
+                if s_c >= 0.0:
+                    xy, h = c.point_at(s_c), float(np.interp(s_c, c.s, c.heading_u))
+                else:
+                    h = float(c.heading[0])
+                    xy = c.pts[0] + s_c * np.array([np.cos(h), np.sin(h)])
+                d = P - xy
+                lx = np.cos(h) * d[:, 0] + np.sin(h) * d[:, 1]
+                ly = -np.sin(h) * d[:, 0] + np.cos(h) * d[:, 1]
+                reach = width / 2 + LEFT_WAIT_CLEAR_M
+                if np.any((np.abs(lx) < length / 2 + reach) & (np.abs(ly) < width / 2 + reach)):
+                    break
+                c.wait_s = float(s_b)
 
     # ----------------------------------------------------------------------------------- static layout
     def _parked_cars(self) -> np.ndarray:

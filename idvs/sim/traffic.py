@@ -46,7 +46,6 @@ LEFT_COURTESY_LINE_M = 8.0  # [m] an oncoming car standing this close to its lin
 SIGN_STOP_BUMPER_M = 1.6  # [m] a full stop at a stop sign counts with the front bumper this close to the line
 STANDING_V = 1.0  # [m/s] at a stop-sign junction, slower than this counts as standing (creeping to the line)
 COURTESY_S = 6.0  # [s] through traffic at a stop-sign junction lets in a car that has waited this long
-LEFT_WAIT_FRAC = 0.3  # unprotected left turners wait at this fraction of the turn for a gap
 SPAWN_SPACING = 9.0  # [m] minimum centre distance between a new NPC and any other vehicle
 
 
@@ -293,8 +292,8 @@ class Traffic:
         lanes = self.town.lanes
         L = lanes[npc.lane]
         if L.kind == "connector" and L.turn == RoadOption.LEFT and self.town.junctions[L.junction].kind == "signal":
-            # unprotected left: wait inside the junction at LEFT_WAIT_FRAC of the turn until oncoming is clear
-            s_wait = LEFT_WAIT_FRAC * L.length
+            # unprotected left: wait inside the junction at the turn's waiting point until oncoming is clear
+            s_wait = L.wait_s
             if npc.s < s_wait and self.oncoming(self.town.junctions[L.junction], L, occ, t=t):
                 return s_wait - npc.s
             return None
@@ -319,7 +318,7 @@ class Traffic:
                 stop = dist > npc.v**2 / (2 * IDM_COMFORT_DEC) + 2.0
             if not stop and nxt.turn == RoadOption.LEFT:
                 # enter and wait inside, one car at a time (the waiting point must be free)
-                stop = any(o.s < LEFT_WAIT_FRAC * nxt.length + 3.0 for o in occ.get(nxt.idx, ()))
+                stop = any(o.s < nxt.wait_s + 3.0 for o in occ.get(nxt.idx, ()))
         elif arm.control == CONTROL_STOP:
             if not npc.stopped_at_sign:
                 if dist - npc.length / 2 < SIGN_STOP_BUMPER_M and npc.v < 0.2:  # front bumper at the line
@@ -370,13 +369,14 @@ class Traffic:
 
     def yielding_lefts(self, jn, arm_in: int, occ) -> frozenset[int]:
         """Connectors of the opposite arm's unprotected left turn whose occupants all stand at or before
-        their waiting point: they yield to traffic from `arm_in`, so they do not block it."""
+        their waiting point (front bumper at or before `Lane.wait_s`, whose pose clears the opposite arm's
+        paths): they yield to traffic from `arm_in`, so they do not block it."""
         out = []
         opp = (arm_in + 2) % 4
         for ci in jn.connectors:
             c = self.town.lanes[ci]
             if c.arm_in == opp and c.turn == RoadOption.LEFT and \
-                    all(o.s < LEFT_WAIT_FRAC * c.length + 0.5 for o in occ.get(ci, ())):
+                    all(o.s + o.half_len < c.wait_s + 0.1 for o in occ.get(ci, ())):
                 out.append(ci)
         return frozenset(out)
 

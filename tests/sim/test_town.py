@@ -59,3 +59,38 @@ def test_raster_layers(town):
     assert r.lookup(r.obstacle, b[:2])[0] == 1 and r.lookup(r.drivable, b[:2])[0] == 0
     j = next(j for j in town.junctions if j.kind == "signal")
     assert r.lookup(r.junction, j.center)[0] == j.id
+
+
+def test_left_turn_waiting_points_clear_the_oncoming_paths(town):
+    """A car waiting at an unprotected left turn's waiting point leaves LEFT_WAIT_CLEAR_M between its body
+    and a car on any straight / right path of the opposite arm (Euclidean distance point -> rectangle)."""
+    from idvs.sim.town import LEFT_WAIT_CAR, LEFT_WAIT_CLEAR_M, LEFT_WAIT_FRAC
+    from idvs.sim.types import RoadOption
+    length, width = LEFT_WAIT_CAR
+    n = 0
+    for jn in town.junctions:
+        if jn.kind != "signal":
+            continue
+        for ci in jn.connectors:
+            c = town.lanes[ci]
+            if c.turn != RoadOption.LEFT:
+                continue
+            n += 1
+            assert 2.0 < c.wait_s <= LEFT_WAIT_FRAC * c.length + 1e-9  # it does enter the junction
+            s_c = c.wait_s - length / 2
+            xy = c.point_at(s_c) if s_c >= 0 else c.pts[0] + s_c * np.array([np.cos(c.heading[0]), np.sin(c.heading[0])])
+            h = float(np.interp(max(s_c, 0.0), c.s, c.heading_u))
+            opp = [town.lanes[o].pts for o in jn.connectors if town.lanes[o].arm_in == (c.arm_in + 2) % 4
+                   and town.lanes[o].turn != RoadOption.LEFT]
+            if not opp:
+                continue  # T junction: nothing comes from the opposite side
+            P = np.concatenate(opp)
+            d = P - xy
+            lx = np.abs(np.cos(h) * d[:, 0] + np.sin(h) * d[:, 1]) - length / 2
+            ly = np.abs(-np.sin(h) * d[:, 0] + np.cos(h) * d[:, 1]) - width / 2
+            dist = np.hypot(np.clip(lx, 0, None), np.clip(ly, 0, None))
+            assert dist.min() > width / 2 + LEFT_WAIT_CLEAR_M
+            # a quarter metre further in and it would not be clear (the point is the furthest one), unless capped
+            if c.wait_s < LEFT_WAIT_FRAC * c.length - 0.25:
+                assert dist.min() < width / 2 + LEFT_WAIT_CLEAR_M + 0.6
+    assert n > 0

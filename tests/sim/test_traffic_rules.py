@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from idvs.sim.traffic import LEFT_WAIT_FRAC, STANDING_V, Occupant
+from idvs.sim.traffic import STANDING_V, Occupant
 from idvs.sim.types import RoadOption
 from idvs.sim.world import World
 
@@ -38,8 +38,10 @@ def test_waiting_left_turners_do_not_block_the_oncoming_arm(suites):
     left = next(c for c in jn.connectors if w.town.lanes[c].turn == RoadOption.LEFT)
     C = w.town.lanes[left]
     opp_arm = (C.arm_in + 2) % 4
-    # standing at its waiting point: it yields to traffic from the opposite arm
-    assert left in tr.yielding_lefts(jn, opp_arm, {left: [Occupant(LEFT_WAIT_FRAC * C.length, 0.0, 2.3, 0)]})
+    # standing with its front bumper at its waiting point: it yields to traffic from the opposite arm
+    assert left in tr.yielding_lefts(jn, opp_arm, {left: [Occupant(C.wait_s - 2.3, 0.0, 2.3, 0)]})
+    # a metre past it: it blocks (its body may reach into the oncoming path)
+    assert left not in tr.yielding_lefts(jn, opp_arm, {left: [Occupant(C.wait_s - 1.3, 0.0, 2.3, 0)]})
     # past its waiting point (turning): it blocks
     assert left not in tr.yielding_lefts(jn, opp_arm, {left: [Occupant(0.8 * C.length, 4.0, 2.3, 0)]})
     # it is not a "yielding left" for its own arm's neighbours
