@@ -78,7 +78,8 @@ def test_left_turn_waiting_points_clear_the_oncoming_paths(town):
             n += 1
             assert 2.0 < c.wait_s <= LEFT_WAIT_FRAC * c.length + 1e-9  # it does enter the junction
             s_c = c.wait_s - length / 2
-            xy = c.point_at(s_c) if s_c >= 0 else c.pts[0] + s_c * np.array([np.cos(c.heading[0]), np.sin(c.heading[0])])
+            h0 = float(c.heading[0])
+            xy = c.point_at(s_c) if s_c >= 0 else c.pts[0] + s_c * np.array([np.cos(h0), np.sin(h0)])
             h = float(np.interp(max(s_c, 0.0), c.s, c.heading_u))
             opp = [town.lanes[o].pts for o in jn.connectors if town.lanes[o].arm_in == (c.arm_in + 2) % 4
                    and town.lanes[o].turn != RoadOption.LEFT]
