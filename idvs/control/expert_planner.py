@@ -135,8 +135,7 @@ class ExpertPlanner:
                     reason = "red light"
                 elif st == YELLOW and s_hold > gt.ego.speed**2 / (2 * 3.5) + 0.5:
                     reason = "yellow light"
-                elif jp.turn == RoadOption.LEFT and any(o.s < town.lanes[jp.lanes[0]].wait_s + 3.0
-                                                         for o in occ.get(jp.lanes[0], ())):
+                elif jp.turn == RoadOption.LEFT and tr.left_wait_taken(town.lanes[jp.lanes[0]], occ):
                     reason = "unprotected left: waiting point taken"
             elif jp.kind == "stop" and arm.control == "stop":
                 if k not in self._stopped_at:

@@ -442,17 +442,18 @@ class TownBuilder:
         car of the same size on any straight / right path of the opposite arm. A turner waiting there
         blocks nobody it yields to (the oncoming car's path is clear of it, with margin)."""
         length, width = LEFT_WAIT_CAR
+        reach = width / 2 + LEFT_WAIT_CLEAR_M  # the oncoming car's half width plus the clearance
         for ci in jn.connectors:
             c = self.lanes[ci]
             if c.turn != RoadOption.LEFT:
                 continue
+            s_max = LEFT_WAIT_FRAC * c.length
             opp = [self.lanes[o].pts for o in jn.connectors
                    if self.lanes[o].arm_in == (c.arm_in + 2) % 4 and self.lanes[o].turn != RoadOption.LEFT]
-            if not opp:
-                c.wait_s = LEFT_WAIT_FRAC * c.length
+            if not opp:  # T junction: nothing comes from the opposite side
+                c.wait_s = s_max
                 continue
             P = np.concatenate(opp)
-            s_max = LEFT_WAIT_FRAC * c.length
             c.wait_s = 0.0
             for s_b in np.arange(0.0, s_max + 1e-6, 0.25):
                 s_c = s_b - length / 2  # centre; before the connector it stands on the (straight) road lane
@@ -464,7 +465,6 @@ class TownBuilder:
                 d = P - xy
                 lx = np.cos(h) * d[:, 0] + np.sin(h) * d[:, 1]
                 ly = -np.sin(h) * d[:, 0] + np.cos(h) * d[:, 1]
-                reach = width / 2 + LEFT_WAIT_CLEAR_M
                 if np.any((np.abs(lx) < length / 2 + reach) & (np.abs(ly) < width / 2 + reach)):
                     break
                 c.wait_s = float(s_b)

@@ -317,8 +317,7 @@ class Traffic:
             elif st == YELLOW:
                 stop = dist > npc.v**2 / (2 * IDM_COMFORT_DEC) + 2.0
             if not stop and nxt.turn == RoadOption.LEFT:
-                # enter and wait inside, one car at a time (the waiting point must be free)
-                stop = any(o.s < nxt.wait_s + 3.0 for o in occ.get(nxt.idx, ()))
+                stop = self.left_wait_taken(nxt, occ)  # enter and wait inside, one car at a time
         elif arm.control == CONTROL_STOP:
             if not npc.stopped_at_sign:
                 if dist - npc.length / 2 < SIGN_STOP_BUMPER_M and npc.v < 0.2:  # front bumper at the line
@@ -366,6 +365,12 @@ class Traffic:
 
     def _standing_s(self, o: Occupant) -> float:
         return self._ego_still if o.who == -1 else (self.npcs[o.who].still if o.who >= 0 else 0.0)
+
+    @staticmethod
+    def left_wait_taken(conn, occ) -> bool:
+        """Is an unprotected left's waiting point (`Lane.wait_s`) taken? A car that has not yet driven 3 m past
+        it holds it; the next turner waits before the junction."""
+        return any(o.s < conn.wait_s + 3.0 for o in occ.get(conn.idx, ()))
 
     def yielding_lefts(self, jn, arm_in: int, occ) -> frozenset[int]:
         """Connectors of the opposite arm's unprotected left turn whose occupants all stand at or before
