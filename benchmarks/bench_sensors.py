@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -26,13 +27,14 @@ from idvs.sensors.rig import SensorSuite, load_rig
 from idvs.sim.benchmark import follow_route
 from idvs.sim.config import DT, load_world_config
 from idvs.sim.routegen import load_suite
+from idvs.sim.routes import LightingSegment
 from idvs.sim.town import build_town
 from idvs.sim.world import World, lanemap_for
 
 
-def bench_rig(name: str, spec, steps: int, start_m: float) -> str:
+def bench_rig(name: str, spec, steps: int, start_m: float, preset: str = "realistic") -> str:
     rig = load_rig(name)
-    ccfg, dcfg = load_camera_config(), load_dvs_config()
+    ccfg, dcfg = load_camera_config(preset), load_dvs_config(preset)
     cams = {}
     for s in rig.sensors:  # one camera per distinct pose / size, as SensorSuite groups them
         if s.type in ("sensor.camera.rgb", "sensor.camera.dvs"):
@@ -52,9 +54,10 @@ def bench_rig(name: str, spec, steps: int, start_m: float) -> str:
         scene = assemble_scene(world.town, gt, rc.lamp_radiance, rc.tunnel_lamp_radiance, rc.tunnel_lamp_spacing_m,
                                rig.scene_radius_m)
         c2 = time.perf_counter()
-        rads = {key: cam.radiance(scene) for key, cam in cams.items()}
+        renders = {key: cam.render(scene) for key, cam in cams.items()}  # render + flare
+        rads = {key: r.radiance for key, r in renders.items()}
         for key, cam in cams.items():
-            cam.model.expose(rads[key], DT)
+            cam.expose(renders[key], DT)  # auto-exposure + motion blur + sensor
         c3 = time.perf_counter()
         t_us = int(round(world.t * 1e6))
         ne = 0
@@ -74,7 +77,7 @@ def bench_rig(name: str, spec, steps: int, start_m: float) -> str:
             n_pts.append(len(pts))
     ms = {k: 1e3 * float(np.median(v)) for k, v in t.items()}
     px = sum(c.spec.width * c.spec.height for c in cams.values())
-    lines = [f"rig {name}: {len(cams)} cameras ({px} px in all), LiDAR {rig.lidar.channels} x "
+    lines = [f"rig {name} (sensors {preset}): {len(cams)} cameras ({px} px in all), LiDAR {rig.lidar.channels} x "
              f"{rig.lidar.azimuth_bins} rays; median over {steps} steps",
              f"  world step {ms['world']:7.2f} ms   scene {ms['scene']:6.2f} ms   rgb (all cameras) {ms['rgb']:7.2f} ms"
              f"   dvs (all) {ms['dvs']:6.2f} ms   lidar {ms['lidar']:6.2f} ms",
@@ -82,10 +85,10 @@ def bench_rig(name: str, spec, steps: int, start_m: float) -> str:
     return "\n".join(lines)
 
 
-def bench_suite(name: str, spec, steps: int, start_m: float) -> str:
+def bench_suite(name: str, spec, steps: int, start_m: float, preset: str = "realistic") -> str:
     world = World(spec)
     world.place_ego(start_m, 6.0)
-    suite = SensorSuite.from_rig(name, world)
+    suite = SensorSuite.from_rig(name, world, load_camera_config(preset), load_dvs_config(preset))
     suite.read()
     for _ in range(3):
         world.step(follow_route(world))
@@ -97,7 +100,8 @@ def bench_suite(name: str, spec, steps: int, start_m: float) -> str:
         suite.read()
         dts.append(time.perf_counter() - c0)
     med = float(np.median(dts))
-    return f"rig {name}: whole step (World.step + SensorSuite.read) {1e3 * med:.2f} ms = {1 / med:.1f} steps/s"
+    return (f"rig {name} (sensors {preset}): whole step (World.step + SensorSuite.read) {1e3 * med:.2f} ms = "
+            f"{1 / med:.1f} steps/s")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -106,15 +110,20 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--rigs", nargs="+", default=["tiny", "paper"])
     ap.add_argument("--route", type=int, default=0, help="index into the town_long suite")
     ap.add_argument("--start-m", type=float, default=200.0)
+    ap.add_argument("--presets", nargs="+", default=["realistic"], help="sensor presets to time in one run (ideal)")
+    ap.add_argument("--lighting", default=None, help="override the route's lighting with one preset (e.g. night)")
     args = ap.parse_args(argv)
     cfg = load_world_config()
     town = build_town(cfg.town)
     spec = load_suite(town, lanemap_for(town), "town_long")[args.route]
-    print(f"route {spec.route_id}, from {args.start_m:.0f} m")
-    for name in args.rigs:
-        print(bench_rig(name, spec, args.steps, args.start_m))
-    if "tiny" in args.rigs:
-        print(bench_suite("tiny", spec, args.steps, args.start_m))
+    if args.lighting:
+        spec = replace(spec, lighting=(LightingSegment(0.0, args.lighting),))
+    print(f"route {spec.route_id}, from {args.start_m:.0f} m, lighting {[s.preset for s in spec.lighting]}")
+    for preset in args.presets:
+        for name in args.rigs:
+            print(bench_rig(name, spec, args.steps, args.start_m, preset))
+        if "tiny" in args.rigs:
+            print(bench_suite("tiny", spec, args.steps, args.start_m, preset))
 
 
 if __name__ == "__main__":

@@ -1,9 +1,10 @@
 """The `idvs` command.
 
-    idvs eval --agent expert --suite town_short [--seeds 1,2] [--workers 2] [--out DIR]
+    idvs eval --agent expert --suite town_short [--seeds 1,2] [--workers 2] [--out DIR] [--fault K:S:ON:DUR[:P]]
     idvs routes --suite town_long [--png FILE]
     idvs profile sim --suite town_long [--steps N]
-    idvs collect --recipe train --out DIR --workers 2 [--frames K] [--rig tiny]
+    idvs profile visibility --suite adverse [--seeds 1,2] [--every 5] [--workers 2] [--json F] [--figure F.png]
+    idvs collect --recipe train --out DIR --workers 2 [--frames K] [--rig tiny] [--fault K:S:ON:DUR[:P]]
     idvs data check DIR
     idvs view sample DIR --index I --out FILE.png
 """
@@ -24,6 +25,36 @@ def _seeds(text: str) -> list[int]:
         return [int(s) for s in text.split(",") if s.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(f"--seeds expects comma-separated integers, got {text!r}") from None
+
+
+def _faults(texts: list[str]) -> tuple:
+    """The repeated ``--fault`` strings -> FaultSpecs (a bad one raises ConfigError, one line)."""
+    from idvs.sensors.faults import parse_fault
+
+    return tuple(parse_fault(t) for t in texts)
+
+
+def _check_agent_faults(agent_cls, name: str, agent_config: str | None, faults: tuple) -> None:
+    """Every fault hits a sensor the agent requests (checked before anything runs)."""
+    from idvs.sensors.faults import check_faults
+
+    agent = agent_cls()
+    agent.setup(agent_config)
+    try:
+        check_faults(faults, agent.sensors(), f"agent '{name}'")
+    finally:
+        agent.destroy()
+
+
+def _check_resume_faults(out: Path, faults: tuple) -> None:
+    """Resuming `out` is only allowed with the faults its recorded routes ran with."""
+    from idvs.eval.results import scan_routes
+
+    for rec in scan_routes(out).records.values():
+        if tuple(rec.faults) != faults:
+            raise ConfigError(f"{out}: route {rec.route_id} seed {rec.seed} ran with faults "
+                              f"{[f.to_cli() for f in rec.faults]}, this run asks for {[f.to_cli() for f in faults]}"
+                              "; use another --out")
 
 
 def _load_routes(suite: str, seeds: list[int] | None, world_config: str | None):
@@ -47,16 +78,22 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from idvs.sim.config import load_world_config
 
     agent_cls = resolve_agent(args.agent)  # fail on a bad name before anything is written
+    faults = _faults(args.fault)
+    if faults:
+        _check_agent_faults(agent_cls, args.agent, args.agent_config, faults)
     town, specs = _load_routes(args.suite, args.seeds, args.world_config)
     if args.max_routes:
         specs = specs[: args.max_routes]
     tag = args.suite + (f"_seeds{'-'.join(map(str, args.seeds))}" if args.seeds else "")
+    tag += "".join(f"_{f.to_cli().replace(':', '-')}" for f in faults)
     out = Path(args.out or f"runs/eval/{args.agent.replace(':', '_')}_{tag}")
+    _check_resume_faults(out, faults)
     jobs = [RouteJob(s.route_id, s.seed, s, args.agent, args.suite, args.world_config, args.agent_config,
-                     args.max_steps) for s in specs]
+                     args.max_steps, faults) for s in specs]
     meta = {"agent": args.agent, "suite": args.suite, "seeds_arg": args.seeds,
             "config": {"world": to_dict(load_world_config(args.world_config)), "agent": args.agent,
-                       "agent_config": args.agent_config, "routes": [s.to_dict() for s in specs]}}
+                       "agent_config": args.agent_config, "routes": [s.to_dict() for s in specs],
+                       "faults": to_dict(faults)}}
     suite = evaluate(jobs, run_route, out, workers=args.workers, progress=not args.quiet, meta=meta)
     keys = {(j.route_id, j.seed) for j in jobs}
     records = [r for r in load_route_records(out) if (r.route_id, r.seed) in keys]
@@ -114,7 +151,48 @@ def cmd_profile(args: argparse.Namespace) -> int:
         r = profile_controller(n_steps=args.steps)
         print(json.dumps(r, indent=1))
         return 0
+    if args.target == "visibility":
+        return _profile_visibility(args)
     raise SystemExit(f"unknown profile target {args.target}")
+
+
+def _profile_visibility(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from idvs.eval.visibility import load_visibility_config, summarise
+    from idvs.eval.visibility_report import format_table, results_dict, write_figure, write_json
+    from idvs.eval.visibility_run import VisibilityJob, measure_suite, worst_moments
+    from idvs.sensors.rig import load_rig
+
+    if args.every < 1:
+        raise ConfigError(f"--every must be >= 1, got {args.every}")
+    load_rig(args.rig)  # a bad rig fails before any route runs
+    cfg = load_visibility_config()
+    _, specs = _load_routes(args.suite, args.seeds, args.world_config)
+    if args.max_routes:
+        specs = specs[: args.max_routes]
+    jobs = [VisibilityJob(s, args.suite, args.rig, args.every, args.max_steps, args.world_config, cfg) for s in specs]
+
+    def progress(r) -> None:
+        print(f"{r.route_id} seed {r.seed}: {r.status}, {r.steps} steps, {len(r.observations)} observations, "
+              f"{r.wall_s:.1f} s", file=sys.stderr)
+
+    routes = measure_suite(jobs, args.workers, progress)
+    meta = {"suite": args.suite, "seeds": sorted({s.seed for s in specs}), "rig": args.rig, "every": args.every,
+            "max_steps": args.max_steps, "max_routes": args.max_routes}
+    doc = results_dict(routes, cfg, meta)
+    title = (f"visibility on {args.suite} ({len(routes)} routes, rig {args.rig}, every {args.every} steps, "
+             f"commit {doc['commit'][:12]})")
+    summary = summarise(np.concatenate([r.observations for r in routes]))
+    print(format_table(summary, title))
+    t = doc["timing"]
+    print(f"\n{t['steps']} steps, {t['route_steps_per_s']} steps/s per route process (world, expert, sensors, "
+          f"measurement), measurement {t['measure_ms_per_measured_step']} ms per measured step")
+    if args.json:
+        print(f"wrote {write_json(Path(args.json), doc)}")
+    if args.figure:
+        print(f"wrote {write_figure(Path(args.figure), summary, worst_moments(routes), title)}")
+    return 0
 
 
 def cmd_collect(args: argparse.Namespace) -> int:
@@ -127,7 +205,8 @@ def cmd_collect(args: argparse.Namespace) -> int:
     if args.frames is not None and args.frames < 1:
         raise ConfigError(f"--frames must be >= 1, got {args.frames}")
     collect(Path(args.out), cfg, workers=args.workers, frames=args.frames, seeds=args.seeds,
-            max_routes=args.max_routes, world_config=args.world_config, progress=not args.quiet)
+            max_routes=args.max_routes, world_config=args.world_config, progress=not args.quiet,
+            faults=_faults(args.fault))
     return 0
 
 
@@ -175,6 +254,11 @@ def cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+FAULT_METAVAR = "KIND:SENSOR:ONSET_S:DURATION_S[:PARAM]"
+FAULT_HELP = ("sensor fault (repeatable): rgb_black | rgb_frozen | dvs_noise[:rate_hz per px] | "
+              "lidar_dropout[:fraction] on a sensor id, e.g. rgb_black:rgb:10:5 (idvs.sensors.faults)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="idvs", description="InterFuserDVS reimplementation: closed-loop driving "
                                 "on a highway-env town with RGB, LiDAR and event cameras.")
@@ -190,6 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--agent-config", default=None, help="passed to agent.setup()")
     e.add_argument("--max-routes", type=int, default=None, help="only the first K routes")
     e.add_argument("--max-steps", type=int, default=None, help="stop each route after N steps (smoke tests)")
+    e.add_argument("--fault", action="append", default=[], metavar=FAULT_METAVAR, help=FAULT_HELP)
     e.add_argument("--quiet", action="store_true", help="no progress bar")
     e.set_defaults(fn=cmd_eval)
 
@@ -228,6 +313,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--seeds", type=_seeds, default=None, help="route seeds (default: the recipe's)")
     c.add_argument("--max-routes", type=int, default=None, help="only the first M routes")
     c.add_argument("--world-config", default=None)
+    c.add_argument("--fault", action="append", default=[], metavar=FAULT_METAVAR,
+                   help=FAULT_HELP + "; added to the rig's own faults")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(fn=cmd_collect)
 
@@ -238,11 +325,21 @@ def build_parser() -> argparse.ArgumentParser:
     dc.add_argument("--no-checksum", action="store_true", help="skip sha256 (structure checks only)")
     dc.set_defaults(fn=cmd_data)
 
-    pr = sub.add_parser("profile", help="measure speed: sim (steps/s), controller (ms per step)")
-    pr.add_argument("target", choices=["sim", "controller"])
+    pr = sub.add_parser("profile", help="measure speed: sim (steps/s), controller (ms per step); visibility: "
+                        "which objects RGB and DVS see per lighting condition (idvs.eval.visibility)")
+    pr.add_argument("target", choices=["sim", "controller", "visibility"])
     pr.add_argument("--suite", default="town_long")
     pr.add_argument("--steps", type=int, default=2000)
     pr.add_argument("--routes", type=int, default=3)
+    pr.add_argument("--seeds", type=_seeds, default=None, help="visibility: the suite's recipe on these seeds")
+    pr.add_argument("--max-routes", type=int, default=None, help="visibility: only the first K routes")
+    pr.add_argument("--max-steps", type=int, default=None, help="visibility: stop each route after N steps")
+    pr.add_argument("--every", type=int, default=5, help="visibility: measure every K-th step (sensors run every step)")
+    pr.add_argument("--workers", type=int, default=1, help="visibility: routes in parallel, each in its own process")
+    pr.add_argument("--rig", default="tiny", help="visibility: sensor rig (tiny | paper | YAML path)")
+    pr.add_argument("--world-config", default=None, help="visibility: town/traffic YAML")
+    pr.add_argument("--json", default=None, help="visibility: write the results JSON here")
+    pr.add_argument("--figure", default=None, help="visibility: write the PNG (bars + worst-moment strip) here")
     pr.set_defaults(fn=cmd_profile)
     return p
 

@@ -128,6 +128,45 @@ def load(cls: type[T], path: str | Path, section: str | None = None) -> T:
     return from_dict(cls, data, where=f"{path}" + (f":{section}" if section else ""))
 
 
+def deep_merge(base: Any, over: Any) -> Any:
+    """`over` laid over `base`: mappings merge key by key (recursively), anything else is replaced."""
+    if isinstance(base, dict) and isinstance(over, dict):
+        out = dict(base)
+        for k, v in over.items():
+            out[k] = deep_merge(base[k], v) if k in base else v
+        return out
+    return over
+
+
+def load_preset(cls: type[T], base: Path, preset: str | Path, section: str | None = None) -> T:
+    """A named preset as an overlay over one default file (RVT-style experiment overlays).
+
+    ``preset`` is ``"default"`` or the file's own default name (``base`` alone), a name ``N`` (the overlay
+    ``<base stem>_N.yaml`` beside ``base``, holding only the keys that differ), or a path to a full YAML file.
+    """
+    preset_s = str(preset)
+    p = Path(preset_s)
+    if p.suffix in (".yaml", ".yml"):
+        return load(cls, p, section)
+    data = read_yaml(base)
+    default_name = data.get("preset", "default") if isinstance(data, dict) else "default"
+    where = f"{base}"
+    if preset_s not in ("default", default_name):
+        over = base.with_name(f"{base.stem}_{preset_s}.yaml")
+        if not over.is_file():
+            known = sorted(q.stem[len(base.stem) + 1:] for q in base.parent.glob(f"{base.stem}_*.yaml"))
+            raise ConfigError(f"{base}: unknown preset '{preset_s}'; known: {[default_name, *known]}")
+        data = deep_merge(data, read_yaml(over) or {})
+        where = f"{base} + {over.name}"
+    if isinstance(data, dict):
+        data = {k: v for k, v in data.items() if k != "preset"}
+    if section is not None:
+        if not isinstance(data, dict) or section not in data:
+            raise ConfigError(f"{where}: missing section '{section}'")
+        data = data[section]
+    return from_dict(cls, data, where=where + (f":{section}" if section else ""))
+
+
 def to_dict(obj: Any) -> Any:
     """Dataclass (nested) -> plain YAML-able structure."""
     if dataclasses.is_dataclass(obj):

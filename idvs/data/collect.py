@@ -45,7 +45,9 @@ from idvs.configio import CONFIG_DIR, ConfigError, load, to_dict
 from idvs.data import shards as sh
 from idvs.sensors.camera import make_views
 from idvs.sensors.event_frames import polarity_histogram
+from idvs.sensors.faults import FaultSpec, check_faults
 from idvs.sensors.lidar import bev_from_config
+from idvs.sensors.provenance import git_commit, resolved_sensor_configs, sensor_hash
 from idvs.sensors.rig import DVS, RGB, RigConfig, load_rig
 from idvs.sim.config import DT
 from idvs.sim.routes import LIGHTING_PRESETS, LightingSegment, RouteSpec
@@ -270,8 +272,13 @@ def _claim(budget) -> bool:
 
 
 def run_episode(ep: Episode, root: Path, cfg: CollectConfig, world_config: str | None = None,
-                budget=None, progress: Callable[[int], None] | None = None) -> EpisodeResult:
-    """Drive one episode with the expert and write its shards (stale parts of an earlier try are removed)."""
+                budget=None, progress: Callable[[int], None] | None = None,
+                rig: RigConfig | None = None) -> EpisodeResult:
+    """Drive one episode with the expert and write its shards (stale parts of an earlier try are removed).
+
+    `rig`: the resolved rig, faults included (default ``load_rig(cfg.rig)``); its faults are seeded by the
+    episode's traffic seed.
+    """
     from idvs.control.agent import make_agent
     from idvs.eval.infractions import RouteMonitor, load_criteria
     from idvs.eval.route_runner import global_plan
@@ -285,9 +292,9 @@ def run_episode(ep: Episode, root: Path, cfg: CollectConfig, world_config: str |
         return EpisodeResult(ep.episode_id, "truncated", [], 0, 0, 0, 0.0)
     for stale in root.glob(f"{ep.episode_id}.p*{sh.SHARD_SUFFIX}"):
         stale.unlink()
-    rig = load_rig(cfg.rig)
+    rig = rig or load_rig(cfg.rig)
     world = World(ep.spec, load_world_config(world_config), where=f"episode {ep.episode_id}")
-    sensors = SensorSuite.from_rig(rig, world)
+    sensors = SensorSuite.from_rig(rig, world, fault_seed=ep.traffic_seed)
     agent = make_agent("expert")
     agent.setup()
     agent.set_privileged(world)
@@ -331,8 +338,9 @@ def run_episode(ep: Episode, root: Path, cfg: CollectConfig, world_config: str |
                          world.steps, noise_frames, round(time.perf_counter() - wall0, 3))
 
 
-def _worker_run(ep: Episode, root: Path, cfg: CollectConfig, world_config: str | None) -> EpisodeResult:
-    return run_episode(ep, root, cfg, world_config)
+def _worker_run(ep: Episode, root: Path, cfg: CollectConfig, world_config: str | None,
+                rig: RigConfig) -> EpisodeResult:
+    return run_episode(ep, root, cfg, world_config, rig=rig)
 
 
 # -------------------------------------------------------------------------------------------- driver
@@ -340,24 +348,32 @@ def _new_manifest(rig: RigConfig, cfg: CollectConfig) -> dict:
     return {"schema_version": sh.SCHEMA_VERSION, "format": sh.FORMAT, "rig": {"name": rig.name, **to_dict(rig)},
             "config": to_dict(cfg), "save_hz": 1.0 / (DT * cfg.save_every),
             "keys": {k: s.to_dict() for k, s in sh.shard_schema(rig).items()},
-            "lighting_names": list(sh.LIGHTING_NAMES), "episodes": {}, "frames": 0, "bytes": 0}
+            "lighting_names": list(sh.LIGHTING_NAMES), "sensor_hash": sensor_hash(rig),
+            "sensor_configs": resolved_sensor_configs(rig), "commit": git_commit(),
+            "episodes": {}, "frames": 0, "bytes": 0}
 
 
 def _check_compatible(m: dict, fresh: dict, root: Path) -> None:
-    for key in ("rig", "keys", "save_hz"):
-        if m.get(key) != fresh[key]:
+    for key in ("rig", "keys", "save_hz", "sensor_hash"):
+        old = {"faults": [], **m["rig"]} if key == "rig" and isinstance(m.get("rig"), dict) else m.get(key)
+        if old != fresh[key]:  # a manifest from before faults existed has none
             raise ConfigError(f"{root / sh.MANIFEST}: collected with a different {key} than this run asks for; "
                               f"use another --out")
 
 
 def collect(root: Path, cfg: CollectConfig, workers: int = 1, frames: int | None = None,
             seeds: list[int] | None = None, max_routes: int | None = None, world_config: str | None = None,
-            progress: bool = True) -> dict:
-    """Collect (or resume) a dataset in `root`; returns the final manifest."""
+            progress: bool = True, faults: tuple[FaultSpec, ...] = ()) -> dict:
+    """Collect (or resume) a dataset in `root`; returns the final manifest.
+
+    `faults` are added to the rig's own; the manifest's ``rig.faults`` lists them all.
+    """
+    rig = load_rig(cfg.rig)
+    rig = replace(rig, faults=[*rig.faults, *faults])
+    check_faults(rig.faults, rig.sensors, f"rig '{rig.name}'")
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
     sh.remove_temporaries(root)
-    rig = load_rig(cfg.rig)
     specs = load_recipe_routes(cfg.recipe, seeds, world_config)
     if max_routes:
         specs = specs[:max_routes]
@@ -367,7 +383,8 @@ def collect(root: Path, cfg: CollectConfig, workers: int = 1, frames: int | None
         old = sh.read_manifest(root)
         _check_compatible(old, manifest, root)
         manifest["episodes"] = old["episodes"]
-    (root / "collect_config.yaml").write_text(yaml.safe_dump({"collect": to_dict(cfg), "rig": cfg.rig}))
+    (root / "collect_config.yaml").write_text(yaml.safe_dump({"collect": to_dict(cfg), "rig": cfg.rig,
+                                                              "faults": to_dict(rig.faults)}))
     done = set(manifest["episodes"])
     todo = [e for e in episodes if e.episode_id not in done]
     have = sum(e["frames"] for e in manifest["episodes"].values())
@@ -398,7 +415,7 @@ def collect(root: Path, cfg: CollectConfig, workers: int = 1, frames: int | None
     n0 = have
     if workers <= 1:
         for ep in todo:
-            record(ep, run_episode(ep, root, cfg, world_config, budget, progress=bar.update))
+            record(ep, run_episode(ep, root, cfg, world_config, budget, progress=bar.update, rig=rig))
             if budget.value == 0:
                 break
     else:
@@ -406,7 +423,7 @@ def collect(root: Path, cfg: CollectConfig, workers: int = 1, frames: int | None
         for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # inherited by the workers
             os.environ.setdefault(var, "1")
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker, initargs=(budget, q)) as ex:
-            futs = {ex.submit(_worker_run, ep, root, cfg, world_config): ep for ep in todo}
+            futs = {ex.submit(_worker_run, ep, root, cfg, world_config, rig): ep for ep in todo}
             pending = set(futs)
             while pending:
                 finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)

@@ -28,6 +28,8 @@ from torch.utils.data import Dataset
 
 from idvs.configio import CONFIG_DIR, load
 from idvs.data import shards as sh
+from idvs.sensors.provenance import check_sensor_hash
+from idvs.sensors.rig import RigConfig
 
 
 @dataclass(frozen=True)
@@ -129,9 +131,15 @@ class DrivingDataset(Dataset):
     """Frames of every shard the manifest of `root` lists, in manifest order."""
 
     def __init__(self, root: str | Path, verify: bool = True, with_events: bool = False,
-                 norm: NormConfig | None = None, max_open: int = 64) -> None:
+                 norm: NormConfig | None = None, max_open: int = 64, rig: str | RigConfig | None = None,
+                 check_sensors: bool = True) -> None:
+        """`rig`: the rig the data must match (default: the manifest's rig name, resolved with today's
+        configs); a dataset whose recorded sensor hash differs is refused unless `check_sensors` is False."""
         self.root = Path(root)
         self.manifest = sh.read_manifest(self.root)
+        if check_sensors:
+            check_sensor_hash(self.manifest.get("sensor_hash"), rig or self.manifest["rig"]["name"],
+                              str(self.root / sh.MANIFEST))
         self.schema = sh.manifest_schema(self.manifest)
         self.shards = sh.manifest_shards(self.manifest)
         self.verify, self.with_events = verify, with_events

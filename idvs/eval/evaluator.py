@@ -84,7 +84,8 @@ def _crashed_record(job: Any, status: str, partial: RouteRecord | None) -> Route
     if isinstance(partial, RouteRecord) and (partial.route_id, partial.seed) == (route_id, seed):
         return replace(partial, status=status, reached_end=False)
     return RouteRecord(
-        route_id=route_id, seed=seed, length_m=float(getattr(job, "length_m", 0.0) or 0.0), status=status
+        route_id=route_id, seed=seed, length_m=float(getattr(job, "length_m", 0.0) or 0.0), status=status,
+        faults=list(getattr(job, "faults", ())),
     )
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+from idvs.sensors.faults import FaultSpec
+
 # Leaderboard 1.0 infraction type names, as written to results.json.
 INFRACTION_TYPES = (
     "collision_pedestrian",
@@ -51,6 +53,7 @@ class RouteRecord:
     sim_s: float = 0.0
     agent: str = ""
     suite: str = ""
+    faults: list[FaultSpec] = field(default_factory=list)  # the sensor faults the route ran with
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -59,5 +62,6 @@ class RouteRecord:
     def from_json(cls, d: dict) -> RouteRecord:
         d = dict(d)
         d["infractions"] = [Infraction(**i) for i in d.get("infractions", [])]
+        d["faults"] = [FaultSpec(**f) for f in d.get("faults", [])]
         known = set(cls.__dataclass_fields__)
         return cls(**{k: v for k, v in d.items() if k in known})

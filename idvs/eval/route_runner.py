@@ -12,6 +12,7 @@ from idvs.control.agent import GlobalPlan, make_agent
 from idvs.eval.evaluator import RouteCrash
 from idvs.eval.infractions import RouteMonitor, load_criteria
 from idvs.eval.records import RouteRecord
+from idvs.sensors.faults import FaultSpec
 from idvs.sensors.rig import SensorSuite
 from idvs.sim.config import load_world_config
 from idvs.sim.routes import Route, RouteSpec
@@ -33,6 +34,7 @@ class RouteJob:
     world_config: str | None = None
     agent_config: str | None = None
     max_steps: int | None = None  # cut the run short (tests); the record says "Failed - step limit"
+    faults: tuple[FaultSpec, ...] = ()  # sensor faults injected into the agent's readings (seeded by `seed`)
 
 
 def global_plan(route: Route, spacing: float = PLAN_SPACING_M) -> GlobalPlan:
@@ -56,7 +58,7 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
     if agent.privileged:
         agent.set_privileged(world)
     agent.set_global_plan(global_plan(world.route))
-    suite = SensorSuite(agent.sensors(), world)
+    suite = SensorSuite(agent.sensors(), world, faults=job.faults, fault_seed=job.seed)
     monitor = RouteMonitor(world, load_criteria())
     status = ""
     try:
@@ -87,7 +89,7 @@ def _record(job: RouteJob, world: World, monitor: RouteMonitor, status: str, wal
         outside_route_lanes_pct=round(monitor.outside_route_lanes_pct, 4), offroad_m=round(monitor.offroad_m, 3),
         infractions=list(monitor.infractions), reached_end=monitor.reached_end, status=status,
         wall_s=round(time.perf_counter() - wall0, 3), sim_steps=world.steps, sim_s=round(world.t, 3),
-        agent=job.agent, suite=job.suite)
+        agent=job.agent, suite=job.suite, faults=list(job.faults))
 
 
 __all__ = ["RouteJob", "run_route", "global_plan", "RoadOption"]

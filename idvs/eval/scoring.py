@@ -35,6 +35,7 @@ from typing import Any
 import yaml
 
 from idvs.eval.records import INFRACTION_TYPES, RouteRecord
+from idvs.sensors.faults import FaultSpec
 
 # configs/eval/leaderboard.yaml inside the repository (editable install / checkout).
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parents[2] / "configs" / "eval" / "leaderboard.yaml"
@@ -213,6 +214,7 @@ class SuiteScore:
     wall_s: float  # [s] sum of per-route wall-clock time
     failed: tuple[FailedRoute, ...]  # every route whose status is not "Completed" (leaderboard 'exceptions')
     n_crashed: int  # routes whose status starts with "Crashed"
+    faults: tuple[FaultSpec, ...] = ()  # the distinct sensor faults of its routes, in first-seen order
 
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)
@@ -227,6 +229,7 @@ class SuiteScore:
         d["per_km"] = InfractionTable.from_mapping(d["per_km"])
         d["counts"] = InfractionTable.from_mapping(d["counts"])
         d["failed"] = tuple(FailedRoute(**f) for f in d.get("failed", []))
+        d["faults"] = tuple(FaultSpec(**f) for f in d.get("faults", []))
         return cls(**{k: v for k, v in d.items() if k in cls.__dataclass_fields__})
 
 
@@ -280,4 +283,5 @@ def score_suite(records: Sequence[RouteRecord], config: ScoringConfig | None = N
         wall_s=sum(r.wall_s for r in scored),
         failed=tuple(FailedRoute(r.route_id, r.seed, r.status) for r in scored if r.status != "Completed"),
         n_crashed=sum(1 for r in scored if r.status.startswith("Crashed")),
+        faults=tuple(dict.fromkeys(f for r in scored for f in r.faults)),
     )

@@ -68,6 +68,11 @@ class Boxes:
     emit: np.ndarray  # (B, 3) float32 emitted radiance (lamps), relative units (noon sky = 1)
     kind: np.ndarray  # (B,) int32 KIND_*
     refl: np.ndarray  # (B,) float32 LiDAR reflectivity
+    vel: np.ndarray | None = None  # (B, 3) float64 [m/s] world velocity (motion blur); None -> zeros
+
+    def __post_init__(self) -> None:
+        if self.vel is None:
+            self.vel = np.zeros((len(self.centre), 3))
 
     def __len__(self) -> int:
         return len(self.centre)
@@ -84,7 +89,7 @@ class Boxes:
         if not parts:
             return Boxes.empty()
         return Boxes(*(np.concatenate([getattr(p, f) for p in parts]) for f in
-                       ("centre", "rot", "half", "albedo", "emit", "kind", "refl")))
+                       ("centre", "rot", "half", "albedo", "emit", "kind", "refl", "vel")))
 
     def corners(self) -> np.ndarray:
         """(B, 8, 3) world corners (computed once per Boxes object: its arrays are not changed after use)."""
@@ -96,7 +101,7 @@ class Boxes:
 
     def select(self, keep: np.ndarray) -> Boxes:
         return Boxes(self.centre[keep], self.rot[keep], self.half[keep], self.albedo[keep], self.emit[keep],
-                     self.kind[keep], self.refl[keep])
+                     self.kind[keep], self.refl[keep], self.vel[keep])
 
 
 def rotation(yaw: np.ndarray, pitch: np.ndarray | float = 0.0) -> np.ndarray:
@@ -431,8 +436,9 @@ def vehicle_boxes(v: np.ndarray, headlights: bool, lamp: float) -> Boxes:
                        np.tile(yaw, 4), 0.08, 0.3, 0.15, alb, refl=0.9)
     if headlights:
         lamps.emit[:] = np.where(front[:, None], np.array([1.0, 0.95, 0.85]), np.array([0.3, 0.006, 0.006])) * lamp
-    parts = [body, cab, axles, lamps]
-    return Boxes.cat(parts)
+    vel = np.stack([v[:, 6] * c, v[:, 6] * s, np.zeros(len(v))], 1)  # (n, 3) [m/s] along the heading
+    body.vel[:], cab.vel[:], axles.vel[:], lamps.vel[:] = vel, vel[~truck], np.tile(vel, (2, 1)), np.tile(vel, (4, 1))
+    return Boxes.cat([body, cab, axles, lamps])
 
 
 def pedestrian_boxes(p: np.ndarray) -> Boxes:
@@ -460,6 +466,9 @@ def pedestrian_boxes(p: np.ndarray) -> Boxes:
             limb = make_boxes(cx_, cy_, 0.0, yaw, 0.13, 0.13, ln, 0.3, refl=0.4, pitch=th, zc=cz_)
             limb.albedo[:] = cloth if alb is None else alb
             parts.append(limb)
+    vel = np.stack([v * c, v * s, np.zeros(len(p))], 1)  # (m, 3) [m/s] walking velocity (limb swing ignored)
+    for part in parts:
+        part.vel[:] = vel
     return Boxes.cat(parts)
 
 

@@ -14,11 +14,13 @@
   the BEV histogram is ``lidar.bev_from_config(points, rig.lidar)``, called on the model side)
 
 The sensor models read the world's ground truth internally to build the scene; nothing else of it
-reaches the agent. Rigs live in ``configs/sensors/rig_<name>.yaml`` (``load_rig``).
+reaches the agent. Rigs live in ``configs/sensors/rig_<name>.yaml`` (``load_rig``). The rig's ``faults``
+(``idvs.sensors.faults``) are applied to the returned dict last.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,11 +30,11 @@ import numpy as np
 from idvs.configio import CONFIG_DIR, ConfigError, load
 from idvs.sensors.camera import CameraConfig, RGBCamera, load_camera_config
 from idvs.sensors.dvs import EVENT_DTYPE, DVSConfig, EventSimulator, load_dvs_config
+from idvs.sensors.faults import FaultInjector, FaultSpec
 from idvs.sensors.lidar import Lidar, LidarConfig
 from idvs.sensors.render import assemble_scene
-from idvs.sensors.spec import SensorSpec
+from idvs.sensors.spec import DVS, LIDAR, RGB, SensorSpec
 
-RGB, DVS, LIDAR = "sensor.camera.rgb", "sensor.camera.dvs", "sensor.lidar.ray_cast"
 SUPPORTED = ("sensor.other.gnss", "sensor.other.imu", "sensor.speedometer", RGB, DVS, LIDAR)
 CAMERAS = (RGB, DVS)
 DT = 0.05  # [s] one control step (idvs.sim.config.DT)
@@ -60,6 +62,9 @@ class RigConfig:
     lidar: LidarConfig = field(default_factory=LidarConfig)
     dvs_substeps: int = 0  # extra renders per control step for DVS timestamp fidelity
     scene_radius_m: float = 150.0  # actors and static boxes farther than this are not rendered
+    camera: str = "realistic"  # camera preset (configs/sensors/camera[_<preset>].yaml) or a YAML path
+    dvs: str = "realistic"  # DVS preset (configs/sensors/dvs[_<preset>].yaml) or a YAML path
+    faults: list[FaultSpec] = field(default_factory=list)  # injected sensor faults (idvs.sensors.faults)
 
 
 def check_rig(specs: list[SensorSpec], where: str = "rig") -> None:
@@ -107,8 +112,9 @@ class SensorSuite:
 
     def __init__(self, specs: list[SensorSpec], world, lidar: LidarConfig | None = None,
                  camera: CameraConfig | None = None, dvs: DVSConfig | None = None, dvs_substeps: int = 0,
-                 scene_radius_m: float = 150.0) -> None:
+                 scene_radius_m: float = 150.0, faults: Sequence[FaultSpec] = (), fault_seed: int = 0) -> None:
         check_rig(specs)
+        self.faults = FaultInjector(faults, specs, fault_seed)  # checks the faults' sensors up front
         self.specs = specs
         self.world = world
         self.dvs_substeps = int(dvs_substeps)
@@ -129,28 +135,34 @@ class SensorSuite:
         c = self.dvs_cfg
         for j, s in enumerate(specs):
             if s.type == DVS:  # each DVS its own mismatch / noise seed
-                self._dvs[s.id] = EventSimulator(s.height, s.width, c.threshold_pos, c.threshold_neg, c.sigma,
-                                                 c.refractory_us, c.seed + 7919 * (j + 1),
-                                                 shot_noise_rate_hz=c.shot_noise_rate_hz,
-                                                 leak_rate_hz=c.leak_rate_hz,
-                                                 leak_rate_cov_decades=c.leak_rate_cov_decades)
+                self._dvs[s.id] = EventSimulator.from_config(c, s.height, s.width, seed=c.seed + 7919 * (j + 1))
         self._lidars = {s.id: Lidar(s, self.lidar_cfg) for s in specs if s.type == LIDAR}
         self._prev_pose: tuple[float, float, float] | None = None
         self._prev_t_us: int | None = None
 
     @classmethod
     def from_rig(cls, rig: RigConfig | str, world, camera: CameraConfig | None = None,
-                 dvs: DVSConfig | None = None) -> SensorSuite:
+                 dvs: DVSConfig | None = None, fault_seed: int = 0) -> SensorSuite:
         rig = load_rig(rig) if isinstance(rig, str | Path) else rig
-        return cls(list(rig.sensors), world, rig.lidar, camera, dvs, rig.dvs_substeps, rig.scene_radius_m)
+        camera = camera or load_camera_config(rig.camera)
+        dvs = dvs or load_dvs_config(rig.dvs)
+        return cls(list(rig.sensors), world, rig.lidar, camera, dvs, rig.dvs_substeps, rig.scene_radius_m,
+                   rig.faults, fault_seed)
 
     def exposure(self, sensor_id: str) -> float:
         """Current exposure E of the camera serving `sensor_id` (diagnostics; nan before the first read)."""
         for cam, rgbs, dvss in self._groups.values():
             if any(s.id == sensor_id for s in rgbs + dvss):
-                le = cam.model.log_exposure
-                return float(np.exp(le)) if le is not None else float("nan")
+                return cam.model.exposure
         raise KeyError(sensor_id)
+
+    def resample(self, sensor_id: str) -> np.ndarray:
+        """An independent noise draw of RGB camera `sensor_id`'s last frame (``RGBCamera.resample``); for
+        noise measurements only: it draws from the camera's noise stream, so later frames differ."""
+        for cam, rgbs, _ in self._groups.values():
+            if any(s.id == sensor_id for s in rgbs):
+                return cam.resample()
+        raise KeyError(f"no RGB camera '{sensor_id}' in this suite")
 
     def read(self) -> dict[str, tuple[int, Any]]:
         w = self.world
@@ -169,7 +181,7 @@ class SensorSuite:
         self._prev_v, self._prev_yaw = float(e.speed), float(e.heading)
         if self._groups or self._lidars:
             out.update(self._read_scene_sensors(frame))
-        return out
+        return self.faults.apply(out, w.t)
 
     def _read_scene_sensors(self, frame: int) -> dict[str, tuple[int, Any]]:
         w = self.world
@@ -184,9 +196,10 @@ class SensorSuite:
         dt = DT if fresh or same else (t_us - self._prev_t_us) / 1e6
         out: dict[str, tuple[int, Any]] = {}
         for cam, rgbs, dvss in self._groups.values():
-            rad = cam.radiance(scene)
+            r = cam.render(scene)
+            rad = r.radiance
             if rgbs:
-                img = cam.model.expose(rad, dt)
+                img = cam.expose(r, dt)
                 for s in rgbs:
                     out[s.id] = (frame, img)
             if not dvss:

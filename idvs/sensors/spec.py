@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+RGB, DVS, LIDAR = "sensor.camera.rgb", "sensor.camera.dvs", "sensor.lidar.ray_cast"  # scene sensor types
+
 
 @dataclass(frozen=True)
 class SensorSpec:

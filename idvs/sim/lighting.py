@@ -28,7 +28,7 @@ class LightingConfig:
     presets: dict[str, LightingPreset] = field(default_factory=lambda: {
         "noon": LightingPreset(65.0, 200.0, 4.0, 1.0, False, False),
         "dusk": LightingPreset(8.0, 260.0, 0.6, 0.15, True, True),
-        "night": LightingPreset(-20.0, 0.0, 0.0, 0.002, True, True),
+        "night": LightingPreset(-20.0, 0.0, 0.0, 2.5e-6, True, True),
         "glare": LightingPreset(4.0, 0.0, 6.0, 0.5, False, False),
     })
     tunnel_interior: float = 0.008  # tunnel lamps, relative to noon sky (125x darker)

@@ -123,3 +123,20 @@ def test_noise_changes_executed_control_not_labels(tmp_path):
 def test_config_rejects_unknown_preset():
     with pytest.raises(ValueError, match="lighting_cycle"):
         CollectConfig(lighting_cycle=("noon", "fog"))
+
+
+def test_faults_reach_the_sensors_and_the_manifest(tmp_path):
+    from idvs.sensors.faults import FaultSpec
+
+    drop = FaultSpec("lidar_dropout", "lidar", 0.0, 60.0)  # every point, for the whole (short) episode
+    m = collect(tmp_path / "ds", load_collect_config(), frames=2, max_routes=1, progress=False, faults=(drop,))
+    assert m["rig"]["faults"] == [{"kind": "lidar_dropout", "sensor": "lidar", "onset_s": 0.0, "duration_s": 60.0,
+                                   "rate_hz": None, "fraction": 1.0}]
+    assert sh.read_manifest(tmp_path / "ds")["rig"]["faults"] == m["rig"]["faults"]
+    (shard,) = sh.manifest_shards(m)
+    arrays = sh.open_shard(tmp_path / "ds" / shard.file, sh.manifest_schema(m), shard)
+    assert not arrays["lidar_bev"].any()  # the LiDAR saw nothing
+    with pytest.raises(ConfigError, match="rig 'tiny' has no sensor 'rgb_rear'"):
+        collect(tmp_path / "never", load_collect_config(), frames=2, progress=False,
+                faults=(FaultSpec("rgb_black", "rgb_rear", 0.0, 1.0),))
+    assert not (tmp_path / "never").exists()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -9,9 +10,12 @@ import pytest
 import torch
 from torch.utils.data import DataLoader
 
+from idvs.configio import ConfigError
 from idvs.data import shards as sh
 from idvs.data.dataset import DrivingDataset, Sample, collate, load_norm_config
 from idvs.sensors.event_frames import polarity_histogram
+from idvs.sensors.provenance import sensor_hash
+from idvs.sensors.rig import load_rig
 from tests.data.test_collect import TINY, copy_dataset, make_tiny_dataset
 
 
@@ -68,3 +72,19 @@ def test_damaged_shard_raises_naming_file(tiny_dataset, tmp_path):
         ds[0]
     with pytest.raises(IndexError):
         ds[len(ds)]
+
+
+def test_dataset_refuses_data_from_other_sensors(tiny_dataset, tmp_path):
+    """The manifest records the hash of the resolved sensor configs; serving another rig is a one-line error."""
+    m = sh.read_manifest(tiny_dataset)
+    rig = load_rig(m["rig"]["name"])
+    assert m["sensor_hash"] == sensor_hash(rig) and m["commit"]
+    assert len(DrivingDataset(tiny_dataset, rig=rig)) == TINY
+    with pytest.raises(ConfigError, match="sensor hash"):
+        DrivingDataset(tiny_dataset, rig=replace(rig, camera="ideal"))  # the pre-issue-9 camera
+    root = copy_dataset(tiny_dataset, tmp_path / "old")
+    m.pop("sensor_hash")
+    sh.write_manifest(root, m)
+    with pytest.raises(ConfigError, match="no sensor hash recorded"):
+        DrivingDataset(root)
+    assert len(DrivingDataset(root, check_sensors=False)) == TINY

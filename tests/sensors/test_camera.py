@@ -1,4 +1,4 @@
-"""RGB camera: projection, occlusion, auto-exposure dynamics and dynamic range (analytic cases)."""
+"""RGB camera: projection, occlusion, auto-exposure dynamics, sensor noise, motion blur, flare (analytic cases)."""
 
 from dataclasses import replace
 from types import SimpleNamespace
@@ -6,6 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from idvs.configio import ConfigError
 from idvs.sensors.camera import (
     CameraModel,
     CameraModelConfig,
@@ -15,8 +16,10 @@ from idvs.sensors.camera import (
     load_camera_config,
     make_views,
     project,
+    render,
     render_radiance,
 )
+from idvs.sensors.optics import FlareConfig, FlarePSF, glare_kernel, motion_blur
 from idvs.sensors.render import MAT, Boxes, Scene, make_boxes
 from idvs.sensors.spec import SensorSpec
 from idvs.sim.lighting import LightingConfig, LightingState
@@ -64,7 +67,7 @@ def test_ray_through_centre_pixel_is_forward():
 
 
 def test_vehicle_occludes_building_regardless_of_order():
-    cfg = RenderConfig(veiling_glare=0.0)
+    cfg = RenderConfig()
     spec = SensorSpec("sensor.camera.rgb", "c", 0.0, 0.0, 1.0, width=64, height=48, fov=FOV)
     o, R = _pose(spec)
     intr = Intrinsics(64, 48, FOV)
@@ -83,8 +86,9 @@ def test_auto_exposure_follows_first_order_lag():
     cfg = CameraModelConfig(tau_s=0.4)
     cam = CameraModel(cfg)
     dark, bright = np.full((8, 8, 3), 0.01, np.float32), np.full((8, 8, 3), 1.0, np.float32)
-    cam.expose(dark, 0.05)  # first frame meters directly: E0 = key / 0.01
-    e0, e_inf = np.log(cfg.key / (0.01 + cfg.meter_eps)), np.log(cfg.key / (1.0 + cfg.meter_eps))
+    cam.expose(dark, 0.05)  # first frame meters directly: X0 = key N_fw / (K 0.01)
+    c = np.log(cfg.key * cfg.full_well_e / cfg.sensitivity_e)
+    e0, e_inf = c - np.log(0.01 + cfg.meter_eps), c - np.log(1.0 + cfg.meter_eps)
     assert cam.log_exposure == pytest.approx(e0, abs=1e-4)
     for n in range(1, 31):
         cam.expose(bright, 0.05)
@@ -98,8 +102,9 @@ def test_auto_exposure_follows_first_order_lag():
     assert (cam.log_exposure - e_inf) / (e0 - e_inf) == pytest.approx(np.exp(-1.0), rel=1e-3)
 
 
-def test_tunnel_exit_saturates_then_recovers_dark_region_at_noise_floor():
-    cfg = load_camera_config().model
+@pytest.mark.parametrize("preset", ["realistic", "ideal"])
+def test_tunnel_exit_saturates_then_recovers_dark_region_at_noise_floor(preset):
+    cfg = load_camera_config(preset).model
     assert cfg.dynamic_range_db == pytest.approx(60.0)
     cam = CameraModel(cfg, seed=1)
     h, w = 40, 50
@@ -127,3 +132,115 @@ def test_views_have_the_rig_sizes():
     front = np.zeros((600, 800, 3), np.uint8)
     v = make_views(front, np.zeros((300, 400, 3), np.uint8), np.zeros((300, 400, 3), np.uint8), 224, 128, 128, 128)
     assert v["front"].shape == (224, 224, 3) and v["right"].shape == (128, 128, 3) and v["focus"].shape == (128, 128, 3)
+
+
+# ------------------------------------------------------------------------- exposure time, gain, noise
+def test_exposure_is_time_first_then_gain_within_limits():
+    cfg = CameraModelConfig()
+    cam = CameraModel(cfg)
+    k0 = cfg.key * cfg.full_well_e / cfg.sensitivity_e  # X* = k0 / (Y + eps) for a uniform scene of luminance Y
+    for x, t, g in ((k0, k0, 1.0),  # day: short time, unity gain
+                    (0.02, 0.02, 1.0),  # dimmer: longer time, still unity gain
+                    (0.2, 0.05, 4.0),  # time at the frame period, then gain
+                    (5.0, 0.05, 16.0),  # beyond the gain limit: X = t_max g_max, the image gets dark
+                    (1e-9, 1e-5, 1.0)):  # brighter than t_min can handle: saturates
+        cam.reset()
+        cam.update_exposure(np.full((4, 4, 3), k0 / x - cfg.meter_eps, np.float32), 0.05)
+        assert (cam.exposure_time, cam.gain) == (pytest.approx(t, rel=1e-4), pytest.approx(g, rel=1e-4))
+
+
+def test_noise_variance_at_known_signal_and_gain_equals_the_formula():
+    """gamma 1, so the 8-bit output I = 255 g S / N_fw: var(I) = (255 g / N_fw)^2 (S + sigma_r^2) + 1/12."""
+    cfg = CameraModelConfig(gamma=1.0, adc_bits=16)
+    n_fw, sig_r = cfg.full_well_e, cfg.read_noise_e
+    cam = CameraModel(cfg, seed=3)
+    for s_e, g in ((2000.0, 4.0), (500.0, 16.0), (8000.0, 1.0)):
+        t = 0.05 if g > 1 else s_e / (cfg.sensitivity_e * 1.0)  # radiance 1 / K per (e- / s) below
+        cam.log_exposure = float(np.log(t * g))
+        rad = np.full((400, 250, 3), s_e / (cfg.sensitivity_e * cam.exposure_time), np.float32)
+        img = cam.sense(rad).astype(np.float64)
+        mean = 255.0 * g * s_e / n_fw
+        var = (255.0 * g / n_fw) ** 2 * (s_e + sig_r**2) + 1.0 / 12.0
+        assert img.mean() == pytest.approx(mean, rel=2e-3)
+        assert img.var() == pytest.approx(var, rel=0.03)  # 300 000 samples: sampling error ~0.3 %
+
+
+def test_night_gain_makes_dark_objects_sink_below_the_noise():
+    """At the gain limit a 1 e- signal is buried in 10 e- read noise (CNR ~ 0.1), a 200 e- one is not."""
+    cfg = CameraModelConfig(gamma=1.0)
+    cam = CameraModel(cfg, seed=4)
+    cam.log_exposure = float(np.log(cfg.t_max_s * cfg.gain_max))
+    k_t = cfg.sensitivity_e * cfg.t_max_s
+    for s_e, visible in ((1.0, False), (200.0, True)):
+        img = np.zeros((60, 120, 3), np.float32)
+        img[:, 60:] = s_e / k_t  # object on the right, black background on the left
+        out = cam.sense(img)[..., 1].astype(float)
+        cnr = (out[:, 60:].mean() - out[:, :60].mean()) / np.sqrt((out[:, 60:].var() + out[:, :60].var()) / 2)
+        assert bool(cnr > 3) is visible
+
+
+def test_exposure_limits_are_checked():
+    with pytest.raises(ValueError, match="frame period"):
+        CameraModelConfig(t_max_s=0.1)
+    with pytest.raises(ValueError, match="gain_max"):
+        CameraModelConfig(gain_max=0.5)
+    with pytest.raises(ConfigError, match="unknown preset 'foggy'"):
+        load_camera_config("foggy")
+    with pytest.raises(ValueError, match="sense"):
+        CameraModel(CameraModelConfig()).sense(np.zeros((2, 2, 3), np.float32))
+
+
+# ------------------------------------------------------------------------------------ motion blur
+def _edge_width(t_exp: float, speed: float = 30.0) -> float:
+    """Rendered width [px] of the ramp at a dark box's trailing edge, the box moving left at `speed`."""
+    w, h = 160, 40
+    spec = SensorSpec("sensor.camera.rgb", "c", 0.0, 0.0, 1.0, width=w, height=h, fov=FOV)
+    o, R = _pose(spec)
+    intr = Intrinsics(w, h, FOV)
+    wall = make_boxes(30.0, 0.0, 0.0, 0.0, 1.0, 80.0, 20.0, (0.8, 0.8, 0.8))
+    car = make_boxes(10.0, 0.0, 0.0, 0.0, 2.0, 4.0, 3.0, (0.02, 0.02, 0.02))
+    car.vel[:] = (0.0, speed, 0.0)  # +y = left in the camera
+    r = render(_scene(Boxes.cat([wall, car])), o, R, intr, RenderConfig())
+    out = np.empty_like(r.radiance)
+    motion_blur(r.radiance, r.dirs, r.depth, r.box_id, r.box_vel, o, o, R, intr.f, intr.cx, intr.cy, t_exp, 64, out)
+    row = out[h // 2, :, 1]
+    lo, hi = row.min(), row.max()
+    return float(np.sum((row > lo + 0.02 * (hi - lo)) & (row < hi - 0.02 * (hi - lo))))
+
+
+def test_moving_edge_blur_width_is_proportional_to_exposure_time():
+    """Image speed f v / d = 67.1 px x 30 m/s / 9 m = 224 px/s (the car's face is at 9 m): its trailing edge
+    smears over 224 t_exp px (the gather blurs inside the moving silhouette only: one edge, see optics)."""
+    assert _edge_width(0.0) == 0
+    widths = [_edge_width(t) for t in (0.01, 0.02, 0.04)]
+    f = 80 / np.tan(np.deg2rad(FOV / 2))
+    expect = [f * 30.0 / 9.0 * t for t in (0.01, 0.02, 0.04)]
+    np.testing.assert_allclose(widths, expect, rtol=0.25, atol=1.5)
+    assert widths[2] / widths[1] == pytest.approx(2.0, rel=0.2)
+
+
+# ----------------------------------------------------------------------------------------- flare
+def test_glare_kernel_is_normalised_and_falls_as_inverse_square():
+    k = glare_kernel((101, 101), 50.0, 100.0)
+    assert k.sum() == pytest.approx(1.0, abs=1e-12)
+    c = 100
+    # k(r) / k(2 r) = (4 r^2 + 1) / (r^2 + 1) -> 4 for r >> theta_0 (one pixel)
+    assert k[c, c + 20] / k[c, c + 40] == pytest.approx((4 * 400 + 1) / (400 + 1), rel=1e-9)
+    np.testing.assert_allclose(k, k[::-1, ::-1])  # symmetric
+
+
+@pytest.mark.parametrize("size, tol", [(64, 1e-5), (240, 0.02)])  # 240 px is resampled onto a 96 px grid
+def test_flare_psf_conserves_energy_and_lifts_the_neighbourhood_of_a_bright_source(size, tol):
+    h = w = size
+    cfg = FlareConfig(fraction=0.02, theta_max_deg=20.0, grid_px=96)
+    f = w / 2 / np.tan(np.deg2rad(FOV / 2))
+    psf = FlarePSF(h, w, f, cfg)
+    img = np.full((h, w, 3), 1e-3, np.float32)
+    img[h // 2 - 1:h // 2 + 1, w // 2 - 1:w // 2 + 1] = 1e4  # a lamp 10^7 x the background
+    before = img.sum(dtype=np.float64)
+    out = psf.apply(img.copy())
+    assert out.sum(dtype=np.float64) == pytest.approx(before, rel=tol)  # the support (20 deg) fits the image
+    near = out[h // 2, w // 2 + w // 16, 1]  # ~6 deg from the lamp
+    assert near > 100 * 1e-3  # its surroundings are washed out ...
+    bg = psf.apply(np.full((h, w, 3), 1e-3, np.float32))
+    assert out[2, 2, 1] == pytest.approx(bg[2, 2, 1], rel=1e-3)  # ... the far corner (> 20 deg) is not

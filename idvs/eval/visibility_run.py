@@ -1,0 +1,305 @@
+"""The visibility measurement's drive: the expert on each route, the rig's cameras every step.
+
+    routes = measure_suite([VisibilityJob(spec, "adverse") for spec in specs], workers=2)
+    summarise(np.concatenate([r.observations for r in routes]))      # idvs.eval.visibility
+
+Each route runs in its own process when workers > 1 (spawn, like ``idvs.data.collect``); a worker returns
+its observations (``OBS_DTYPE`` rows) and its worst frame per condition, small enough to pickle. The
+rules and equations are in ``idvs.eval.visibility``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from idvs.configio import ConfigError
+from idvs.control.agent import make_agent
+from idvs.eval.infractions import RouteMonitor, load_criteria
+from idvs.eval.route_runner import global_plan
+from idvs.eval.visibility import (
+    CONDITIONS,
+    KIND_PEDESTRIAN,
+    KIND_VEHICLE,
+    OBS_DTYPE,
+    PED_ID,
+    PED_X,
+    PED_Y,
+    VEH_ID,
+    VEH_X,
+    VEH_Y,
+    CameraContext,
+    ObjectStats,
+    TunnelExitClock,
+    VisibilityConfig,
+    camera_in_tunnel,
+    condition_mask,
+    condition_names,
+    measure_objects,
+    oncoming_headlights,
+)
+from idvs.sensors.camera import Intrinsics, RenderConfig, camera_pose, cast
+from idvs.sensors.event_frames import polarity_histogram
+from idvs.sensors.provenance import sensor_hash
+from idvs.sensors.render import (
+    Boxes,
+    pedestrian_boxes,
+    signal_boxes,
+    static_scene,
+    vehicle_boxes,
+)
+from idvs.sensors.rig import DVS, RGB, SensorSuite, load_rig
+from idvs.sensors.spec import SensorSpec
+from idvs.sim.config import load_world_config
+from idvs.sim.routes import RouteSpec
+from idvs.sim.world import GroundTruth, World
+
+
+@dataclass
+class ActorScene:
+    """The boxes ray cast for the id buffer, with the actor each belongs to."""
+
+    boxes: Boxes
+    owner: np.ndarray  # (B,) int64 index into kind / uid / xy; -1 for occluders (buildings, tunnels, signals)
+    kind: np.ndarray  # (n,) int64 KIND_VEHICLE | KIND_PEDESTRIAN
+    uid: np.ndarray  # (n,) int64 the actor's id in the ground truth
+    xy: np.ndarray  # (n, 2) [m] world position of its centre
+
+
+OWNER_SHIFT_M = 1000.0  # [m] row k moves k times this in the second build of owned_boxes (ours)
+
+
+def owned_boxes(build: Callable[[np.ndarray], Boxes], rows: np.ndarray, x_col: int) -> tuple[Boxes, np.ndarray]:
+    """``build(rows)`` and (B,) the row each of its boxes comes from.
+
+    The owner comes from a second build with row k moved ``k OWNER_SHIFT_M`` along x: a box's centre moves
+    with its row, so owner = round(dx / OWNER_SHIFT_M). Two vectorised builds instead of one per row, and no
+    assumption on how many boxes a row makes or in which order ``build`` concatenates them.
+    """
+    boxes = build(rows)
+    moved = rows.copy()
+    moved[:, x_col] += OWNER_SHIFT_M * np.arange(len(rows))
+    owner = np.rint((build(moved).centre[:, 0] - boxes.centre[:, 0]) / OWNER_SHIFT_M).astype(np.int64)
+    if len(owner) and (owner.min() < 0 or owner.max() >= len(rows)):
+        raise RuntimeError("owned_boxes: box centres do not follow their rows' positions")
+    return boxes, owner
+
+
+def actor_scene(town, gt: GroundTruth, render: RenderConfig, radius: float) -> ActorScene:
+    """Actors and occluders within `radius` of the ego (geometry as the cameras render it)."""
+    ex, ey = gt.ego.x, gt.ego.y
+    base, _ = static_scene(town, render.tunnel_lamp_spacing_m, render.tunnel_lamp_radiance)
+    near = np.hypot(base.centre[:, 0] - ex, base.centre[:, 1] - ey) - np.hypot(base.half[:, 0], base.half[:, 1])
+    occluders = Boxes.cat([base.select(near < radius), signal_boxes(gt.lights, gt.stop_signs, 0.0)])
+    veh = gt.vehicles[np.hypot(gt.vehicles[:, VEH_X] - ex, gt.vehicles[:, VEH_Y] - ey) < radius]
+    ped = gt.pedestrians[np.hypot(gt.pedestrians[:, PED_X] - ex, gt.pedestrians[:, PED_Y] - ey) < radius]
+    vb, v_owner = owned_boxes(lambda r: vehicle_boxes(r, False, 0.0), veh, VEH_X)
+    pb, p_owner = owned_boxes(pedestrian_boxes, ped, PED_X)
+    owner = np.r_[np.full(len(occluders), -1), v_owner, len(veh) + p_owner].astype(np.int64)
+    kind = np.r_[np.full(len(veh), KIND_VEHICLE), np.full(len(ped), KIND_PEDESTRIAN)].astype(np.int64)
+    uid = np.r_[veh[:, VEH_ID], ped[:, PED_ID]].astype(np.int64)
+    xy = np.r_[veh[:, [VEH_X, VEH_Y]], ped[:, [PED_X, PED_Y]]].reshape(-1, 2)
+    return ActorScene(Boxes.cat([occluders, vb, pb]), owner, kind, uid, xy)
+
+
+def id_buffer(sc: ActorScene, origin: np.ndarray, R: np.ndarray, intr: Intrinsics, rays_cam: np.ndarray,
+              max_ground_m: float) -> np.ndarray:
+    """(H, W) int64 actor index seen at each pixel (-1: ground, sky or an occluder), as the camera casts."""
+    c = cast(sc.boxes, origin, R, intr, rays_cam, max_ground_m)
+    owner = np.r_[sc.owner[c.kept], -1]  # box_id -1 -> the appended -1
+    return owner[c.box_id].reshape(intr.height, intr.width)
+
+
+
+@dataclass(frozen=True)
+class CameraPair:
+    """An RGB camera and the DVS computed on its render (same pose, size and fov)."""
+
+    rgb: SensorSpec
+    dvs: SensorSpec
+
+
+def camera_pairs(specs: Sequence[SensorSpec]) -> list[CameraPair]:
+    def key(s: SensorSpec) -> tuple:
+        return (s.x, s.y, s.z, s.roll, s.pitch, s.yaw, s.width, s.height, s.fov)
+
+    dvs = {key(s): s for s in specs if s.type == DVS}
+    pairs = [CameraPair(s, dvs[key(s)]) for s in specs if s.type == RGB and key(s) in dvs]
+    if not pairs:
+        raise ConfigError("the rig has no RGB camera with a DVS of the same pose, size and fov")
+    return pairs
+
+
+@dataclass(frozen=True)
+class Moment:
+    """One camera frame kept for the figure: the worst of its condition so far."""
+
+    key: tuple[int, float, int, int]  # (DVS sees none, RGB visible fraction, -DVS visible, -objects): min = worst
+    route_id: str
+    seed: int
+    step: int
+    camera: str
+    image: np.ndarray  # (H, W, 3) uint8 RGB
+    events: np.ndarray  # (2, H, W) int32 OFF / ON event counts of the step
+    rect: np.ndarray  # (n, 4) r0, r1, c0, c1 of its objects
+    rgb_visible: np.ndarray  # (n,) bool
+    dvs_visible: np.ndarray  # (n,) bool
+
+
+@dataclass(frozen=True)
+class VisibilityJob:
+    """One route to measure (picklable)."""
+
+    spec: RouteSpec
+    suite: str
+    rig: str = "tiny"
+    every: int = 5  # measure every k-th step (the sensors run every step)
+    max_steps: int | None = None
+    world_config: str | None = None
+    config: VisibilityConfig = field(default_factory=VisibilityConfig)
+
+    def __post_init__(self) -> None:
+        if self.every < 1:
+            raise ConfigError(f"every must be >= 1, got {self.every}")
+
+
+@dataclass(frozen=True)
+class RouteVisibility:
+    route_id: str
+    seed: int
+    status: str  # why the drive ended
+    cameras: tuple[str, ...]  # RGB sensor ids; OBS_DTYPE camera indexes this
+    observations: np.ndarray  # (N,) OBS_DTYPE
+    moments: dict[str, Moment]  # condition -> its worst frame on this route
+    steps: int
+    measured_steps: int
+    wall_s: float  # [s] the whole route: world, expert, sensors, measurement
+    measure_s: float  # [s] the measurement alone
+    sensor_hash: str  # idvs.sensors.provenance.sensor_hash of the rig (resolved camera / DVS / lighting)
+
+
+class _Meter:
+    """Measures each camera of one route's world; holds the tunnel clocks, observations and worst frames."""
+
+    def __init__(self, world: World, pairs: list[CameraPair], render: RenderConfig, job: VisibilityJob,
+                 resample: Callable[[str], np.ndarray]) -> None:
+        self.world, self.pairs, self.render, self.job, self.cfg = world, pairs, render, job, job.config
+        self.resample = resample  # sensor id -> an independent noise draw of its last frame
+        self.intr = [Intrinsics(p.rgb.width, p.rgb.height, p.rgb.fov) for p in pairs]
+        self.rays = [i.rays() for i in self.intr]
+        self.clocks = [TunnelExitClock() for _ in pairs]
+        self.rows: list[np.ndarray] = []
+        self.moments: dict[str, Moment] = {}
+        self.measured, self.seconds = 0, 0.0
+
+    def update(self, data: dict, measure: bool) -> None:
+        w = self.world
+        lt = w.lighting()
+        since = [c.update(w.t, camera_in_tunnel(lt, p.rgb.x)) for c, p in zip(self.clocks, self.pairs, strict=True)]
+        if not measure:
+            return
+        t0 = time.perf_counter()
+        cfg = self.cfg
+        gt = w.ground_truth()
+        sc = actor_scene(w.town, gt, self.render, cfg.max_range_m + cfg.occluder_margin_m)
+        for ci, (p, intr) in enumerate(zip(self.pairs, self.intr, strict=True)):
+            o, R = camera_pose((gt.ego.x, gt.ego.y, gt.ego.yaw), p.rgb)
+            inside = camera_in_tunnel(lt, p.rgb.x)
+            ctx = CameraContext(lt, R[:, 0], inside, since[ci], oncoming_headlights(gt.vehicles, o, R, intr, cfg))
+            mask = condition_mask(ctx, cfg)
+            dist = np.hypot(sc.xy[:, 0] - o[0], sc.xy[:, 1] - o[1])
+            lut = np.r_[np.where(dist < cfg.max_range_m, np.arange(len(dist)), -1), -1]
+            ids = lut[id_buffer(sc, o, R, intr, self.rays[ci], 2 * cfg.max_range_m + 100.0)]
+            image, events = data[p.rgb.id][1], polarity_histogram(data[p.dvs.id][1], intr.height, intr.width)
+            st = measure_objects(image, events.sum(0), ids, cfg, self.resample(p.rgb.id))
+            if len(st.actor) == 0:
+                continue
+            rows = np.zeros(len(st.actor), OBS_DTYPE)
+            rows["step"], rows["camera"], rows["conditions"] = w.steps, ci, mask
+            rows["kind"], rows["uid"], rows["dist_m"] = sc.kind[st.actor], sc.uid[st.actor], dist[st.actor]
+            for name in ("pixels", "cnr", "saturated", "events", "ring_events", "rgb_visible", "dvs_visible"):
+                rows[name] = getattr(st, name)
+            self.rows.append(rows)
+            self._keep_worst(mask, st, p.rgb.id, image, events)
+        self.measured += 1
+        self.seconds += time.perf_counter() - t0
+
+    def _keep_worst(self, mask: int, st: ObjectStats, camera: str, image: np.ndarray, events: np.ndarray) -> None:
+        n, n_dvs = len(st.actor), int(st.dvs_visible.sum())
+        key = (int(n_dvs == 0), float(st.rgb_visible.mean()), -n_dvs, -n)
+        for name in condition_names(mask):
+            old = self.moments.get(name)
+            if old is None or key < old.key:
+                self.moments[name] = Moment(key, self.job.spec.route_id, self.job.spec.seed, self.world.steps,
+                                            camera, image.copy(), events, st.rect, st.rgb_visible, st.dvs_visible)
+
+
+def measure_route(job: VisibilityJob) -> RouteVisibility:
+    """Drive the route with the expert, reading the rig's cameras every step; measure every job.every."""
+    wall0 = time.perf_counter()
+    world = World(job.spec, load_world_config(job.world_config), where=f"suite {job.suite}")
+    rig = load_rig(job.rig)
+    pairs = camera_pairs(rig.sensors)
+    sensors = SensorSuite.from_rig(rig, world)
+    agent = make_agent("expert")
+    agent.setup(None)
+    agent.set_privileged(world)
+    agent.set_global_plan(global_plan(world.route))
+    own = SensorSuite(agent.sensors(), world)  # the expert's own (non-camera) sensors
+    monitor = RouteMonitor(world, load_criteria())
+    meter = _Meter(world, pairs, sensors.camera_cfg.render, job, sensors.resample)
+    status = ""
+    try:
+        while not monitor.done:
+            if job.max_steps is not None and world.steps >= job.max_steps:
+                status = "step limit"
+                break
+            data = sensors.read()
+            meter.update(data, measure=world.steps > 0 and world.steps % job.every == 0)  # step 0: no events yet
+            world.step(agent.run_step(own.read(), world.t))
+            monitor.update()
+    finally:
+        agent.destroy()
+    obs = np.concatenate(meter.rows) if meter.rows else np.zeros(0, OBS_DTYPE)
+    return RouteVisibility(job.spec.route_id, job.spec.seed, status or monitor.end_reason or "Completed",
+                           tuple(p.rgb.id for p in pairs), obs, meter.moments, world.steps, meter.measured,
+                           round(time.perf_counter() - wall0, 3), round(meter.seconds, 3),
+                           sensor_hash(rig))
+
+
+def measure_suite(jobs: Sequence[VisibilityJob], workers: int = 1,
+                  progress: Callable[[RouteVisibility], None] | None = None) -> list[RouteVisibility]:
+    """measure_route for every job (in `workers` processes when > 1), in job order."""
+    if workers <= 1 or len(jobs) <= 1:
+        out = []
+        for j in jobs:
+            out.append(measure_route(j))
+            if progress is not None:
+                progress(out[-1])
+        return out
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # inherited by the workers
+        os.environ.setdefault(var, "1")
+    done: dict[int, RouteVisibility] = {}
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
+        futs = {ex.submit(measure_route, j): i for i, j in enumerate(jobs)}
+        for f in as_completed(futs):
+            done[futs[f]] = f.result()
+            if progress is not None:
+                progress(done[futs[f]])
+    return [done[i] for i in range(len(jobs))]
+
+
+def worst_moments(routes: Sequence[RouteVisibility]) -> dict[str, Moment]:
+    """Per condition, the worst frame over all routes (Moment.key; the first route wins ties)."""
+    best: dict[str, Moment] = {}
+    for r in routes:
+        for name, m in r.moments.items():
+            if name not in best or m.key < best[name].key:
+                best[name] = m
+    return {c: best[c] for c in CONDITIONS if c in best}
