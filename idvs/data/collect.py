@@ -43,12 +43,12 @@ from tqdm import tqdm
 
 from idvs.configio import CONFIG_DIR, ConfigError, load, to_dict
 from idvs.data import shards as sh
-from idvs.sensors.camera import make_views
 from idvs.sensors.event_frames import polarity_histogram
 from idvs.sensors.faults import FaultSpec, check_faults
 from idvs.sensors.lidar import bev_from_config
 from idvs.sensors.provenance import git_commit, resolved_sensor_configs, sensor_hash
 from idvs.sensors.rig import DVS, RGB, RigConfig, load_rig
+from idvs.sensors.views import make_views
 from idvs.sim.config import DT
 from idvs.sim.routes import LIGHTING_PRESETS, LightingSegment, RouteSpec
 from idvs.sim.types import Control

@@ -41,7 +41,7 @@ def front_view_pixels(points_ego: np.ndarray, spec, view_size: int) -> np.ndarra
     pts = np.concatenate([points_ego, np.zeros((len(points_ego), 1))], axis=1)
     o, R = camera_pose((0.0, 0.0, 0.0), spec)
     u, v, depth = project(pts, o, R, Intrinsics(spec.width, spec.height, spec.fov))
-    h, w = spec.height, spec.width  # camera.make_views: resize shorter side to view_size, centre crop
+    h, w = spec.height, spec.width  # views.make_views: resize shorter side to view_size, centre crop
     k = view_size / min(h, w)
     nh, nw = max(view_size, round(h * k)), max(view_size, round(w * k))
     uv = np.stack([u * nw / w - (nw - view_size) // 2, v * nh / h - (nh - view_size) // 2], axis=1)

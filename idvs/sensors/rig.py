@@ -46,7 +46,7 @@ class SensorError(ValueError):
 
 @dataclass(frozen=True)
 class ViewConfig:
-    """InterFuser's image views (``camera.make_views``): sizes in px."""
+    """InterFuser's image views (``views.make_views``): sizes in px."""
 
     front: int = 224  # front camera: shorter side resized to this, centre square crop
     side: int = 128  # left / right cameras, same recipe

@@ -14,7 +14,6 @@ from idvs.sensors.camera import (
     RenderConfig,
     camera_pose,
     load_camera_config,
-    make_views,
     project,
     render,
     render_radiance,
@@ -22,6 +21,7 @@ from idvs.sensors.camera import (
 from idvs.sensors.optics import FlareConfig, FlarePSF, glare_kernel, motion_blur
 from idvs.sensors.render import MAT, Boxes, Scene, make_boxes
 from idvs.sensors.spec import SensorSpec
+from idvs.sensors.views import make_views
 from idvs.sim.lighting import LightingConfig, LightingState
 
 FOV = 100.0
