@@ -190,6 +190,9 @@ def _profile_visibility(args: argparse.Namespace) -> int:
           f"measurement), measurement {t['measure_ms_per_measured_step']} ms per measured step")
     if args.json:
         print(f"wrote {write_json(Path(args.json), doc)}")
+        obs_path = Path(args.json).with_suffix(".obs.npy")  # every observation row (OBS_DTYPE), for re-analysis
+        np.save(obs_path, np.concatenate([r.observations for r in routes]))
+        print(f"wrote {obs_path}")
     if args.figure:
         print(f"wrote {write_figure(Path(args.figure), summary, worst_moments(routes), title)}")
     return 0

@@ -274,7 +274,9 @@ OBS_DTYPE = np.dtype([
     ("rgb_visible", np.bool_),
     ("dvs_visible", np.bool_),
     ("conditions", np.uint8),  # bit i = CONDITIONS[i] (condition_mask)
+    ("ego_speed", np.float32),  # [m/s] the ego's speed at the measurement (a DVS sees static things only in motion)
 ])
+EGO_MOVING_MPS = 1.0  # [m/s] ours: the summary's "ego moving" split
 
 
 @dataclass(frozen=True)
@@ -287,6 +289,9 @@ class ConditionSummary:
     dvs_only: float  # fraction the DVS sees and the RGB does not
     rgb_saturated: float  # mean over observations of the saturated pixel fraction
     cnr_median: float
+    ego_moving: float  # fraction made while the ego moved faster than EGO_MOVING_MPS
+    rgb_visible_moving: float  # rgb_visible over those observations only
+    dvs_visible_moving: float  # dvs_visible over those observations only
 
 
 def summarise(obs: np.ndarray) -> dict[str, ConditionSummary]:
@@ -295,9 +300,13 @@ def summarise(obs: np.ndarray) -> dict[str, ConditionSummary]:
     for name in (*CONDITIONS, "all"):
         o = obs if name == "all" else obs[(obs["conditions"] & _BIT[name]) != 0]
         if len(o) == 0:
-            out[name] = ConditionSummary(0, *([float("nan")] * 5))
+            out[name] = ConditionSummary(0, *([float("nan")] * 8))
             continue
         rgb, dvs = o["rgb_visible"], o["dvs_visible"]
+        mov = o["ego_speed"] > EGO_MOVING_MPS
+        nan = float("nan")
         out[name] = ConditionSummary(len(o), float(rgb.mean()), float(dvs.mean()), float((dvs & ~rgb).mean()),
-                                     float(o["saturated"].mean()), float(np.median(o["cnr"])))
+                                     float(o["saturated"].mean()), float(np.median(o["cnr"])), float(mov.mean()),
+                                     float(rgb[mov].mean()) if mov.any() else nan,
+                                     float(dvs[mov].mean()) if mov.any() else nan)
     return out

@@ -38,12 +38,13 @@ def _pct(x: float) -> str:
 def format_table(summary: dict[str, ConditionSummary], title: str) -> str:
     """One row per condition (then "all"): observations, RGB / DVS visible, DVS only, saturation, CNR."""
     head = (f"{'condition':18s} {'objects':>8s} {'RGB vis':>9s} {'DVS vis':>9s} {'DVS only':>9s} "
-            f"{'RGB sat':>9s} {'CNR med':>8s}")
+            f"{'RGB sat':>9s} {'CNR med':>8s} {'moving':>8s} {'RGB mov':>9s} {'DVS mov':>9s}")
     lines = [title, head, "-" * len(head)]
     for name, s in summary.items():
         cnr = "-" if math.isnan(s.cnr_median) else f"{s.cnr_median:8.2f}"
         lines.append(f"{name:18s} {s.objects:8d} {_pct(s.rgb_visible):>9s} {_pct(s.dvs_visible):>9s} "
-                     f"{_pct(s.dvs_only):>9s} {_pct(s.rgb_saturated):>9s} {cnr:>8s}")
+                     f"{_pct(s.dvs_only):>9s} {_pct(s.rgb_saturated):>9s} {cnr:>8s} {_pct(s.ego_moving):>8s} "
+                     f"{_pct(s.rgb_visible_moving):>9s} {_pct(s.dvs_visible_moving):>9s}")
     return "\n".join(lines)
 
 

@@ -221,7 +221,7 @@ class _Meter:
             if len(st.actor) == 0:
                 continue
             rows = np.zeros(len(st.actor), OBS_DTYPE)
-            rows["step"], rows["camera"], rows["conditions"] = w.steps, ci, mask
+            rows["step"], rows["camera"], rows["conditions"], rows["ego_speed"] = w.steps, ci, mask, w.ego.speed
             rows["kind"], rows["uid"], rows["dist_m"] = sc.kind[st.actor], sc.uid[st.actor], dist[st.actor]
             for name in ("pixels", "cnr", "saturated", "events", "ring_events", "rgb_visible", "dvs_visible"):
                 rows[name] = getattr(st, name)
