@@ -3,12 +3,14 @@
 For each rig (`tiny`, `paper`) the ego drives a `town_long` route with the privileged route follower
 from `--start-m`; per step it times (medians over `--steps` steps, after 3 warm-up steps):
   scene   building the box scene from the world state (shared by all sensors)
-  rgb     render + camera model of every distinct camera (all of the rig's cameras together)
+  rgb     render + camera model of every distinct camera (all of the rig's cameras together), split into
+          render (ray cast + shade), flare (PSF) and exposure (auto-exposure, motion blur, sensor noise)
   dvs     log luminance + EventSimulator.step of every DVS (on the renders above), events/s
   lidar   one sweep
 and, for `tiny` only, the whole step (World.step + SensorSuite.read) in steps/s.
 
-    /work/main/.venv/bin/python benchmarks/bench_sensors.py [--steps 50] [--rigs tiny paper]
+    .venv/bin/python benchmarks/bench_sensors.py [--steps 50] [--rigs tiny paper] [--presets realistic ideal]
+                                                 [--lighting night]
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from idvs.sensors.camera import RGBCamera, load_camera_config
+from idvs.sensors.camera import RGBCamera, load_camera_config, render
 from idvs.sensors.dvs import EventSimulator, load_dvs_config
 from idvs.sensors.lidar import Lidar
 from idvs.sensors.render import assemble_scene
@@ -44,8 +46,8 @@ def bench_rig(name: str, spec, steps: int, start_m: float, preset: str = "realis
     rc = ccfg.render
     world = World(spec)
     world.place_ego(start_m, 6.0)
-    t = {"world": [], "scene": [], "rgb": [], "dvs": [], "lidar": []}
-    n_ev, n_pts = [], []
+    t = {"world": [], "scene": [], "rgb": [], "dvs": [], "lidar": [], "render": [], "flare": [], "expose": []}
+    n_ev, n_pts, blur_px = [], [], []
     for k in range(steps + 3):
         c0 = time.perf_counter()
         world.step(follow_route(world))
@@ -54,11 +56,21 @@ def bench_rig(name: str, spec, steps: int, start_m: float, preset: str = "realis
         scene = assemble_scene(world.town, gt, rc.lamp_radiance, rc.tunnel_lamp_radiance, rc.tunnel_lamp_spacing_m,
                                rig.scene_radius_m)
         c2 = time.perf_counter()
-        renders = {key: cam.render(scene) for key, cam in cams.items()}  # render + flare
+        # RGBCamera.render = ray cast + shade, then the flare; expose = auto-exposure + motion blur + sensor
+        renders = {key: render(scene, *cam.pose(scene.ego_pose), cam.intr, rc, cam._rays, scene.ego_pose)
+                   for key, cam in cams.items()}
+        cf = time.perf_counter()
+        for key, cam in cams.items():
+            cam.flare.apply(renders[key].radiance)
+        cb = time.perf_counter()
         rads = {key: r.radiance for key, r in renders.items()}
         for key, cam in cams.items():
-            cam.expose(renders[key], DT)  # auto-exposure + motion blur + sensor
+            cam.expose(renders[key], DT)
         c3 = time.perf_counter()
+        t["render"].append(cf - c2)
+        t["flare"].append(cb - cf)
+        t["expose"].append(c3 - cb)
+        blur_px.append(float(np.mean([c.last_blur_px for c in cams.values()])))
         t_us = int(round(world.t * 1e6))
         ne = 0
         for key, cam in cams.items():
@@ -71,8 +83,12 @@ def bench_rig(name: str, spec, steps: int, start_m: float, preset: str = "realis
         pts = lidar.sweep(scene)
         c5 = time.perf_counter()
         if k >= 3:
-            for name_, dt in zip(t, (c1 - c0, c2 - c1, c3 - c2, c4 - c3, c5 - c4), strict=True):
+            for name_, dt in zip(("world", "scene", "rgb", "dvs", "lidar"), (c1 - c0, c2 - c1, c3 - c2, c4 - c3,
+                                                                          c5 - c4), strict=True):
                 t[name_].append(dt)
+        else:
+            for name_ in ("render", "flare", "expose"):
+                t[name_].pop()
             n_ev.append(ne)
             n_pts.append(len(pts))
     ms = {k: 1e3 * float(np.median(v)) for k, v in t.items()}
@@ -81,6 +97,8 @@ def bench_rig(name: str, spec, steps: int, start_m: float, preset: str = "realis
              f"{rig.lidar.azimuth_bins} rays; median over {steps} steps",
              f"  world step {ms['world']:7.2f} ms   scene {ms['scene']:6.2f} ms   rgb (all cameras) {ms['rgb']:7.2f} ms"
              f"   dvs (all) {ms['dvs']:6.2f} ms   lidar {ms['lidar']:6.2f} ms",
+             f"  rgb = render {ms['render']:7.2f} ms + flare {ms['flare']:6.2f} ms + exposure / motion blur / sensor "
+             f"{ms['expose']:6.2f} ms; mean motion over the exposure {np.mean(blur_px):.2f} px",
              f"  events/s (all DVS) {np.mean(n_ev) / DT:,.0f}   LiDAR points/sweep {np.mean(n_pts):,.0f}"]
     return "\n".join(lines)
 

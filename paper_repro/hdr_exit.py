@@ -7,7 +7,7 @@ Two clips on `adverse` routes, driven by the privileged route follower (idvs.sim
          from the sun if any route allows, and drives out; frame 0 = the ego's centre has left the tunnel.
   glare: a `glare` route, the ego placed at the start of an east-bound stretch (low sun straight ahead).
 Per frame (negative = before the transition, i.e. the tunnel approach) it prints: the share of saturated
-front-RGB pixels (any channel = 255), the exposure, and the DVS events of that step inside the image
+front-RGB pixels (any channel = 255), the exposure X = time x gain [s], and the DVS events of that step inside the image
 boxes of the lead vehicle (nearest vehicle ahead within 2 m of the ego's axis) and of all visible
 pedestrians (their GT boxes projected with the camera model; -1 = none visible). The PNG strip shows
 RGB frames over DVS event frames (ON red, OFF blue), one clip per pair of rows.
@@ -155,7 +155,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"== {name}: frame, saturated share, exposure, events (whole front DVS), lead-vehicle events, "
               f"pedestrian events")
         for k, sat, le, ne, lead, ped in rows:
-            print(f"  {k:3d}  sat {sat:6.3f}  E {le:8.3f}  ev {ne:6d}  lead {lead:6d}  peds {ped:6d}")
+            print(f"  {k:3d}  sat {sat:6.3f}  X {le:9.2e} s  ev {ne:6d}  lead {lead:6d}  peds {ped:6d}")
         if pics:
             rows_img.append(strip(pics, max(1, len(pics) // 8), 8))
     out = Path(args.out)
