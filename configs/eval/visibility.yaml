@@ -10,3 +10,5 @@ tunnel_exit_s: 2.0         # issue 9: the 2 s after the camera leaves a tunnel
 headlight_range_m: 50.0    # ours: an oncoming vehicle's lamps count within 50 m of the camera
 oncoming_cone_deg: 60.0    # ours: ... when the camera lies within 60 deg of that vehicle's heading
 occluder_margin_m: 10.0    # ours: boxes within max_range_m + 10 m of the ego are ray cast as occluders
+dvs_guard_px: 4            # ours: the guarded DVS surround starts 4 px outside the object's rectangle (a near
+                           #   object's image motion in one step), so its own edge events are not "surround"

@@ -34,6 +34,11 @@ DVS, on the events of the step (the interval since the previous read)::
     dvs visible iff n_o >= dvs_min_events  and  n_o / |o| >= dvs_density_ratio * n_s / |s|
 
 (``n`` events, ``|.|`` pixels), so that noise events spread evenly over the image do not count as seeing.
+``dvs_visible`` uses the adjacent ring s above (the issue's literal rule). A moving object's own edge fires
+just outside its silhouette too (the background it uncovers or covers within the step), so that ring holds
+the object's events as well and the ratio test rejects objects the DVS does see; ``dvs_visible_guard``
+applies the same test against a guarded ring g: the ``ring_px`` wide ring that starts ``dvs_guard_px``
+outside the bounding rectangle (ours: about one step's image motion of a near object). Both are reported.
 
 Conditions (``CONDITIONS``; a camera frame may belong to several, its observations count in each):
 
@@ -86,6 +91,7 @@ class VisibilityConfig:
     dvs_density_ratio: float = 3.0
     min_pixels: int = 12
     ring_px: int = 3
+    dvs_guard_px: int = 4
     glare_deg: float = 30.0
     tunnel_exit_s: float = 2.0
     headlight_range_m: float = 50.0
@@ -116,6 +122,7 @@ class ObjectStats:
     ring_events: np.ndarray  # (n,) int64 DVS events on its ring
     rgb_visible: np.ndarray  # (n,) bool CNR > cnr_visible
     dvs_visible: np.ndarray  # (n,) bool events >= dvs_min_events and density >= ratio x ring density
+    dvs_visible_guard: np.ndarray  # (n,) bool the same against the guarded ring (dvs_guard_px outside)
 
 
 def _integral(a: np.ndarray) -> np.ndarray:
@@ -177,8 +184,20 @@ def measure_objects(image: np.ndarray, event_count: np.ndarray, ids: np.ndarray,
     cnr = np.abs(mu_o - mu_s) / np.sqrt(noise_var)
     e_o, e_s = np.rint(obj[3, keep]).astype(np.int64), np.rint(ring[3]).astype(np.int64)
     dvs = (e_o >= cfg.dvs_min_events) & (e_o / n_o >= cfg.dvs_density_ratio * e_s / ring_px)
+    a = cfg.dvs_guard_px  # the guarded ring: from a to a + g px outside the rectangle
+    rk = (r0[keep], r1[keep], c0[keep], c1[keep])
+    g_in = _rect_sum(table, *_grow(rk, a, h, w))
+    g_ring = _rect_sum(table, *_grow(rk, a + g, h, w)) - g_in  # (4, n)
+    g_px = np.maximum(g_ring[2], 1.0)
+    dvs_g = (e_o >= cfg.dvs_min_events) & (e_o / n_o >= cfg.dvs_density_ratio * g_ring[3] / g_px)
     return ObjectStats(keep.astype(np.int64), px[keep], ring_px, np.stack([r0, r1, c0, c1], 1)[keep], cnr,
-                       obj[2, keep] / n_o, e_o, e_s, cnr > cfg.cnr_visible, dvs)
+                       obj[2, keep] / n_o, e_o, e_s, cnr > cfg.cnr_visible, dvs, dvs_g)
+
+
+def _grow(rect: tuple[np.ndarray, ...], d: int, h: int, w: int) -> tuple[np.ndarray, ...]:
+    """Rectangles (r0, r1, c0, c1) grown by d px on every side, clipped to the H x W image."""
+    r0, r1, c0, c1 = rect
+    return np.maximum(r0 - d, 0), np.minimum(r1 + d, h), np.maximum(c0 - d, 0), np.minimum(c1 + d, w)
 
 
 # --------------------------------------------------------------------------------------- conditions
@@ -273,6 +292,7 @@ OBS_DTYPE = np.dtype([
     ("ring_events", np.int32),
     ("rgb_visible", np.bool_),
     ("dvs_visible", np.bool_),
+    ("dvs_visible_guard", np.bool_),
     ("conditions", np.uint8),  # bit i = CONDITIONS[i] (condition_mask)
     ("ego_speed", np.float32),  # [m/s] the ego's speed at the measurement (a DVS sees static things only in motion)
 ])
@@ -289,6 +309,7 @@ class ConditionSummary:
     dvs_only: float  # fraction the DVS sees and the RGB does not
     rgb_saturated: float  # mean over observations of the saturated pixel fraction
     cnr_median: float
+    dvs_visible_guard: float  # fraction the DVS sees against the guarded ring
     ego_moving: float  # fraction made while the ego moved faster than EGO_MOVING_MPS
     rgb_visible_moving: float  # rgb_visible over those observations only
     dvs_visible_moving: float  # dvs_visible over those observations only
@@ -300,13 +321,14 @@ def summarise(obs: np.ndarray) -> dict[str, ConditionSummary]:
     for name in (*CONDITIONS, "all"):
         o = obs if name == "all" else obs[(obs["conditions"] & _BIT[name]) != 0]
         if len(o) == 0:
-            out[name] = ConditionSummary(0, *([float("nan")] * 8))
+            out[name] = ConditionSummary(0, *([float("nan")] * 9))
             continue
         rgb, dvs = o["rgb_visible"], o["dvs_visible"]
         mov = o["ego_speed"] > EGO_MOVING_MPS
         nan = float("nan")
         out[name] = ConditionSummary(len(o), float(rgb.mean()), float(dvs.mean()), float((dvs & ~rgb).mean()),
-                                     float(o["saturated"].mean()), float(np.median(o["cnr"])), float(mov.mean()),
+                                     float(o["saturated"].mean()), float(np.median(o["cnr"])),
+                                     float(o["dvs_visible_guard"].mean()), float(mov.mean()),
                                      float(rgb[mov].mean()) if mov.any() else nan,
                                      float(dvs[mov].mean()) if mov.any() else nan)
     return out

@@ -38,12 +38,13 @@ def _pct(x: float) -> str:
 def format_table(summary: dict[str, ConditionSummary], title: str) -> str:
     """One row per condition (then "all"): observations, RGB / DVS visible, DVS only, saturation, CNR."""
     head = (f"{'condition':18s} {'objects':>8s} {'RGB vis':>9s} {'DVS vis':>9s} {'DVS only':>9s} "
-            f"{'RGB sat':>9s} {'CNR med':>8s} {'moving':>8s} {'RGB mov':>9s} {'DVS mov':>9s}")
+            f"{'RGB sat':>9s} {'CNR med':>8s} {'DVS grd':>9s} {'moving':>8s} {'RGB mov':>9s} {'DVS mov':>9s}")
     lines = [title, head, "-" * len(head)]
     for name, s in summary.items():
         cnr = "-" if math.isnan(s.cnr_median) else f"{s.cnr_median:8.2f}"
         lines.append(f"{name:18s} {s.objects:8d} {_pct(s.rgb_visible):>9s} {_pct(s.dvs_visible):>9s} "
-                     f"{_pct(s.dvs_only):>9s} {_pct(s.rgb_saturated):>9s} {cnr:>8s} {_pct(s.ego_moving):>8s} "
+                     f"{_pct(s.dvs_only):>9s} {_pct(s.rgb_saturated):>9s} {cnr:>8s} {_pct(s.dvs_visible_guard):>9s} "
+                     f"{_pct(s.ego_moving):>8s} "
                      f"{_pct(s.rgb_visible_moving):>9s} {_pct(s.dvs_visible_moving):>9s}")
     return "\n".join(lines)
 
@@ -103,8 +104,10 @@ def write_figure(path: Path, summary: dict[str, ConditionSummary], moments: dict
     x = np.arange(n)
     rgb = [summary[c].rgb_visible for c in CONDITIONS]
     dvs = [summary[c].dvs_visible for c in CONDITIONS]
-    ax.bar(x - 0.2, np.nan_to_num(rgb), 0.4, label="RGB (CNR > 3)", color="tab:orange")
-    ax.bar(x + 0.2, np.nan_to_num(dvs), 0.4, label="DVS", color="tab:blue")
+    dvs_g = [summary[c].dvs_visible_guard for c in CONDITIONS]
+    ax.bar(x - 0.27, np.nan_to_num(rgb), 0.27, label="RGB (CNR > 3)", color="tab:orange")
+    ax.bar(x, np.nan_to_num(dvs), 0.27, label="DVS (adjacent ring)", color="tab:blue")
+    ax.bar(x + 0.27, np.nan_to_num(dvs_g), 0.27, label="DVS (guarded ring)", color="tab:cyan")
     ax.set_xticks(x, [f"{c}\nN={summary[c].objects}" for c in CONDITIONS], fontsize=8)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("visible fraction")

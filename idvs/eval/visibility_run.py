@@ -223,7 +223,8 @@ class _Meter:
             rows = np.zeros(len(st.actor), OBS_DTYPE)
             rows["step"], rows["camera"], rows["conditions"], rows["ego_speed"] = w.steps, ci, mask, w.ego.speed
             rows["kind"], rows["uid"], rows["dist_m"] = sc.kind[st.actor], sc.uid[st.actor], dist[st.actor]
-            for name in ("pixels", "cnr", "saturated", "events", "ring_events", "rgb_visible", "dvs_visible"):
+            for name in ("pixels", "cnr", "saturated", "events", "ring_events", "rgb_visible", "dvs_visible",
+                         "dvs_visible_guard"):
                 rows[name] = getattr(st, name)
             self.rows.append(rows)
             self._keep_worst(mask, st, p.rgb.id, image, events)

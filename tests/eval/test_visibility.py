@@ -216,3 +216,20 @@ def test_profile_visibility_writes_wellformed_json_and_figure(tmp_path, capsys):
     assert isinstance(doc["commit"], str) and isinstance(doc["sensor_config_hash"], str)
     assert doc["routes"][0]["steps"] == 60 and doc["routes"][0]["measured_steps"] == 5  # steps 10..50
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_guarded_ring_ignores_the_objects_own_edge_events():
+    """A moving object fires just outside its silhouette too: the adjacent ring rejects it, the guarded one
+    (from 4 px outside the rectangle, 3 px wide: 18 x 18 - 12 x 12 = 180 px here) does not."""
+    ids, ring = _scene()
+    ev = np.zeros((20, 20), int)
+    ev[8:12, 8:10] = 1  # 8 events on the object: 0.5 per px
+    ev[7, 6:14] = ev[12, 6:14] = 1  # 16 edge events in the adjacent ring: 3 x 16 / 84 = 0.57 > 0.5
+    ev[0, 0] = 9  # outside both rings
+    img = _gray(np.full((20, 20), 90))
+    st = measure_objects(img, ev, ids, CFG, img)
+    assert st.events[0] == 8 and st.ring_events[0] == 16
+    assert not st.dvs_visible[0] and st.dvs_visible_guard[0]
+    ev[1, 1:19] = 1  # 18 events in the guarded ring: 3 x 18 / 180 = 0.3 < 0.5, still visible
+    ev[2:19, 1] = 1  # 17 more: 3 x 35 / 180 = 0.58 > 0.5, now the surround is as busy as the object
+    assert not measure_objects(img, ev, ids, CFG, img).dvs_visible_guard[0]
