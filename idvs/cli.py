@@ -171,15 +171,17 @@ def _profile_visibility(args: argparse.Namespace) -> int:
     _, specs = _load_routes(args.suite, args.seeds, args.world_config)
     if args.max_routes:
         specs = specs[: args.max_routes]
-    jobs = [VisibilityJob(s, args.suite, args.rig, args.every, args.max_steps, args.world_config, cfg) for s in specs]
+    jobs = [VisibilityJob(s, args.suite, args.rig, args.every, args.max_steps, args.world_config, cfg, args.sensors)
+            for s in specs]
 
     def progress(r) -> None:
         print(f"{r.route_id} seed {r.seed}: {r.status}, {r.steps} steps, {len(r.observations)} observations, "
               f"{r.wall_s:.1f} s", file=sys.stderr)
 
     routes = measure_suite(jobs, args.workers, progress)
-    meta = {"suite": args.suite, "seeds": sorted({s.seed for s in specs}), "rig": args.rig, "every": args.every,
-            "max_steps": args.max_steps, "max_routes": args.max_routes}
+    meta = {"suite": args.suite, "seeds": sorted({s.seed for s in specs}), "rig": args.rig,
+            "sensors": args.sensors or "rig default", "every": args.every, "max_steps": args.max_steps,
+            "max_routes": args.max_routes}
     doc = results_dict(routes, cfg, meta)
     title = (f"visibility on {args.suite} ({len(routes)} routes, rig {args.rig}, every {args.every} steps, "
              f"commit {doc['commit'][:12]})")
@@ -340,6 +342,7 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--every", type=int, default=5, help="visibility: measure every K-th step (sensors run every step)")
     pr.add_argument("--workers", type=int, default=1, help="visibility: routes in parallel, each in its own process")
     pr.add_argument("--rig", default="tiny", help="visibility: sensor rig (tiny | paper | YAML path)")
+    pr.add_argument("--sensors", default=None, help="visibility: camera + DVS preset instead of the rig's (ideal)")
     pr.add_argument("--world-config", default=None, help="visibility: town/traffic YAML")
     pr.add_argument("--json", default=None, help="visibility: write the results JSON here")
     pr.add_argument("--figure", default=None, help="visibility: write the PNG (bars + worst-moment strip) here")

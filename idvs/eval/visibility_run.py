@@ -15,7 +15,7 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -163,6 +163,7 @@ class VisibilityJob:
     max_steps: int | None = None
     world_config: str | None = None
     config: VisibilityConfig = field(default_factory=VisibilityConfig)
+    sensors: str | None = None  # camera + DVS preset for the rig (e.g. "ideal"); None = the rig's own
 
     def __post_init__(self) -> None:
         if self.every < 1:
@@ -246,6 +247,8 @@ def measure_route(job: VisibilityJob) -> RouteVisibility:
     wall0 = time.perf_counter()
     world = World(job.spec, load_world_config(job.world_config), where=f"suite {job.suite}")
     rig = load_rig(job.rig)
+    if job.sensors is not None:
+        rig = replace(rig, camera=job.sensors, dvs=job.sensors)
     pairs = camera_pairs(rig.sensors)
     sensors = SensorSuite.from_rig(rig, world)
     agent = make_agent("expert")
