@@ -24,6 +24,13 @@ class ConfigError(ValueError):
     """A config file or field is malformed. The message names the file and the field."""
 
 
+def require(ok: bool, message: str) -> None:
+    """A config invariant (``__post_init__``): raise ConfigError(message) unless `ok` (an ``assert`` would
+    vanish under ``python -O``). ``from_dict`` prefixes the file and the section."""
+    if not ok:
+        raise ConfigError(message)
+
+
 def read_yaml(path: str | Path) -> Any:
     path = Path(path)
     if not path.is_file():

@@ -12,7 +12,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from idvs.configio import CONFIG_DIR, ConfigError, from_dict, read_yaml, to_dict
+from idvs.configio import CONFIG_DIR, ConfigError, from_dict, read_yaml, require, to_dict
+
+V_MAX = 6.5  # [m/s] global speed limit (23 km/h), App. B: the controller's and the expert's
 
 DEFAULT_CONFIG_PATH = CONFIG_DIR / "control" / "default.yaml"
 
@@ -25,7 +27,7 @@ class PlannerConfig:
     d_max: float = 50.0  # [m] §3.4
 
     def __post_init__(self) -> None:
-        assert 0.0 <= self.d_min < self.d_max, "planner: need 0 <= d_min < d_max"
+        require(0.0 <= self.d_min < self.d_max, "planner: need 0 <= d_min < d_max")
 
 
 @dataclass(frozen=True)
@@ -42,8 +44,9 @@ class TrackerConfig:
     nominal_dt: float = 0.05  # [s] step used when the clock gives none (20 Hz control loop, §3.7)
 
     def __post_init__(self) -> None:
-        assert 0.0 <= self.alpha_scale <= 1.0, "tracker: alpha_scale must lie in [0, 1]"
-        assert self.match_gate > 0 and self.max_misses >= 0 and self.nominal_dt > 0
+        require(0.0 <= self.alpha_scale <= 1.0, "tracker: alpha_scale must lie in [0, 1]")
+        require(self.match_gate > 0 and self.max_misses >= 0 and self.nominal_dt > 0,
+                "tracker: need match_gate > 0, max_misses >= 0, nominal_dt > 0")
 
 
 @dataclass(frozen=True)
@@ -56,7 +59,7 @@ class PIDConfig:
     n: int  # integral window length [steps]
 
     def __post_init__(self) -> None:
-        assert self.n >= 1, "pid: window n must be >= 1"
+        require(self.n >= 1, "pid: window n must be >= 1")
 
 
 @dataclass(frozen=True)
@@ -97,8 +100,9 @@ class TrafficRuleConfig:
     stop_sign_hold_steps: int = 20  # 1 s at 20 Hz fully stopped before proceeding (ours)
 
     def __post_init__(self) -> None:
-        assert self.stop_sign_release < self.stop_sign_threshold, "traffic: need release < threshold"
-        assert self.forced_crossover_steps >= 1 and self.stop_sign_hold_steps >= 1
+        require(self.stop_sign_release < self.stop_sign_threshold, "traffic: need release < threshold")
+        require(self.forced_crossover_steps >= 1 and self.stop_sign_hold_steps >= 1,
+                "traffic: need forced_crossover_steps >= 1 and stop_sign_hold_steps >= 1")
 
 
 @dataclass(frozen=True)
@@ -108,7 +112,7 @@ class CollisionConfig:
     horizons: tuple[float, ...] = (0.0, 0.5, 0.75, 1.0, 1.5, 2.0)  # [s] prediction times, §3.7
     buffer: float = 2.0  # [m] d_t = max(0, dist - buffer), App. B (§3.7's text says 2.5 m)
     emergency_min_distance: float = 3.0  # [m] emergency brake when d_0 < max(3.0, v), App. B
-    v_max: float = 6.5  # [m/s] global speed limit (23 km/h), App. B
+    v_max: float = V_MAX  # [m/s] global speed limit, App. B
     damping_speed: float = 2.5  # [m/s] the max(0, v - 2.5) damping term, App. B
     grid_resolution: float = 0.25  # [m] occupancy cell size (ours)
     grid_x_min: float = -5.0  # [m] grid covers x in [x_min, x_max) (ours)
@@ -123,12 +127,14 @@ class CollisionConfig:
 
     def __post_init__(self) -> None:
         h = self.horizons
-        assert list(h) == sorted(h) and len(set(h)) == len(h), "collision: horizons must be increasing"
+        require(list(h) == sorted(h) and len(set(h)) == len(h), "collision: horizons must be increasing")
         for needed in (0.0, 0.5, 1.0):
-            assert needed in h, f"collision: horizons must contain {needed} s (App. B uses d_0, d_0.5, d_1.0)"
-        assert self.grid_x_min < 0.0 < self.grid_x_max and self.grid_y_half > 0 and self.grid_resolution > 0
-        assert self.path_length > 0 and self.path_step > 0 and self.lateral_samples >= 2
-        assert self.path_step <= self.grid_resolution, "collision: path_step must not exceed grid_resolution"
+            require(needed in h, f"collision: horizons must contain {needed} s (App. B uses d_0, d_0.5, d_1.0)")
+        require(self.grid_x_min < 0.0 < self.grid_x_max and self.grid_y_half > 0 and self.grid_resolution > 0,
+                "collision: need grid_x_min < 0 < grid_x_max, grid_y_half > 0, grid_resolution > 0")
+        require(self.path_length > 0 and self.path_step > 0 and self.lateral_samples >= 2,
+                "collision: need path_length > 0, path_step > 0, lateral_samples >= 2")
+        require(self.path_step <= self.grid_resolution, "collision: path_step must not exceed grid_resolution")
 
     @property
     def grid_shape(self) -> tuple[int, int]:

@@ -23,10 +23,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from idvs.control import lane_change
+from idvs.control.config import V_MAX
+from idvs.data.labels import N_WAYPOINTS, WAYPOINT_DT
+from idvs.sim.config import DT
 from idvs.sim.signals import RED, YELLOW
 from idvs.sim.types import RoadOption
 
-V_MAX = 6.5  # [m/s] App. B global speed limit
 A_LAT = 2.0  # [m/s2] curvature speed limit v = sqrt(a_lat / kappa)
 A_DEC = 2.5  # [m/s2] comfortable deceleration for stop points
 A_ACC = 2.0  # [m/s2] acceleration used to integrate the waypoints
@@ -39,7 +41,6 @@ OVERTAKE_OFFSET = 3.5  # [m] lateral shift into the oncoming lane (one lane widt
 OVERTAKE_RAMP = 11.0  # [m] length of each lateral ramp
 OVERTAKE_SPEED = 4.5  # [m/s] assumed mean speed during the manoeuvre
 OVERTAKE_MARGIN_S = 3.0  # [s] extra time the oncoming lane must stay clear
-N_WAYPOINTS, WAYPOINT_DT = 10, 0.5
 
 
 @dataclass
@@ -302,7 +303,7 @@ def _brake_ahead(v: np.ndarray, rel: np.ndarray) -> np.ndarray:
 
 def _integrate(path: np.ndarray, rel: np.ndarray, v_lim: np.ndarray, v0: float) -> np.ndarray:
     """Positions at t = 0.5, ..., 5.0 s driving the speed profile with acceleration <= A_ACC."""
-    dt = 0.05
+    dt = DT
     s, v = 0.0, float(v0)
     out = []
     steps = int(round(WAYPOINT_DT / dt))

@@ -27,6 +27,7 @@ from enum import IntEnum
 
 import numpy as np
 
+from idvs.data import labels
 from idvs.data.density import (  # the map layout lives with the labels (imports flow data -> control)
     CELL,
     DENSITY_CHANNELS,
@@ -44,21 +45,22 @@ from idvs.data.density import (  # the map layout lives with the labels (imports
     in_map,
     objects_to_density,
 )
+from idvs.data.labels import N_WAYPOINTS  # L, predicted waypoints per frame (InterFuser, §3.6)
+from idvs.sim import signals
 
 __all__ = ["CELL", "DENSITY_CHANNELS", "DENSITY_R", "N_WAYPOINTS", "OBJ_HEADING", "OBJ_LENGTH", "OBJ_PROB",
            "OBJ_SPEED", "OBJ_WIDTH", "OBJ_X", "OBJ_Y", "DensityChannel", "Perception", "TrafficLight",
            "cell_center", "cell_index", "density_to_objects", "in_map", "objects_to_density"]
 
-N_WAYPOINTS = 10  # L, predicted waypoints per frame (InterFuser, §3.6)
 
 
 class TrafficLight(IntEnum):
-    """Index into ``Perception.traffic_light``."""
+    """Index into ``Perception.traffic_light``: the sim's signal state codes, then the label's "none"."""
 
-    RED = 0
-    YELLOW = 1
-    GREEN = 2
-    NONE = 3
+    RED = signals.RED
+    YELLOW = signals.YELLOW
+    GREEN = signals.GREEN
+    NONE = labels.NONE
 
 
 def _check_array(name: str, a: object, shape: tuple[int, ...], dtype: type) -> np.ndarray:

@@ -20,9 +20,8 @@ from idvs.control.perception import (
     objects_to_density,
 )
 from idvs.control.planner import Command, world_to_ego
+from idvs.sim.config import DT
 from idvs.sim.types import EgoState
-
-DT = 0.05  # [s] 20 Hz control loop (§3.7)
 
 
 @dataclass(frozen=True)

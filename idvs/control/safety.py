@@ -21,7 +21,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from idvs.control.config import CollisionConfig, TrafficRuleConfig
+from idvs.control.config import V_MAX, CollisionConfig, TrafficRuleConfig
 from idvs.control.tracker import TrackSet
 
 
@@ -58,7 +58,7 @@ def fold_horizons(d: np.ndarray, horizons: tuple[float, ...]) -> tuple[float, fl
 
 
 def appendix_b_speed(
-    d_05: float, d_10: float, v: float, v_max: float = 6.5, damping_speed: float = 2.5
+    d_05: float, d_10: float, v: float, v_max: float = V_MAX, damping_speed: float = 2.5
 ) -> float:
     """Desired speed (App. B, eq. heuristic_control):
 

@@ -41,7 +41,7 @@ import numpy as np
 import yaml
 from tqdm import tqdm
 
-from idvs.configio import CONFIG_DIR, ConfigError, load, to_dict
+from idvs.configio import CONFIG_DIR, ConfigError, load, require, to_dict
 from idvs.data import shards as sh
 from idvs.sensors.event_frames import polarity_histogram
 from idvs.sensors.faults import FaultSpec, check_faults
@@ -82,7 +82,8 @@ class CollectConfig:
     noise: NoiseConfig = field(default_factory=NoiseConfig)
 
     def __post_init__(self) -> None:
-        assert self.save_every >= 1 and self.frames_per_part >= 1 and self.max_frames_per_route >= 1
+        require(self.save_every >= 1 and self.frames_per_part >= 1 and self.max_frames_per_route >= 1,
+                "collect: need save_every, frames_per_part and max_frames_per_route >= 1")
         bad = [p for p in self.lighting_cycle if p not in LIGHTING_PRESETS]
         if bad or not self.lighting_cycle:
             raise ValueError(f"lighting_cycle: {bad or 'empty'}; presets are {LIGHTING_PRESETS}")

@@ -26,7 +26,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from idvs.configio import CONFIG_DIR, load
+from idvs.configio import CONFIG_DIR, load, require
 from idvs.data import shards as sh
 from idvs.sensors.provenance import check_sensor_hash
 from idvs.sensors.rig import RigConfig
@@ -39,7 +39,7 @@ class NormConfig:
     event_clip: float = 4.0  # [events] per pixel and polarity
 
     def __post_init__(self) -> None:
-        assert self.event_clip > 0 and all(s > 0 for s in self.rgb_std)
+        require(self.event_clip > 0 and all(s > 0 for s in self.rgb_std), "norm: need event_clip > 0 and rgb_std > 0")
 
 
 def load_norm_config(path: str | Path | None = None) -> NormConfig:

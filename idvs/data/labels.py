@@ -17,16 +17,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from idvs.data.density import DENSITY_R
 from idvs.sim.routes import Route
 from idvs.sim.town import Town
 
 N_WAYPOINTS = 10  # L (InterFuser)
 WAYPOINT_DT = 0.5  # [s] between waypoints (2 Hz, InterFuser)
-DENSITY_R = 20  # R (InterFuser)
 LIGHT_RANGE_M = 6.0  # [m] ego centre to the stop line: the light "affects" the ego (CARLA trigger volume analogue)
 STOP_SIGN_RANGE_M = 8.0  # [m] front bumper to the stop line
 JUNCTION_RANGE_M = 25.0  # [m] ego centre to the next stop line / junction entry
-RED, YELLOW, GREEN, NONE = 0, 1, 2, 3
+NONE = 3  # traffic-light class 'none': no signalised approach ahead (0..2 = idvs.sim.signals RED, YELLOW, GREEN)
 
 
 @dataclass(frozen=True)

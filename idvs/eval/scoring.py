@@ -32,8 +32,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from idvs.configio import ConfigError, from_dict, read_yaml, require
 from idvs.eval.records import INFRACTION_TYPES, RouteRecord
 from idvs.sensors.faults import FaultSpec
 
@@ -67,9 +66,9 @@ class ScoringConfig:
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name == "min_route_km":
-                assert v > 0, f"min_route_km must be > 0, got {v}"
+                require(v > 0, f"min_route_km must be > 0, got {v}")
             else:
-                assert 0.0 <= v <= 1.0, f"penalty {f.name} must lie in [0, 1], got {v}"
+                require(0.0 <= v <= 1.0, f"penalty {f.name} must lie in [0, 1], got {v}")
 
     def penalty(self, infraction_type: str) -> float:
         """Multiplicative IS factor of one infraction; 1.0 for the route-ending (unpenalised) types."""
@@ -83,10 +82,9 @@ class ScoringConfig:
 def read_leaderboard_yaml(path: Path | str | None = None) -> dict[str, Any]:
     """The raw mapping of ``configs/eval/leaderboard.yaml`` (or ``path``)."""
     p = Path(path) if path is not None else DEFAULT_CONFIG_PATH
-    with open(p, encoding="utf-8") as fh:
-        data = yaml.safe_load(fh) or {}
+    data = read_yaml(p) or {}
     if not isinstance(data, dict):
-        raise ValueError(f"{p}: expected a mapping at the top level")
+        raise ConfigError(f"{p}: expected a mapping at the top level")
     return data
 
 
@@ -95,14 +93,11 @@ def load_scoring_config(path: Path | str | None = None) -> ScoringConfig:
     is absent (non-editable install)."""
     if path is None and not DEFAULT_CONFIG_PATH.exists():
         return ScoringConfig()
-    data = read_leaderboard_yaml(path)
-    kwargs: dict[str, float] = {k: float(v) for k, v in (data.get("penalties") or {}).items()}
-    unknown = set(kwargs) - {f.name for f in fields(ScoringConfig)}
-    if unknown:
-        raise ValueError(f"unknown penalty keys {sorted(unknown)}")
-    if "min_route_km" in data:
-        kwargs["min_route_km"] = float(data["min_route_km"])
-    return ScoringConfig(**kwargs)
+    p = Path(path) if path is not None else DEFAULT_CONFIG_PATH
+    data = read_leaderboard_yaml(p)
+    values = {**(data.get("penalties") or {}), **({"min_route_km": data["min_route_km"]} if "min_route_km" in data
+                                                   else {})}
+    return from_dict(ScoringConfig, values, where=f"{p}:penalties")
 
 
 @dataclass(frozen=True)

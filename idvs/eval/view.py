@@ -17,6 +17,7 @@ from idvs.control.agent import make_agent
 from idvs.eval.infractions import RouteMonitor
 from idvs.eval.route_runner import global_plan
 from idvs.sensors.rig import SensorSuite
+from idvs.sim.config import DT
 from idvs.sim.routes import RouteSpec
 from idvs.sim.topdown import TopDown
 from idvs.sim.world import World
@@ -87,7 +88,7 @@ def view_route(spec: RouteSpec, agent_name: str, out: Path, every: int = 4, max_
     monitor = RouteMonitor(world)
     td = TopDown(world.town, px_per_m=PX_PER_M)
     frames = []
-    bar = tqdm(total=max_steps or int(monitor.timeout_s / 0.05), unit="step", desc="view")
+    bar = tqdm(total=max_steps or int(monitor.timeout_s / DT), unit="step", desc="view")
     while not monitor.done and (max_steps is None or world.steps < max_steps):
         control = agent.run_step(suite.read(), world.t)
         world.step(control)

@@ -34,10 +34,10 @@ from idvs.sensors.faults import FaultInjector, FaultSpec
 from idvs.sensors.lidar import Lidar, LidarConfig
 from idvs.sensors.render import assemble_scene
 from idvs.sensors.spec import DVS, LIDAR, RGB, SensorSpec
+from idvs.sim.config import DT
 
 SUPPORTED = ("sensor.other.gnss", "sensor.other.imu", "sensor.speedometer", RGB, DVS, LIDAR)
 CAMERAS = (RGB, DVS)
-DT = 0.05  # [s] one control step (idvs.sim.config.DT)
 
 
 class SensorError(ValueError):

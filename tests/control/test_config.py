@@ -1,5 +1,8 @@
 """Controller config: YAML defaults, strict loading."""
 
+import subprocess
+import sys
+
 import pytest
 
 from idvs.control.config import (
@@ -59,3 +62,12 @@ def test_partial_override_and_invariants():
 
 def test_default_path_exists():
     assert DEFAULT_CONFIG_PATH.is_file()
+
+
+def test_invariants_hold_without_asserts():
+    """Invariants raise ConfigError (not assert): they still hold under `python -O`."""
+    code = ("from idvs.control.config import controller_config_from_dict as f\n"
+            "try:\n    f({'turn_pid': {'n': 0}})\n"
+            "except Exception as e:\n    print(type(e).__name__)\n")
+    out = subprocess.run([sys.executable, "-O", "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "ConfigError"
