@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from idvs.control.agent import GlobalPlan, make_agent
+from idvs.control.agent import AutonomousAgent, GlobalPlan, make_agent
 from idvs.eval.evaluator import RouteCrash
 from idvs.eval.infractions import RouteMonitor, load_criteria
 from idvs.eval.records import RouteRecord
@@ -49,15 +49,21 @@ def global_plan(route: Route, spacing: float = PLAN_SPACING_M) -> GlobalPlan:
     return GlobalPlan(route.points[idx].copy(), route.command[idx].astype(np.int64))
 
 
+def start_agent(world: World, name: str, agent_config: str | None = None) -> AutonomousAgent:
+    """The registered agent `name`, set up and given the route's sparse plan (and the world if privileged)."""
+    agent = make_agent(name)
+    agent.setup(agent_config)
+    if agent.privileged:
+        agent.set_privileged(world)
+    agent.set_global_plan(global_plan(world.route))
+    return agent
+
+
 def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
     wall0 = time.perf_counter()
     cfg = load_world_config(job.world_config)
     world = World(job.spec, cfg, where=f"suite {job.suite}")
-    agent = make_agent(job.agent)
-    agent.setup(job.agent_config)
-    if agent.privileged:
-        agent.set_privileged(world)
-    agent.set_global_plan(global_plan(world.route))
+    agent = start_agent(world, job.agent, job.agent_config)
     suite = SensorSuite(agent.sensors(), world, faults=job.faults, fault_seed=job.seed)
     monitor = RouteMonitor(world, load_criteria())
     status = ""

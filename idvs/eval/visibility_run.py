@@ -20,9 +20,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from idvs.configio import ConfigError
-from idvs.control.agent import make_agent
 from idvs.eval.infractions import RouteMonitor, load_criteria
-from idvs.eval.route_runner import global_plan
+from idvs.eval.route_runner import start_agent
 from idvs.eval.visibility import (
     CONDITIONS,
     KIND_PEDESTRIAN,
@@ -251,10 +250,7 @@ def measure_route(job: VisibilityJob) -> RouteVisibility:
         rig = replace(rig, camera=job.sensors, dvs=job.sensors)
     pairs = camera_pairs(rig.sensors)
     sensors = SensorSuite.from_rig(rig, world)
-    agent = make_agent("expert")
-    agent.setup(None)
-    agent.set_privileged(world)
-    agent.set_global_plan(global_plan(world.route))
+    agent = start_agent(world, "expert")
     own = SensorSuite(agent.sensors(), world)  # the expert's own (non-camera) sensors
     monitor = RouteMonitor(world, load_criteria())
     meter = _Meter(world, pairs, sensors.camera_cfg.render, job, sensors.resample)

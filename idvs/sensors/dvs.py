@@ -66,12 +66,13 @@ Noise (off unless configured):
 
   i.e. ``R_shot`` in the dark and ``R_shot / 4`` at ``inten01 = 1`` (``inten01`` of the unfiltered new
   render, as v2e; v2e's comments disagree on the sign, "models the slight increase of shot noise with
-  intensity" and a TODO, but its code lowers the rate with intensity, as here). Poisson counts over
-  ``(t0, t1]`` with uniform timestamps (v2e: at most one Bernoulli event per pixel and frame, stamped at the
-  frame's end). As in current v2e a pixel that fires a shot event has its reference reset to its
-  photoreceptor level, ``L_ref <- P1`` (``base_log_frame[shot_xy] = lp_log_frame[shot_xy]``; the 2020
-  version moved it by one threshold instead), here at ``t1``, so signal crossings later in the same
-  interval do not see the reset; shot events bypass the refractory period and do not restart it.
+  intensity", and leave it as an open note, but its code lowers the rate with intensity, as here).
+  Poisson counts over ``(t0, t1]`` with uniform timestamps (v2e: at most one Bernoulli event per pixel
+  and frame, stamped at the frame's end). As in current v2e a pixel that fires a shot event has its
+  reference reset to its photoreceptor level, ``L_ref <- P1`` (``base_log_frame[shot_xy] =
+  lp_log_frame[shot_xy]``; the 2020 version moved it by one threshold instead), here at ``t1``, so signal
+  crossings later in the same interval do not see the reset; shot events bypass the refractory period and
+  do not restart it.
 
 Timestamps are computed in float64 microseconds and rounded to the nearest integer microsecond,
 clipped to ``[t0, t1]``; spacings can therefore differ from the continuous ones by up to 1 us.
