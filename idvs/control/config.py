@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from idvs.configio import CONFIG_DIR, ConfigError, from_dict, read_yaml, require, to_dict
+from idvs.configio import CONFIG_DIR, ConfigError, from_dict, load, read_yaml, require, to_dict
+from idvs.sim.config import JunctionRules
 
 V_MAX = 6.5  # [m/s] global speed limit (23 km/h), App. B: the controller's and the expert's
 
@@ -190,3 +191,42 @@ def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
     """
     p = Path(path) if path is not None else DEFAULT_CONFIG_PATH
     return controller_config_from_dict(read_yaml(p) or {}, source=str(p))
+
+
+# ------------------------------------------------------------------------------------------ the expert
+EXPERT_CONFIG_PATH = CONFIG_DIR / "control" / "expert.yaml"
+
+
+@dataclass(frozen=True)
+class ExpertConfig:
+    """The privileged expert's planner (idvs.control.expert_planner); defaults mirror
+    ``configs/control/expert.yaml``. All values "ours" (tuned on the town suites)."""
+
+    a_lat: float = 2.0  # [m/s2] curvature speed limit v = sqrt(a_lat / kappa)
+    a_dec: float = 2.5  # [m/s2] comfortable deceleration for stop points
+    a_acc: float = 2.0  # [m/s2] acceleration used to integrate the waypoints
+    horizon_m: int = 60  # [m] path length planned (1 m spacing)
+    stop_margin_m: float = 1.0  # front bumper to the stop line when holding
+    obstacle_gap_m: float = 3.0  # bumper gap to a stopped obstacle
+    overtake_offset_m: float = 3.5  # lateral shift into the oncoming lane (one lane width)
+    overtake_ramp_m: float = 11.0  # length of each lateral ramp
+    overtake_speed: float = 4.5  # [m/s] assumed mean speed during the manoeuvre
+    overtake_margin_s: float = 3.0  # [s] extra time the oncoming lane must stay clear
+    rules: JunctionRules = field(default_factory=lambda: EXPERT_RULES)
+
+    def __post_init__(self) -> None:
+        require(self.a_lat > 0 and self.a_dec > 0 and self.a_acc > 0, "expert: accelerations must be > 0")
+        require(self.horizon_m >= 2, "expert: horizon_m must be >= 2")
+        require(self.overtake_ramp_m > 0 and self.overtake_speed > 0, "expert: overtake ramp and speed must be > 0")
+
+
+# The expert's junction-rule values: it measures the room to stop and the full-stop distance from its front
+# bumper less stop_margin_m (the NPCs from their centre), and leaves larger gaps than the NPCs.
+EXPERT_RULES = JunctionRules(lookahead_m=45.0, comfort_dec=3.5, yellow_margin_m=0.5, left_gap_base_m=14.0,
+                             left_gap_per_mps=5.5, priority_base_m=12.0, priority_per_mps=5.0, full_stop_m=2.5,
+                             full_stop_speed=0.05)
+
+
+def load_expert_config(path: str | Path | None = None) -> ExpertConfig:
+    """The expert's config from YAML (default ``configs/control/expert.yaml``); errors are ConfigError."""
+    return load(ExpertConfig, Path(path) if path is not None else EXPERT_CONFIG_PATH)

@@ -23,24 +23,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from idvs.control import lane_change
-from idvs.control.config import V_MAX
+from idvs.control.config import V_MAX, ExpertConfig, load_expert_config
 from idvs.data.labels import N_WAYPOINTS, WAYPOINT_DT
+from idvs.sim import junction_rules
 from idvs.sim.config import DT
-from idvs.sim.signals import RED, YELLOW
-from idvs.sim.types import RoadOption
-
-A_LAT = 2.0  # [m/s2] curvature speed limit v = sqrt(a_lat / kappa)
-A_DEC = 2.5  # [m/s2] comfortable deceleration for stop points
-A_ACC = 2.0  # [m/s2] acceleration used to integrate the waypoints
-HORIZON_M = 60  # [m] path length planned
-STOP_MARGIN = 1.0  # [m] front bumper to the stop line when holding
-OBSTACLE_GAP = 3.0  # [m] bumper gap to a stopped obstacle
-LEFT_GAP_BASE, LEFT_GAP_PER_MPS = 14.0, 5.5  # [m], [s] oncoming traffic closer than base + per * v blocks a left
-STOP_PRIORITY_BASE, STOP_PRIORITY_PER_MPS = 12.0, 5.0
-OVERTAKE_OFFSET = 3.5  # [m] lateral shift into the oncoming lane (one lane width)
-OVERTAKE_RAMP = 11.0  # [m] length of each lateral ramp
-OVERTAKE_SPEED = 4.5  # [m/s] assumed mean speed during the manoeuvre
-OVERTAKE_MARGIN_S = 3.0  # [s] extra time the oncoming lane must stay clear
+from idvs.sim.geometry import wrap_angle
+from idvs.sim.types import XY, PedestrianCol, RoadOption, VehicleCol
 
 
 @dataclass
@@ -60,7 +48,8 @@ class _Overtake:
 
 
 class ExpertPlanner:
-    def __init__(self, world) -> None:
+    def __init__(self, world, cfg: ExpertConfig | None = None) -> None:
+        self.cfg = cfg or load_expert_config()
         self.w = world
         self.town = world.town
         self.route = world.route
@@ -79,7 +68,7 @@ class ExpertPlanner:
         seg = route.points[i1] - route.points[i0]
         t = float(np.clip(np.dot(ego_xy - route.points[i0], seg) / max(float(np.dot(seg, seg)), 1e-9), 0, 1))
         s_ego = float(route.s[i0] + t * (route.s[i1] - route.s[i0]))
-        s_path = s_ego + np.arange(0.0, HORIZON_M, 1.0)
+        s_path = s_ego + np.arange(0.0, self.cfg.horizon_m, 1.0)
         s_path = s_path[s_path <= route.length]
         if len(s_path) < 2:
             s_path = np.array([s_ego, route.length + 0.5])
@@ -98,67 +87,45 @@ class ExpertPlanner:
         self._junction_holds(gt, s_ego, holds)
         self._corridor(gt, path, rel, caps, holds, e.speed)
         # speed profile
-        v = np.minimum(caps, _curvature_speed(path))
+        v = np.minimum(caps, _curvature_speed(path, self.cfg.a_lat))
         if s_path[-1] >= route.length - 0.5:  # stop at the route end
             holds.append((route.length - s_ego, "route end"))
         for s_hold, _ in holds:
-            v = np.minimum(v, np.sqrt(2 * A_DEC * np.clip(s_hold - rel, 0.0, None)))
-        v = _brake_ahead(v, rel)
-        wps = _integrate(path, rel, v, e.speed)
+            v = np.minimum(v, np.sqrt(2 * self.cfg.a_dec * np.clip(s_hold - rel, 0.0, None)))
+        v = _brake_ahead(v, rel, self.cfg.a_dec)
+        wps = _integrate(path, rel, v, e.speed, self.cfg.a_acc)
         return ExpertPlan(path, v, wps, holds, self._overtake is not None and self._overtake.committed)
 
     # ------------------------------------------------------------------------------------- junctions
     def _junction_holds(self, gt, s_ego: float, holds: list) -> None:
-        w = self.w
+        """The next junction's hold point: the sim's junction rules (`idvs.sim.junction_rules`) with the
+        expert's values (``cfg.rules``), distances measured from the front bumper less the stop margin."""
+        w, rules = self.w, self.cfg.rules
         town, tr = self.town, w.traffic
         front = s_ego + gt.ego_size[0] / 2
         for k, jp in enumerate(self.route.junctions):
             if jp.s_exit < s_ego:
                 continue
             jn = town.junctions[jp.junction]
+            conn = town.lanes[jp.lanes[0]]
             if front > jp.s_entry + 0.5:  # inside the junction: only an unprotected left still waits
-                conn = town.lanes[jp.lanes[0]]
                 s_wait = jp.s_entry + conn.wait_s
                 if jp.kind == "signal" and jp.turn == RoadOption.LEFT and front < s_wait + 0.5 and \
-                        tr.oncoming(jn, conn, tr.occupancy(), LEFT_GAP_BASE, LEFT_GAP_PER_MPS, t=w.t):
+                        junction_rules.waits_for_gap(tr, jn, conn, tr.occupancy(), w.t, rules):
                     holds.append((s_wait - s_ego - gt.ego_size[0] / 2, "unprotected left: waiting for a gap"))
                 return
             d_line = jp.s_entry - s_ego
-            if d_line > 45.0:
+            if d_line > rules.lookahead_m:
                 return
-            s_hold = d_line - gt.ego_size[0] / 2 - STOP_MARGIN
-            arm = jn.arms[jp.arm_in]
+            s_hold = d_line - gt.ego_size[0] / 2 - self.cfg.stop_margin_m
             occ = tr.occupancy()
-            reason = ""
-            if jp.kind == "signal":
-                st = w.timing.state(arm.group, w.t, jn.signal_offset)
-                if st == RED:
-                    reason = "red light"
-                elif st == YELLOW and s_hold > gt.ego.speed**2 / (2 * 3.5) + 0.5:
-                    reason = "yellow light"
-                elif jp.turn == RoadOption.LEFT and tr.left_wait_taken(town.lanes[jp.lanes[0]], occ):
-                    reason = "unprotected left: waiting point taken"
-            elif jp.kind == "stop" and arm.control == "stop":
-                if k not in self._stopped_at:
-                    if gt.ego.speed < 0.05 and s_hold < 2.5:
-                        self._stopped_at.add(k)
-                    else:
-                        reason = "stop sign"
-                if k in self._stopped_at and tr.priority_traffic(jn, arm.d, occ, STOP_PRIORITY_BASE,
-                                                                 STOP_PRIORITY_PER_MPS):
-                    reason = "stop sign: priority traffic"
-            elif jp.kind == "roundabout" and d_line < 20.0 and tr.ring_traffic(jn, town.lanes[jp.lanes[0]], occ):
-                reason = "roundabout: yield to the ring"
-            if not reason and d_line < 15.0:
-                busy = jn.conflicts.get(jp.lanes[0], frozenset())
-                if jp.kind == "signal" and jp.turn == RoadOption.LEFT:  # oncoming: handled by waiting inside
-                    busy = busy - frozenset(c for c in jn.connectors if town.lanes[c].arm_in == (jp.arm_in + 2) % 4)
-                elif jp.kind == "signal":  # oncoming left turners waiting at their point yield to the ego
-                    busy = busy - tr.yielding_lefts(jn, jp.arm_in, occ)
-                if any(occ.get(c) for c in busy):
-                    reason = "junction: conflicting traffic inside"
-            if reason:
-                holds.append((s_hold, reason))
+            approach = junction_rules.Approach(jn, conn, w.t, gt.ego.speed, d_line, room_m=s_hold, line_m=s_hold,
+                                               stopped=k in self._stopped_at)
+            dec = junction_rules.entry_decision(tr, approach, rules, occ, lambda c, o=occ: any(o.get(x) for x in c))
+            if dec.stopped:
+                self._stopped_at.add(k)
+            if dec.reason:
+                holds.append((s_hold, dec.reason))
             return
 
     # ---------------------------------------------------------------------------------- lane changes
@@ -190,46 +157,48 @@ class ExpertPlanner:
             if self._oncoming_clear(gt, s_ego, ot):
                 ot.committed = True
             else:
-                holds.append((ot.s0 + OVERTAKE_RAMP - 2.0 - s_ego - gt.ego_size[0] / 2 - OBSTACLE_GAP,
-                              "overtake: oncoming lane busy"))
+                hold = ot.s0 + self.cfg.overtake_ramp_m - 2.0 - s_ego - gt.ego_size[0] / 2 - self.cfg.obstacle_gap_m
+                holds.append((hold, "overtake: oncoming lane busy"))
                 return np.zeros(len(s_path))
-        up = np.clip((s_path - ot.s0) / OVERTAKE_RAMP, 0, 1)
-        down = np.clip((ot.s1 - s_path) / OVERTAKE_RAMP, 0, 1)
+        up = np.clip((s_path - ot.s0) / self.cfg.overtake_ramp_m, 0, 1)
+        down = np.clip((ot.s1 - s_path) / self.cfg.overtake_ramp_m, 0, 1)
         prof = np.minimum(up, down)
-        return OVERTAKE_OFFSET * prof * prof * (3 - 2 * prof)
+        return self.cfg.overtake_offset_m * prof * prof * (3 - 2 * prof)
 
     def _find_obstacle(self, gt, s_ego: float) -> _Overtake | None:
         v = gt.vehicles
         if len(v) == 0:
             return None
-        static = v[v[:, 7] > 0]
+        static = v[v[:, VehicleCol.STATIC] > 0]
         route, town = self.route, self.town
         for row in static:
-            i, d = route.project(row[1:3], gt.route_index, window=45)
+            i, d = route.project(row[XY], gt.route_index, window=45)
             if d > 1.2 or route.s[i] < s_ego + 2.0:
                 continue
             lane = town.lanes[int(route.lane[i])]
             if lane.kind != "road" or town.edges[lane.edge].n_lanes != 1:
                 continue
-            s_obs, half = float(route.s[i]), row[4] / 2
-            return _Overtake(s_obs - half - OVERTAKE_RAMP - 3.0, s_obs + half + OVERTAKE_RAMP + 3.0)
+            s_obs, half = float(route.s[i]), row[VehicleCol.LENGTH] / 2
+            ramp = self.cfg.overtake_ramp_m
+            return _Overtake(s_obs - half - ramp - 3.0, s_obs + half + ramp + 3.0)
         return None
 
     def _oncoming_clear(self, gt, s_ego: float, ot: _Overtake) -> bool:
         """No oncoming vehicle in the oncoming lane can reach the manoeuvre area before the ego leaves it."""
         route = self.route
-        t_need = (ot.s1 - s_ego) / OVERTAKE_SPEED + OVERTAKE_MARGIN_S
+        t_need = (ot.s1 - s_ego) / self.cfg.overtake_speed + self.cfg.overtake_margin_s
         v = gt.vehicles
-        moving = v[v[:, 7] == 0]
+        moving = v[v[:, VehicleCol.STATIC] == 0]
         for row in moving:
-            i, d = route.project(row[1:3], gt.route_index, window=160)
+            i, d = route.project(row[XY], gt.route_index, window=160)
             if not (1.5 < d < 6.0):
                 continue
             p, q = route.points[i], route.points[min(i + 1, len(route.points) - 1)]
             tang = (q - p) / max(float(np.linalg.norm(q - p)), 1e-9)
-            rel = row[1:3] - p
+            rel = row[XY] - p
             lateral = -tang[1] * rel[0] + tang[0] * rel[1]
-            opposite = np.cos(row[3]) * tang[0] + np.sin(row[3]) * tang[1] < -0.5
+            yaw = row[VehicleCol.YAW]
+            opposite = np.cos(yaw) * tang[0] + np.sin(yaw) * tang[1] < -0.5
             if lateral <= 0 or not opposite:
                 continue
             s_o = float(route.s[i])
@@ -237,7 +206,7 @@ class ExpertPlanner:
                 continue
             if s_o < ot.s1 + 5.0:
                 return False
-            if (s_o - ot.s1) / max(row[6], 0.5) < t_need:
+            if (s_o - ot.s1) / max(row[VehicleCol.SPEED], 0.5) < t_need:
                 return False
         return True
 
@@ -247,17 +216,20 @@ class ExpertPlanner:
         h = np.arctan2(np.gradient(path[:, 1]), np.gradient(path[:, 0]))
         objs = []
         v = gt.vehicles
+        # object rows: x, y, yaw, length, width, speed, static, pedestrian, prediction time [s]
+        V, P = VehicleCol, PedestrianCol
         if len(v):
-            objs += [(r[1], r[2], r[3], r[4], r[5], r[6], r[7] > 0, False, 0.0) for r in v]
+            objs += [(r[V.X], r[V.Y], r[V.YAW], r[V.LENGTH], r[V.WIDTH], r[V.SPEED], r[V.STATIC] > 0, False, 0.0)
+                     for r in v]
         p = gt.pedestrians
         for r in p:
             for t in (0.0, 1.0, 2.0):
-                objs.append((r[1] + np.cos(r[3]) * r[4] * t, r[2] + np.sin(r[3]) * r[4] * t, r[3], 0.8, 0.8, 0.0,
-                             False, True, t))
+                objs.append((r[P.X] + np.cos(r[P.YAW]) * r[P.SPEED] * t, r[P.Y] + np.sin(r[P.YAW]) * r[P.SPEED] * t,
+                             r[P.YAW], 0.8, 0.8, 0.0, False, True, t))
         if not objs:
             return
         O = np.array(objs, dtype=float)
-        near = np.hypot(O[:, 0] - path[0, 0], O[:, 1] - path[0, 1]) < HORIZON_M + 5
+        near = np.hypot(O[:, 0] - path[0, 0], O[:, 1] - path[0, 1]) < self.cfg.horizon_m + 5
         O = O[near]
         if len(O) == 0:
             return
@@ -276,33 +248,33 @@ class ExpertPlanner:
             ped, t_pred = O[m, 7] > 0, O[m, 8]
             if ped and t_pred > 0 and s_hit > v_ego * t_pred + 10.0:
                 continue  # the pedestrian will be there long before the ego
-            dh = abs((O[m, 2] - h[k] + np.pi) % (2 * np.pi) - np.pi)
-            gap = L / 2 + O[m, 3] / 2 + OBSTACLE_GAP
+            dh = abs(float(wrap_angle(O[m, 2] - h[k])))
+            gap = L / 2 + O[m, 3] / 2 + self.cfg.obstacle_gap_m
             if not ped and O[m, 6] == 0 and dh < np.pi / 4 and O[m, 5] > 0.5:
                 vl = O[m, 5] * np.cos(dh)  # a leader: follow it
-                caps[:] = np.minimum(caps, np.sqrt(vl**2 + 2 * A_DEC * np.clip(s_hit - gap - rel, 0.0, None)))
+                caps[:] = np.minimum(caps, np.sqrt(vl**2 + 2 * self.cfg.a_dec * np.clip(s_hit - gap - rel, 0.0, None)))
             else:
                 holds.append((s_hit - gap, "pedestrian" if ped else "obstacle in path"))
 
 
-def _curvature_speed(path: np.ndarray) -> np.ndarray:
+def _curvature_speed(path: np.ndarray, a_lat: float) -> np.ndarray:
     """v <= sqrt(a_lat / kappa), kappa = |d heading / ds| on the 1 m spaced path."""
     h = np.unwrap(np.arctan2(np.gradient(path[:, 1]), np.gradient(path[:, 0])))
     kappa = np.abs(np.gradient(h))  # per metre (1 m spacing)
-    return np.sqrt(A_LAT / np.maximum(kappa, 1e-6))
+    return np.sqrt(a_lat / np.maximum(kappa, 1e-6))
 
 
-def _brake_ahead(v: np.ndarray, rel: np.ndarray) -> np.ndarray:
+def _brake_ahead(v: np.ndarray, rel: np.ndarray, a_dec: float) -> np.ndarray:
     """Backward pass: v(s) <= sqrt(v(s')^2 + 2 a_dec (s' - s)) for every s' > s, so the ego slows down
     *before* a curve or a hold point instead of at it."""
     out = v.copy()
     for i in range(len(out) - 2, -1, -1):
-        out[i] = min(out[i], float(np.sqrt(out[i + 1] ** 2 + 2 * A_DEC * (rel[i + 1] - rel[i]))))
+        out[i] = min(out[i], float(np.sqrt(out[i + 1] ** 2 + 2 * a_dec * (rel[i + 1] - rel[i]))))
     return out
 
 
-def _integrate(path: np.ndarray, rel: np.ndarray, v_lim: np.ndarray, v0: float) -> np.ndarray:
-    """Positions at t = 0.5, ..., 5.0 s driving the speed profile with acceleration <= A_ACC."""
+def _integrate(path: np.ndarray, rel: np.ndarray, v_lim: np.ndarray, v0: float, a_acc: float) -> np.ndarray:
+    """Positions at t = 0.5, ..., 5.0 s driving the speed profile with acceleration <= a_acc."""
     dt = DT
     s, v = 0.0, float(v0)
     out = []
@@ -310,7 +282,7 @@ def _integrate(path: np.ndarray, rel: np.ndarray, v_lim: np.ndarray, v0: float) 
     for _ in range(N_WAYPOINTS):
         for _ in range(steps):
             cap = float(np.interp(s, rel, v_lim))
-            v = min(v + A_ACC * dt, cap)
+            v = min(v + a_acc * dt, cap)
             s += v * dt
         out.append(s)
     sw = np.minimum(np.array(out), rel[-1])

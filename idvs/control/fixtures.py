@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from idvs.control.agent import AutonomousAgent, SensorSpec
+from idvs.sim.geometry import wrap_angle
 from idvs.sim.types import Control
 
 
@@ -39,7 +40,7 @@ class LaneFollowAgent(AutonomousAgent):
         while j + 1 < len(pts) and np.linalg.norm(pts[j] - xy) < self.LOOKAHEAD_M:
             j += 1
         dx, dy = pts[j] - xy
-        err = (np.arctan2(dy, dx) - yaw + np.pi) % (2 * np.pi) - np.pi
+        err = float(wrap_angle(np.arctan2(dy, dx) - yaw))
         steer = float(np.clip(-1.6 * err, -1.0, 1.0))
         if v < self.SPEED_MPS:
             return Control(steer, float(np.clip(0.4 * (self.SPEED_MPS - v) + 0.2, 0, 0.8)), 0.0)

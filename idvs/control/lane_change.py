@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from idvs.sim.lanemap import LANE_CHANGE_LEN
+from idvs.sim.types import VehicleCol
 
 GAP_FRONT_M = 6.0  # [m] bumper gap to a target-lane vehicle ahead, plus GAP_CLOSING_S x closing speed
 GAP_BACK_M = 2.0  # [m] bumper gap to a target-lane vehicle behind, plus GAP_CLOSING_S x closing speed
@@ -103,14 +104,14 @@ def _target_lane_vehicles(lc: LaneChange, town, gt) -> list[tuple[float, float, 
     e = gt.ego
     i_e = int(np.argmin(np.hypot(dst.pts[:, 0] - e.x, dst.pts[:, 1] - e.y)))
     s_e = float(dst.s[i_e])
-    near = v[np.hypot(v[:, 1] - e.x, v[:, 2] - e.y) < NEAR_M]
+    near = v[np.hypot(v[:, VehicleCol.X] - e.x, v[:, VehicleCol.Y] - e.y) < NEAR_M]
     if len(near) == 0:
         return []
-    d = np.hypot(dst.pts[None, :, 0] - near[:, 1, None], dst.pts[None, :, 1] - near[:, 2, None])  # (V, n_pts)
+    d = np.hypot(dst.pts[None, :, 0] - near[:, VehicleCol.X, None], dst.pts[None, :, 1] - near[:, VehicleCol.Y, None])
     k = np.argmin(d, axis=1)
     inside = d[np.arange(len(near)), k] <= LANE_HALF_WIDTH
-    half = gt.ego_size[0] / 2 + near[:, 4] / 2
-    return [(float(dst.s[k[m]]) - s_e, float(near[m, 6]), float(half[m])) for m in np.nonzero(inside)[0]]
+    half = gt.ego_size[0] / 2 + near[:, VehicleCol.LENGTH] / 2
+    return [(float(dst.s[k[m]]) - s_e, float(near[m, VehicleCol.SPEED]), float(half[m])) for m in np.nonzero(inside)[0]]
 
 
 def _blocks(ds: float, v: float, half: float, v_ego: float) -> bool:

@@ -18,8 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from idvs.data.density import DENSITY_R
+from idvs.sim.geometry import wrap_angle
 from idvs.sim.routes import Route
 from idvs.sim.town import Town
+from idvs.sim.types import LightCol, PedestrianCol, VehicleCol
 
 N_WAYPOINTS = 10  # L (InterFuser)
 WAYPOINT_DT = 0.5  # [s] between waypoints (2 Hz, InterFuser)
@@ -54,9 +56,10 @@ def route_context(town: Town, route: Route, progress_m: float, gt_lights: np.nda
         if jp.s_entry >= progress_m - 0.5:
             light = NONE
             if jp.kind == "signal":
-                rows = gt_lights[(gt_lights[:, 5] == jp.junction) & (gt_lights[:, 6] == jp.arm_in)]
+                mine = (gt_lights[:, LightCol.JUNCTION] == jp.junction) & (gt_lights[:, LightCol.ARM] == jp.arm_in)
+                rows = gt_lights[mine]
                 if len(rows):
-                    light = int(rows[0, 4])
+                    light = int(rows[0, LightCol.STATE])
             return RouteContext(jp.s_entry - progress_m, jp.kind, light, in_junction)
         if jp.s_entry <= progress_m <= jp.s_exit:
             in_junction = True
@@ -70,18 +73,18 @@ def objects_in_grid(gt, ego_x: float, ego_y: float, ego_yaw: float, R: int = DEN
     for arr, is_ped in ((gt.vehicles, False), (gt.pedestrians, True)):
         if len(arr) == 0:
             continue
-        dx, dy = arr[:, 1] - ego_x, arr[:, 2] - ego_y
+        dx, dy = arr[:, VehicleCol.X] - ego_x, arr[:, VehicleCol.Y] - ego_y  # PedestrianCol X, Y are the same
         lx, ly = c * dx + s * dy, -s * dx + c * dy
         ok = (lx >= 0) & (lx < R) & (ly >= -R / 2) & (ly < R / 2)
         if not ok.any():
             continue
         a = arr[ok]
-        head = (a[:, 3] - ego_yaw + np.pi) % (2 * np.pi) - np.pi
+        head = wrap_angle(a[:, VehicleCol.YAW] - ego_yaw)  # PedestrianCol.YAW is the same column
         if is_ped:
             length = width = np.full(len(a), 0.8)
-            speed = a[:, 4]
+            speed = a[:, PedestrianCol.SPEED]
         else:
-            length, width, speed = a[:, 4], a[:, 5], a[:, 6]
+            length, width, speed = a[:, VehicleCol.LENGTH], a[:, VehicleCol.WIDTH], a[:, VehicleCol.SPEED]
         rows.append(np.stack([lx[ok], ly[ok], head, length, width, speed, np.ones(len(a))], axis=1))
     return np.concatenate(rows) if rows else np.zeros((0, 7))
 

@@ -23,6 +23,8 @@ import numpy as np
 from idvs.configio import CONFIG_DIR, load
 from idvs.eval.records import Infraction
 from idvs.sim.geometry import box_corners, boxes_overlap, segments_cross
+from idvs.sim.signals import RED
+from idvs.sim.types import LINE_A, LINE_B, XY, LightCol, PedestrianCol, SignCol, VehicleCol
 from idvs.sim.world import World
 
 PED_RADIUS = 0.35  # [m]
@@ -144,19 +146,20 @@ class RouteMonitor:
             col.last_id = None
         box = box_corners(e.position[0], e.position[1], e.heading, e.LENGTH, e.WIDTH)[0]
         hits: list[tuple[str, object]] = []
-        v = gt.vehicles
+        v, V = gt.vehicles, VehicleCol
         if len(v):
-            near = np.hypot(v[:, 1] - xy[0], v[:, 2] - xy[1]) < 12.0
+            near = np.hypot(v[:, V.X] - xy[0], v[:, V.Y] - xy[1]) < 12.0
             if near.any():
-                vb = box_corners(v[near, 1], v[near, 2], v[near, 3], v[near, 4], v[near, 5])
+                vb = box_corners(v[near, V.X], v[near, V.Y], v[near, V.YAW], v[near, V.LENGTH], v[near, V.WIDTH])
                 for row in v[near][boxes_overlap(box, vb)]:
-                    hits.append(("collision_layout" if row[7] > 0 else "collision_vehicle", ("veh", int(row[0]))))
+                    kind = "collision_layout" if row[V.STATIC] > 0 else "collision_vehicle"
+                    hits.append((kind, ("veh", int(row[V.ID]))))
         p = gt.pedestrians
         if len(p):
-            loc = _to_local(p[:, 1:3], e.position, e.heading)
+            loc = _to_local(p[:, XY], e.position, e.heading)
             inside = (np.abs(loc[:, 0]) < e.LENGTH / 2 + PED_RADIUS) & (np.abs(loc[:, 1]) < e.WIDTH / 2 + PED_RADIUS)
             for row in p[inside]:
-                hits.append(("collision_pedestrian", ("ped", int(row[0]))))
+                hits.append(("collision_pedestrian", ("ped", int(row[PedestrianCol.ID]))))
         r = self._raster
         samples = np.concatenate([box, 0.5 * (box + np.roll(box, -1, axis=0))])
         if r.lookup(r.obstacle, samples).any():
@@ -178,15 +181,15 @@ class RouteMonitor:
         fwd = np.array([np.cos(e.heading), np.sin(e.heading)])
         town = self.w.town
         for row in gt.lights:
-            a, b = row[0:2], row[2:4]
-            arm = town.junctions[int(row[5])].arms[int(row[6])]
+            a, b = row[LINE_A], row[LINE_B]
+            arm = town.junctions[int(row[LightCol.JUNCTION])].arms[int(row[LightCol.ARM])]
             if float(np.dot(fwd, -arm.u)) < 0.5:
                 continue
-            if int(row[4]) == 0 and segments_cross(self._prev_front, front, a, b):
+            if int(row[LightCol.STATE]) == RED and segments_cross(self._prev_front, front, a, b):
                 self._add("red_light")
         for row in gt.stop_signs:
-            a, b = row[0:2], row[2:4]
-            key = (int(row[4]), int(row[5]))
+            a, b = row[LINE_A], row[LINE_B]
+            key = (int(row[SignCol.JUNCTION]), int(row[SignCol.ARM]))
             arm = town.junctions[key[0]].arms[key[1]]
             if float(np.dot(fwd, -arm.u)) < 0.5:
                 continue

@@ -67,11 +67,8 @@ import numpy as np
 from idvs.configio import CONFIG_DIR, ConfigError, load
 from idvs.sensors.camera import Intrinsics, luminance, project
 from idvs.sim.lighting import LightingPreset, LightingState
+from idvs.sim.types import VehicleCol
 
-# GroundTruth rows are read by column index until they become named fields (a later issue); the
-# layouts are documented on idvs.sim.world.GroundTruth.
-VEH_ID, VEH_X, VEH_Y, VEH_YAW, VEH_LENGTH, VEH_STATIC = 0, 1, 2, 3, 4, 7
-PED_ID, PED_X, PED_Y = 0, 1, 2
 KIND_VEHICLE, KIND_PEDESTRIAN = 0, 1
 LAMP_Z_M = 0.7  # [m] height of the point tested for "headlights in view" (the lamps of render.vehicle_boxes)
 QUANT_VAR = 1.0 / 12.0  # [LSB^2] variance of uniform 8-bit quantisation noise: the CNR's noise floor
@@ -265,11 +262,11 @@ class TunnelExitClock:
 def oncoming_headlights(vehicles: np.ndarray, origin: np.ndarray, R: np.ndarray, intr: Intrinsics,
                         cfg: VisibilityConfig) -> bool:
     """Any traffic vehicle's front in view, facing the camera (rule in the module docstring)."""
-    v = vehicles[vehicles[:, VEH_STATIC] == 0]
+    v = vehicles[vehicles[:, VehicleCol.STATIC] == 0]
     if len(v) == 0:
         return False
-    fwd = np.stack([np.cos(v[:, VEH_YAW]), np.sin(v[:, VEH_YAW])], 1)  # (n, 2)
-    front = v[:, [VEH_X, VEH_Y]] + 0.5 * v[:, VEH_LENGTH, None] * fwd
+    fwd = np.stack([np.cos(v[:, VehicleCol.YAW]), np.sin(v[:, VehicleCol.YAW])], 1)  # (n, 2)
+    front = v[:, [VehicleCol.X, VehicleCol.Y]] + 0.5 * v[:, VehicleCol.LENGTH, None] * fwd
     to_cam = origin[:2] - front
     d = np.linalg.norm(to_cam, axis=1)
     facing = np.einsum("ij,ij->i", to_cam, fwd) > np.cos(np.deg2rad(cfg.oncoming_cone_deg)) * d

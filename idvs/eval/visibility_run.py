@@ -3,7 +3,8 @@
     routes = measure_suite([VisibilityJob(spec, "adverse") for spec in specs], workers=2)
     summarise(np.concatenate([r.observations for r in routes]))      # idvs.eval.visibility
 
-Each route runs in its own process when workers > 1 (spawn, like ``idvs.data.collect``); a worker returns
+Each route runs in a 'spawn' process when workers > 1 (a ProcessPoolExecutor: every route is needed, so a
+dying worker fails the measurement, unlike ``idvs.eval.pool``'s evaluator / collection runs); a worker returns
 its observations (``OBS_DTYPE`` rows) and its worst frame per condition, small enough to pickle. The
 rules and equations are in ``idvs.eval.visibility``.
 """
@@ -27,12 +28,6 @@ from idvs.eval.visibility import (
     KIND_PEDESTRIAN,
     KIND_VEHICLE,
     OBS_DTYPE,
-    PED_ID,
-    PED_X,
-    PED_Y,
-    VEH_ID,
-    VEH_X,
-    VEH_Y,
     CameraContext,
     ObjectStats,
     TunnelExitClock,
@@ -57,6 +52,7 @@ from idvs.sensors.rig import DVS, RGB, SensorSuite, load_rig
 from idvs.sensors.spec import SensorSpec
 from idvs.sim.config import load_world_config
 from idvs.sim.routes import RouteSpec
+from idvs.sim.types import PedestrianCol, VehicleCol
 from idvs.sim.world import GroundTruth, World
 
 
@@ -96,14 +92,15 @@ def actor_scene(town, gt: GroundTruth, render: RenderConfig, radius: float) -> A
     base, _ = static_scene(town, render.tunnel_lamp_spacing_m, render.tunnel_lamp_radiance)
     near = np.hypot(base.centre[:, 0] - ex, base.centre[:, 1] - ey) - np.hypot(base.half[:, 0], base.half[:, 1])
     occluders = Boxes.cat([base.select(near < radius), signal_boxes(gt.lights, gt.stop_signs, 0.0)])
-    veh = gt.vehicles[np.hypot(gt.vehicles[:, VEH_X] - ex, gt.vehicles[:, VEH_Y] - ey) < radius]
-    ped = gt.pedestrians[np.hypot(gt.pedestrians[:, PED_X] - ex, gt.pedestrians[:, PED_Y] - ey) < radius]
-    vb, v_owner = owned_boxes(lambda r: vehicle_boxes(r, False, 0.0), veh, VEH_X)
-    pb, p_owner = owned_boxes(pedestrian_boxes, ped, PED_X)
+    veh, ped = gt.vehicles, gt.pedestrians
+    veh = veh[np.hypot(veh[:, VehicleCol.X] - ex, veh[:, VehicleCol.Y] - ey) < radius]
+    ped = ped[np.hypot(ped[:, PedestrianCol.X] - ex, ped[:, PedestrianCol.Y] - ey) < radius]
+    vb, v_owner = owned_boxes(lambda r: vehicle_boxes(r, False, 0.0), veh, VehicleCol.X)
+    pb, p_owner = owned_boxes(pedestrian_boxes, ped, PedestrianCol.X)
     owner = np.r_[np.full(len(occluders), -1), v_owner, len(veh) + p_owner].astype(np.int64)
     kind = np.r_[np.full(len(veh), KIND_VEHICLE), np.full(len(ped), KIND_PEDESTRIAN)].astype(np.int64)
-    uid = np.r_[veh[:, VEH_ID], ped[:, PED_ID]].astype(np.int64)
-    xy = np.r_[veh[:, [VEH_X, VEH_Y]], ped[:, [PED_X, PED_Y]]].reshape(-1, 2)
+    uid = np.r_[veh[:, VehicleCol.ID], ped[:, PedestrianCol.ID]].astype(np.int64)
+    xy = np.r_[veh[:, [VehicleCol.X, VehicleCol.Y]], ped[:, [PedestrianCol.X, PedestrianCol.Y]]].reshape(-1, 2)
     return ActorScene(Boxes.cat([occluders, vb, pb]), owner, kind, uid, xy)
 
 

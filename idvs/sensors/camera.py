@@ -51,6 +51,7 @@ from idvs.sensors.optics import FlareConfig, FlarePSF, motion_blur
 from idvs.sensors.render import (
     PALETTE,
     Boxes,
+    LightParams,
     Scene,
     cast_boxes,
     ground_t,
@@ -60,6 +61,7 @@ from idvs.sensors.render import (
 )
 from idvs.sensors.spec import SensorSpec
 from idvs.sim.config import DT as FRAME_PERIOD_S  # [s] one frame at 20 Hz: the longest possible exposure
+from idvs.sim.geometry import wrap_angle
 
 LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)  # Rec. 709 luminance weights
 METER_GRID_PX = 200  # [px] metering samples every (W // 200)-th pixel (all of them below 400 px width)
@@ -220,8 +222,8 @@ def cull_rect(boxes: Boxes, origin: np.ndarray, R: np.ndarray, f: float, cx: flo
     return r0, r1, c0, c1
 
 
-def light_params(scene: Scene, cfg: RenderConfig) -> np.ndarray:
-    """Pack the lighting of `scene` for `render.shade` (index layout documented there by name)."""
+def light_params(scene: Scene, cfg: RenderConfig) -> LightParams:
+    """The lighting of `scene` as `render.shade` reads it (``.pack()`` gives the kernel's vector)."""
     lt = scene.lighting
     P = lt.params
     el, az = np.deg2rad(P.sun_elevation_deg), np.deg2rad(P.sun_azimuth_deg)
@@ -231,18 +233,37 @@ def light_params(scene: Scene, cfg: RenderConfig) -> np.ndarray:
     fwd = np.array([np.cos(yaw), np.sin(yaw), -0.05])
     fwd /= np.linalg.norm(fwd)
     head_pos = np.array([x + np.cos(yaw) * scene.ego_length / 2, y + np.sin(yaw) * scene.ego_length / 2, 0.7])
-    head = cfg.headlight_irradiance if (P.headlights or lt.in_tunnel) else 0.0
     night = P.street_lights
-    lp = np.zeros(32)
-    lp[0:3], lp[3], lp[4] = s, sun, P.sky
-    lp[5:8] = (cfg.street_light_irradiance if night else 0.0, cfg.street_light_spacing_m, cfg.street_light_sigma_m)
-    lp[8:11] = (lt.tunnel_interior, cfg.tunnel_lamp_spacing_m, cfg.tunnel_mouth_ramp_m)
-    lp[11:14], lp[14:17], lp[17], lp[18] = head_pos, fwd, head, np.cos(np.deg2rad(cfg.headlight_half_angle_deg))
-    lp[19:23] = (cfg.sun_halo_gain, np.deg2rad(cfg.sun_halo_width_deg), cfg.sun_disk_radiance,
-                 np.cos(np.deg2rad(cfg.sun_disk_radius_deg)))
-    lp[23:26], lp[26:29] = cfg.sky_zenith_rgb, cfg.sky_horizon_rgb
-    lp[29], lp[30], lp[31] = (cfg.window_radiance_night if night else 0.0), sun, cfg.headlight_d0_m
-    return lp
+    return LightParams(
+        sun_dir=_vec3(s),
+        sun_irradiance=float(sun),
+        sky_irradiance=float(P.sky),
+        street_irradiance=float(cfg.street_light_irradiance if night else 0.0),
+        street_spacing_m=float(cfg.street_light_spacing_m),
+        street_sigma_m=float(cfg.street_light_sigma_m),
+        tunnel_irradiance=float(lt.tunnel_interior),
+        tunnel_spacing_m=float(cfg.tunnel_lamp_spacing_m),
+        tunnel_ramp_m=float(cfg.tunnel_mouth_ramp_m),
+        head_pos=_vec3(head_pos),
+        head_dir=_vec3(fwd),
+        head_intensity=float(cfg.headlight_irradiance if (P.headlights or lt.in_tunnel) else 0.0),
+        head_cos_half=float(np.cos(np.deg2rad(cfg.headlight_half_angle_deg))),
+        halo_gain=float(cfg.sun_halo_gain),
+        halo_width_rad=float(np.deg2rad(cfg.sun_halo_width_deg)),
+        disk_radiance=float(cfg.sun_disk_radiance),
+        disk_cos_radius=float(np.cos(np.deg2rad(cfg.sun_disk_radius_deg))),
+        sky_zenith_rgb=_vec3(cfg.sky_zenith_rgb),
+        sky_horizon_rgb=_vec3(cfg.sky_horizon_rgb),
+        window_radiance=float(cfg.window_radiance_night if night else 0.0),
+        sun_sky=float(sun),
+        head_d0_m=float(cfg.headlight_d0_m),
+    )
+
+
+def _vec3(v) -> tuple[float, float, float]:
+    """A 3-vector (array or sequence) as a tuple of Python floats (exact: float64 -> float)."""
+    a, b, c = (float(x) for x in v)
+    return a, b, c
 
 
 @dataclass(frozen=True)
@@ -297,7 +318,7 @@ def render(scene: Scene, origin: np.ndarray, R: np.ndarray, intr: Intrinsics, cf
     out = np.empty((intr.height * intr.width, 3), np.float32)
     tex = scene.texture
     shade(origin, c.dirs, c.depth, c.box_id, c.face, bk.centre, bk.rot, bk.albedo, bk.emit, bk.kind, tex.tex,
-          np.array([tex.x0, tex.y0, tex.res]), PALETTE, scene.tunnels, light_params(scene, cfg), out)
+          np.array([tex.x0, tex.y0, tex.res]), PALETTE, scene.tunnels, light_params(scene, cfg).pack(), out)
     return Render(out.reshape(intr.height, intr.width, 3), c.depth, c.box_id, bk.vel, c.dirs,
                   np.asarray(origin, float), scene.ego_pose if ego_pose is None else ego_pose)
 
@@ -467,7 +488,7 @@ class RGBCamera:
             p1 = r.ego_pose
             p0 = self._last_pose if self._last_pose is not None else p1
             a = max(0.0, 1.0 - t_exp / dt)  # start of the exposure as a fraction of the frame interval
-            dyaw = (p1[2] - p0[2] + np.pi) % (2 * np.pi) - np.pi
+            dyaw = float(wrap_angle(p1[2] - p0[2]))
             ps = (p0[0] + a * (p1[0] - p0[0]), p0[1] + a * (p1[1] - p0[1]), p0[2] + a * dyaw)
             o0, R0 = self.pose(ps)
             blurred = np.empty_like(rad)

@@ -32,6 +32,7 @@ from numba import njit
 
 from idvs.sensors.render import GROUND_REFL, Scene, cast_boxes, ground_t, near_bound, rotate_rays
 from idvs.sensors.spec import SensorSpec
+from idvs.sim.geometry import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -89,7 +90,7 @@ class Lidar:
         cen = b.centre[:, :2] - o[:2]
         phc = np.arctan2(cen[:, 1], cen[:, 0]) - heading  # (B,)
         d = np.arctan2(rel[..., 1], rel[..., 0]) - heading - phc[:, None]
-        d = (d + np.pi) % (2 * np.pi) - np.pi
+        d = wrap_angle(d)
         step = 2 * np.pi / A
         c0 = np.floor((phc + d.min(1)) / step).astype(np.int64)
         c1 = np.ceil((phc + d.max(1)) / step).astype(np.int64) + 1

@@ -32,6 +32,7 @@ import numpy as np
 from numba import njit
 
 from idvs.sim.geometry import DIRS
+from idvs.sim.types import LightCol, PedestrianCol, SignCol, VehicleCol
 
 # Ground materials: index -> (linear albedo RGB, LiDAR reflectivity). Values are plausible diffuse
 # albedos of road materials (asphalt ~0.05-0.12, concrete ~0.3, road paint ~0.6-0.7), not measured.
@@ -54,6 +55,96 @@ ZEBRA_M = 0.6  # [m] crosswalk stripe width (stripes and gaps)
 
 KIND_PLAIN, KIND_FACADE = 0, 1  # shading kinds: facades get a window pattern
 _UNIT_CORNERS = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)  # (8, 3)
+
+
+# ------------------------------------------------------------------------------ light parameters
+# Layout of the packed light vector `lp` that `shade` reads: the slot of each `LightParams` field, named
+# ``LP_<FIELD NAME>`` (3-vectors take 3 consecutive slots). Plain ints, so the numba kernel takes them as
+# compile-time constants. They live in this module, next to the kernel, because numba's on-disk cache of
+# `shade` is keyed on this file: a layout change here recompiles it.
+LP_SUN_DIR = 0  # 3 slots
+LP_SUN_IRRADIANCE = 3
+LP_SKY_IRRADIANCE = 4
+LP_STREET_IRRADIANCE = 5
+LP_STREET_SPACING_M = 6
+LP_STREET_SIGMA_M = 7
+LP_TUNNEL_IRRADIANCE = 8
+LP_TUNNEL_SPACING_M = 9
+LP_TUNNEL_RAMP_M = 10
+LP_HEAD_POS = 11  # 3 slots
+LP_HEAD_DIR = 14  # 3 slots
+LP_HEAD_INTENSITY = 17
+LP_HEAD_COS_HALF = 18
+LP_HALO_GAIN = 19
+LP_HALO_WIDTH_RAD = 20
+LP_DISK_RADIANCE = 21
+LP_DISK_COS_RADIUS = 22
+LP_SKY_ZENITH_RGB = 23  # 3 slots
+LP_SKY_HORIZON_RGB = 26  # 3 slots
+LP_WINDOW_RADIANCE = 29
+LP_SUN_SKY = 30
+LP_HEAD_D0_M = 31
+LP_SIZE = 32  # length of the packed vector
+
+
+@dataclass(frozen=True)
+class LightParams:
+    """Everything `shade` needs to light one render, in relative linear units (noon diffuse sky = 1).
+
+    Built per render by ``idvs.sensors.camera.light_params`` from the scene's lighting state and the
+    RenderConfig; ``pack()`` flattens it into the (LP_SIZE,) vector the numba kernel reads by the
+    ``LP_*`` slots. The equations that use each quantity are in ``idvs.sensors.camera``.
+    """
+
+    sun_dir: tuple[float, float, float]  # unit vector towards the sun, world frame (x east, y north, z up)
+    sun_irradiance: float  # E_sun [rel] direct sun on surfaces; 0 when the sun is below the horizon
+    sky_irradiance: float  # E_sky [rel] diffuse sky dome; also scales the sky's own radiance
+    street_irradiance: float  # E_street [rel] street-light level (0: lights off)
+    street_spacing_m: float  # [m] street-light grid period
+    street_sigma_m: float  # [m] Gaussian radius of a street-light pool
+    tunnel_irradiance: float  # E_tunnel [rel] tunnel lamp level inside a tunnel
+    tunnel_spacing_m: float  # [m] tunnel lamp period along the tunnel axis
+    tunnel_ramp_m: float  # [m] daylight decay length inside a tunnel mouth
+    head_pos: tuple[float, float, float]  # [m] ego low-beam lamp position, world frame
+    head_dir: tuple[float, float, float]  # unit low-beam axis, world frame (slightly down)
+    head_intensity: float  # I_h [rel m^2] low-beam intensity (0: headlights off)
+    head_cos_half: float  # [-] cos of the low-beam cone half angle
+    halo_gain: float  # g_halo [-] sun halo radiance per unit sun
+    halo_width_rad: float  # w_halo [rad] angular decay of the sun halo
+    disk_radiance: float  # [rel] sun disk radiance per unit sun
+    disk_cos_radius: float  # [-] cos of the sun disk's angular radius
+    sky_zenith_rgb: tuple[float, float, float]  # c_zen [-] sky colour at the zenith
+    sky_horizon_rgb: tuple[float, float, float]  # c_hor [-] sky colour at the horizon
+    window_radiance: float  # [rel] emitted radiance of a lit facade window (0 by day)
+    sun_sky: float  # E_sun [rel] sun level of the halo and disk in the sky (0: no sun in the sky)
+    head_d0_m: float  # d0 [m] near-field softening distance of the low beams
+
+    def pack(self) -> np.ndarray:
+        """(LP_SIZE,) float64 vector with each field at its ``LP_*`` slot (the `lp` argument of `shade`)."""
+        lp = np.zeros(LP_SIZE)
+        lp[LP_SUN_DIR:LP_SUN_DIR + 3] = self.sun_dir
+        lp[LP_SUN_IRRADIANCE] = self.sun_irradiance
+        lp[LP_SKY_IRRADIANCE] = self.sky_irradiance
+        lp[LP_STREET_IRRADIANCE] = self.street_irradiance
+        lp[LP_STREET_SPACING_M] = self.street_spacing_m
+        lp[LP_STREET_SIGMA_M] = self.street_sigma_m
+        lp[LP_TUNNEL_IRRADIANCE] = self.tunnel_irradiance
+        lp[LP_TUNNEL_SPACING_M] = self.tunnel_spacing_m
+        lp[LP_TUNNEL_RAMP_M] = self.tunnel_ramp_m
+        lp[LP_HEAD_POS:LP_HEAD_POS + 3] = self.head_pos
+        lp[LP_HEAD_DIR:LP_HEAD_DIR + 3] = self.head_dir
+        lp[LP_HEAD_INTENSITY] = self.head_intensity
+        lp[LP_HEAD_COS_HALF] = self.head_cos_half
+        lp[LP_HALO_GAIN] = self.halo_gain
+        lp[LP_HALO_WIDTH_RAD] = self.halo_width_rad
+        lp[LP_DISK_RADIANCE] = self.disk_radiance
+        lp[LP_DISK_COS_RADIUS] = self.disk_cos_radius
+        lp[LP_SKY_ZENITH_RGB:LP_SKY_ZENITH_RGB + 3] = self.sky_zenith_rgb
+        lp[LP_SKY_HORIZON_RGB:LP_SKY_HORIZON_RGB + 3] = self.sky_horizon_rgb
+        lp[LP_WINDOW_RADIANCE] = self.window_radiance
+        lp[LP_SUN_SKY] = self.sun_sky
+        lp[LP_HEAD_D0_M] = self.head_d0_m
+        return lp
 
 
 # ------------------------------------------------------------------------------------------ boxes
@@ -227,13 +318,18 @@ def shade(o, dirs, t_buf, id_buf, face_buf, cen, rot, albedo, emit, kind, tex, t
     """Linear HDR radiance per ray into out (N, 3). See ``idvs.sensors.camera`` for the equations.
 
     tex0 = (x0, y0, res); tunnels (T, 8) = cx, cy, cos, sin, half_len, half_w_inner, height, half_w_outer;
-    lp = light parameters packed by ``LightParams.pack``.
+    lp = light parameters packed by ``LightParams.pack`` (read by the ``LP_*`` slots).
     """
-    sx, sy, sz, e_sun, e_sky = lp[0], lp[1], lp[2], lp[3], lp[4]
-    e_street, st_sp, st_sig, e_tun, tun_sp, ramp = lp[5], lp[6], lp[7], lp[8], lp[9], lp[10]
-    hx, hy, hz, fx, fy, fz, e_head, head_cos = lp[11], lp[12], lp[13], lp[14], lp[15], lp[16], lp[17], lp[18]
-    halo_gain, halo_w, disk_l, disk_cos = lp[19], lp[20], lp[21], lp[22]
-    win_emit, sun_raw, head_d0 = lp[29], lp[30], lp[31]
+    sx, sy, sz = lp[LP_SUN_DIR], lp[LP_SUN_DIR + 1], lp[LP_SUN_DIR + 2]
+    e_sun, e_sky = lp[LP_SUN_IRRADIANCE], lp[LP_SKY_IRRADIANCE]
+    e_street, st_sp, st_sig = lp[LP_STREET_IRRADIANCE], lp[LP_STREET_SPACING_M], lp[LP_STREET_SIGMA_M]
+    e_tun, tun_sp, ramp = lp[LP_TUNNEL_IRRADIANCE], lp[LP_TUNNEL_SPACING_M], lp[LP_TUNNEL_RAMP_M]
+    hx, hy, hz = lp[LP_HEAD_POS], lp[LP_HEAD_POS + 1], lp[LP_HEAD_POS + 2]
+    fx, fy, fz = lp[LP_HEAD_DIR], lp[LP_HEAD_DIR + 1], lp[LP_HEAD_DIR + 2]
+    e_head, head_cos = lp[LP_HEAD_INTENSITY], lp[LP_HEAD_COS_HALF]
+    halo_gain, halo_w = lp[LP_HALO_GAIN], lp[LP_HALO_WIDTH_RAD]
+    disk_l, disk_cos = lp[LP_DISK_RADIANCE], lp[LP_DISK_COS_RADIUS]
+    win_emit, sun_raw, head_d0 = lp[LP_WINDOW_RADIANCE], lp[LP_SUN_SKY], lp[LP_HEAD_D0_M]
     th, tw = tex.shape[0], tex.shape[1]
     for i in range(dirs.shape[0]):
         dx, dy, dz = dirs[i, 0], dirs[i, 1], dirs[i, 2]
@@ -249,7 +345,8 @@ def shade(o, dirs, t_buf, id_buf, face_buf, cen, rot, albedo, emit, kind, tex, t
                 if cosang > disk_cos:
                     halo += disk_l * sun_raw
             for ch in range(3):
-                out[i, ch] = e_sky * (lp[26 + ch] + (lp[23 + ch] - lp[26 + ch]) * el) + halo
+                hor = lp[LP_SKY_HORIZON_RGB + ch]
+                out[i, ch] = e_sky * (hor + (lp[LP_SKY_ZENITH_RGB + ch] - hor) * el) + halo
             continue
         px, py, pz = o[0] + t * dx, o[1] + t * dy, o[2] + t * dz
         em0 = em1 = em2 = 0.0
@@ -407,12 +504,14 @@ def static_scene(town, tunnel_lamp_spacing: float, tunnel_lamp_radiance: float) 
 
 # --------------------------------------------------------------------------------- dynamic actors
 def vehicle_boxes(v: np.ndarray, headlights: bool, lamp: float) -> Boxes:
-    """Body, cabin (glass), axles and lamps of (n, 9) vehicle rows (id, x, y, yaw, l, w, speed, static, h)."""
+    """Body, cabin (glass), axles and lamps of (n, 9) vehicle rows (``VehicleCol``: id, x, y [m], yaw [rad],
+    length, width [m], speed [m/s], static, height [m])."""
     if len(v) == 0:
         return Boxes.empty()
-    x, y, yaw, L, W, H = v[:, 1], v[:, 2], v[:, 3], v[:, 4], v[:, 5], v[:, 8]
+    x, y, yaw = v[:, VehicleCol.X], v[:, VehicleCol.Y], v[:, VehicleCol.YAW]
+    L, W, H = v[:, VehicleCol.LENGTH], v[:, VehicleCol.WIDTH], v[:, VehicleCol.HEIGHT]
     c, s = np.cos(yaw), np.sin(yaw)
-    paint = np.abs(np.sin(np.outer(v[:, 0] * 12.9898, [1.0, 1.7, 2.3]))) * 0.6 + 0.05  # colour hashed from id
+    paint = np.abs(np.sin(np.outer(v[:, VehicleCol.ID] * 12.9898, [1.0, 1.7, 2.3]))) * 0.6 + 0.05  # colour from id
     truck = H > 2.5
     body_top = np.where(truck, H, 0.55 * H + 0.1)
     body = make_boxes(x, y, 0.3, yaw, L, W, body_top - 0.3, 0.3, refl=0.6)
@@ -436,21 +535,24 @@ def vehicle_boxes(v: np.ndarray, headlights: bool, lamp: float) -> Boxes:
                        np.tile(yaw, 4), 0.08, 0.3, 0.15, alb, refl=0.9)
     if headlights:
         lamps.emit[:] = np.where(front[:, None], np.array([1.0, 0.95, 0.85]), np.array([0.3, 0.006, 0.006])) * lamp
-    vel = np.stack([v[:, 6] * c, v[:, 6] * s, np.zeros(len(v))], 1)  # (n, 3) [m/s] along the heading
+    speed = v[:, VehicleCol.SPEED]
+    vel = np.stack([speed * c, speed * s, np.zeros(len(v))], 1)  # (n, 3) [m/s] along the heading
     body.vel[:], cab.vel[:], axles.vel[:], lamps.vel[:] = vel, vel[~truck], np.tile(vel, (2, 1)), np.tile(vel, (4, 1))
     return Boxes.cat([body, cab, axles, lamps])
 
 
 def pedestrian_boxes(p: np.ndarray) -> Boxes:
-    """Torso, head, arms and legs of (m, 7) pedestrian rows; limbs swing with the gait phase.
+    """Torso, head, arms and legs of (m, 7) pedestrian rows (``PedestrianCol``); limbs swing with the gait.
 
-    Leg pitch = +-A sin(2 pi phase) with A = 0.45 rad when walking (speed > 0), arms opposite at A / 2.
+    Leg pitch = +-A sin(2 pi phase) with A = 0.45 rad when walking (speed > 0), arms opposite at A / 2;
+    the gait phase is in cycles, [0, 1) (``idvs.sim.pedestrians``).
     """
     if len(p) == 0:
         return Boxes.empty()
-    x, y, yaw, v, ph = p[:, 1], p[:, 2], p[:, 3], p[:, 4], p[:, 5]
+    x, y, yaw = p[:, PedestrianCol.X], p[:, PedestrianCol.Y], p[:, PedestrianCol.YAW]
+    v, ph = p[:, PedestrianCol.SPEED], p[:, PedestrianCol.PHASE]
     c, s = np.cos(yaw), np.sin(yaw)
-    cloth = np.abs(np.sin(np.outer(p[:, 0] * 78.233, [1.0, 1.3, 1.9]))) * 0.45 + 0.05
+    cloth = np.abs(np.sin(np.outer(p[:, PedestrianCol.ID] * 78.233, [1.0, 1.3, 1.9]))) * 0.45 + 0.05
     swing = np.where(v > 0.05, 0.45, 0.0) * np.sin(2 * np.pi * ph)
     torso = make_boxes(x, y, 0.85, yaw, 0.28, 0.45, 0.6, 0.3, refl=0.4)
     torso.albedo[:] = cloth
@@ -476,13 +578,14 @@ LAMP_RGB = {0: (1.0, 0.06, 0.02), 1: (1.0, 0.55, 0.0), 2: (0.1, 1.0, 0.35)}  # r
 
 
 def signal_boxes(lights: np.ndarray, signs: np.ndarray, lamp: float) -> Boxes:
-    """Poles, heads and the three lamps (only the lit one emits) of traffic lights; stop-sign plates."""
+    """Poles, heads and the three lamps (only the lit one emits) of traffic lights (``LightCol`` rows);
+    stop-sign poles and plates (``SignCol`` rows)."""
     parts = []
     if len(lights):
-        u = DIRS[lights[:, 6].astype(int)]  # (k, 2) the head faces traffic arriving on its arm: along +u
+        u = DIRS[lights[:, LightCol.ARM].astype(int)]  # (k, 2) the head faces traffic arriving on its arm: +u
         yaw = np.arctan2(u[:, 1], u[:, 0])
-        hx, hy, hz = lights[:, 7], lights[:, 8], lights[:, 9]
-        state = lights[:, 4].astype(int)
+        hx, hy, hz = lights[:, LightCol.HEAD_X], lights[:, LightCol.HEAD_Y], lights[:, LightCol.HEAD_Z]
+        state = lights[:, LightCol.STATE].astype(int)
         parts.append(make_boxes(hx - 0.3 * u[:, 0], hy - 0.3 * u[:, 1], 0.0, yaw, 0.18, 0.18, hz + 0.6, (0.2,) * 3))
         parts.append(make_boxes(hx, hy, 0.0, yaw, 0.35, 0.4, 1.1, (0.03,) * 3, zc=hz))
         for st, dz in ((0, 0.33), (1, 0.0), (2, -0.33)):
@@ -492,9 +595,9 @@ def signal_boxes(lights: np.ndarray, signs: np.ndarray, lamp: float) -> Boxes:
             bx.emit[:] = (state == st)[:, None] * rgb * lamp
             parts.append(bx)
     if len(signs):
-        u = DIRS[signs[:, 5].astype(int)]
+        u = DIRS[signs[:, SignCol.ARM].astype(int)]
         yaw = np.arctan2(u[:, 1], u[:, 0])
-        sx, sy, sz = signs[:, 6], signs[:, 7], signs[:, 8]
+        sx, sy, sz = signs[:, SignCol.SIGN_X], signs[:, SignCol.SIGN_Y], signs[:, SignCol.SIGN_Z]
         parts.append(make_boxes(sx - 0.05 * u[:, 0], sy - 0.05 * u[:, 1], 0.0, yaw, 0.07, 0.07, sz, (0.4,) * 3))
         parts.append(make_boxes(sx, sy, 0.0, yaw, 0.04, 0.75, 0.75, (0.6, 0.03, 0.03), zc=sz + 0.2, refl=0.9))
     return Boxes.cat(parts)

@@ -35,6 +35,7 @@ from idvs.sensors.lidar import Lidar, LidarConfig
 from idvs.sensors.render import assemble_scene
 from idvs.sensors.spec import DVS, LIDAR, RGB, SensorSpec
 from idvs.sim.config import DT
+from idvs.sim.geometry import wrap_angle
 
 SUPPORTED = ("sensor.other.gnss", "sensor.other.imu", "sensor.speedometer", RGB, DVS, LIDAR)
 CAMERAS = (RGB, DVS)
@@ -170,7 +171,7 @@ class SensorSuite:
         frame = w.steps
         out: dict[str, tuple[int, Any]] = {}
         acc = (e.speed - self._prev_v) / DT
-        yaw_rate = ((e.heading - self._prev_yaw + np.pi) % (2 * np.pi) - np.pi) / DT
+        yaw_rate = float(wrap_angle(e.heading - self._prev_yaw)) / DT
         for s in self.specs:
             if s.type == "sensor.other.gnss":
                 out[s.id] = (frame, np.array([e.position[0], e.position[1]], dtype=np.float64))
@@ -210,7 +211,7 @@ class SensorSuite:
                 for k in range(1, self.dvs_substeps + 1):
                     a = k / (self.dvs_substeps + 1)
                     p0 = self._prev_pose
-                    dyaw = (pose[2] - p0[2] + np.pi) % (2 * np.pi) - np.pi
+                    dyaw = float(wrap_angle(pose[2] - p0[2]))
                     pk = (p0[0] + a * (pose[0] - p0[0]), p0[1] + a * (pose[1] - p0[1]), p0[2] + a * dyaw)
                     tk = self._prev_t_us + int(round(a * (t_us - self._prev_t_us)))
                     subs.append((tk, cam.log_luminance(cam.radiance(scene, pk))))

@@ -7,6 +7,7 @@ import time
 import numpy as np
 
 from idvs.sim.config import load_world_config
+from idvs.sim.geometry import wrap_angle
 from idvs.sim.routegen import load_suite
 from idvs.sim.town import build_town
 from idvs.sim.types import Control
@@ -18,7 +19,7 @@ def follow_route(world: World, speed: float = 6.0) -> Control:
     e = world.ego
     i = min(world.route_index + 7, len(world.route.points) - 1)
     d = world.route.points[i] - e.position
-    err = (np.arctan2(d[1], d[0]) - e.heading + np.pi) % (2 * np.pi) - np.pi
+    err = float(wrap_angle(np.arctan2(d[1], d[0]) - e.heading))
     steer = float(np.clip(-1.6 * err, -1.0, 1.0))
     return Control(steer, 0.6 if e.speed < speed else 0.0, 0.0)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from idvs.configio import CONFIG_DIR, load
+from idvs.configio import CONFIG_DIR, load, require
 
 DT = 0.05  # [s] 20 Hz simulation and control, the paper's control loop (§3.7: 1000 steps = 50 s)
 
@@ -58,6 +58,68 @@ class TownConfig:
 
 
 @dataclass(frozen=True)
+class JunctionRules:
+    """Constants of the one junction rule set (idvs.sim.junction_rules), carried by each kind of driver.
+
+    The background traffic (``traffic.rules``, configs/town/default.yaml) and the expert
+    (configs/control/expert.yaml) obey the same rules with their own values: each measures distances its
+    own way (an NPC from its centre, the expert from its front bumper less a margin), and the expert
+    leaves larger gaps. All values "ours" (tuned on the town suites; no paper number applies).
+    """
+
+    lookahead_m: float  # [m] junction rules apply within this distance (centre to stop line)
+    comfort_dec: float  # [m/s2] a yellow is run when stopping needs more than this
+    yellow_margin_m: float  # [m] ... or when the room to stop is below v^2 / (2 comfort_dec) + this
+    left_gap_base_m: float  # [m] an unprotected left waits while oncoming traffic is closer than
+    left_gap_per_mps: float  # [s]   base + per_mps * v
+    priority_base_m: float  # [m] a stop-sign stem waits while through traffic is closer than
+    priority_per_mps: float  # [s]   base + per_mps * v
+    full_stop_m: float  # [m] the stop at a stop sign counts within this distance of the line
+    full_stop_speed: float  # [m/s] ... below this speed
+    ring_check_m: float = 20.0  # [m] a roundabout entry yields to the ring within this distance
+    conflict_check_m: float = 15.0  # [m] a conflicting connector in use blocks entry within this distance
+    courtesy_s: float = 0.0  # [s] > 0: through traffic lets in a stop-sign car that waited this long; 0 off
+    through_left_yields: bool = False  # a left turn off a stop junction's through road yields to oncoming
+
+    def __post_init__(self) -> None:
+        require(self.lookahead_m > 0 and self.comfort_dec > 0, "junction rules: need lookahead_m, comfort_dec > 0")
+        require(self.left_gap_base_m >= 0 and self.left_gap_per_mps >= 0 and self.priority_base_m >= 0
+                and self.priority_per_mps >= 0, "junction rules: gap constants must be >= 0")
+        require(self.full_stop_speed > 0 and self.courtesy_s >= 0,
+                "junction rules: need full_stop_speed > 0, courtesy_s >= 0")
+
+
+NPC_RULES = JunctionRules(lookahead_m=60.0, comfort_dec=5.0, yellow_margin_m=2.0, left_gap_base_m=12.0,
+                          left_gap_per_mps=4.5, priority_base_m=10.0, priority_per_mps=4.0, full_stop_m=1.6,
+                          full_stop_speed=0.2, courtesy_s=6.0, through_left_yields=True)
+
+
+@dataclass(frozen=True)
+class NPCBehaviour:
+    """Background-vehicle behaviour constants (idvs.sim.traffic); all "ours" unless marked."""
+
+    gap_vehicle_m: float = 3.0  # bumper gap at standstill behind a vehicle (highway-env: 5 m; tighter queues)
+    gap_stopline_m: float = 0.6  # front bumper to stop line
+    gap_ped_m: float = 3.0  # front bumper to a pedestrian
+    lookahead_m: float = 60.0  # leader search along the NPC's lanes
+    corridor_m: float = 25.0  # path-corridor check length for pedestrians / the ego
+    ego_disc_r_m: float = 1.1  # radius of each disc standing for the ego's body in an NPC's corridor check
+    ego_disc_at: tuple[float, ...] = (-1.0, 0.0, 1.0)  # disc centres, units of (half length - radius)
+    merge_lat_m: float = 4.5  # an ego signalling into the lane is let in from at most this far beside it
+    merge_max_v: float = 1.0  # [m/s] ... only while it waits (slower than this)
+    merge_max_dh_deg: float = 35.0  # [deg] ... heading within this of the lane
+    merge_range_m: float = 20.0  # ... and this far ahead of the NPC at most
+    left_courtesy_line_m: float = 8.0  # an oncoming car standing this close to its line for courtesy_s goes first
+    standing_v: float = 1.0  # [m/s] at a stop-sign junction, slower than this counts as standing (creeping)
+    spawn_spacing_m: float = 9.0  # minimum centre distance between a new NPC and any other vehicle
+
+    def __post_init__(self) -> None:
+        require(min(self.gap_vehicle_m, self.gap_stopline_m, self.gap_ped_m) >= 0, "npc: gaps must be >= 0")
+        require(self.lookahead_m > 0 and self.corridor_m > 0 and self.ego_disc_r_m > 0,
+                "npc: lookahead_m, corridor_m, ego_disc_r_m must be > 0")
+
+
+@dataclass(frozen=True)
 class TrafficConfig:
     """Background traffic kept in a bubble around the ego (hybrid-physics style, like CARLA's TM)."""
 
@@ -70,6 +132,11 @@ class TrafficConfig:
     cross_prob: float = 0.5  # probability a pedestrian crosses at a corner
     stuck_despawn_s: float = 35.0  # an NPC standing still this long (and > 30 m from the ego) is removed
     speed_factor: tuple[float, float] = (0.8, 1.05)
+    behaviour: NPCBehaviour = field(default_factory=NPCBehaviour)
+    rules: JunctionRules = NPC_RULES
+
+    def __post_init__(self) -> None:
+        require(self.n_vehicles >= 0 and self.n_pedestrians >= 0, "traffic: n_vehicles and n_pedestrians must be >= 0")
 
 
 @dataclass(frozen=True)

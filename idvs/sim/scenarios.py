@@ -17,7 +17,7 @@ import numpy as np
 
 from idvs.sim.routes import Route, ScenarioSpec
 from idvs.sim.traffic import Occupant
-from idvs.sim.types import RoadOption
+from idvs.sim.types import XY, ActorId, RoadOption
 
 if TYPE_CHECKING:
     from idvs.sim.world import World
@@ -45,7 +45,7 @@ class ScenarioManager:
     def __init__(self, world: World) -> None:
         self.world = world
         self.items: list[ActiveScenario] = []
-        self.statics: list[list[float]] = []  # (id, x, y, yaw, length, width, speed, static, height)
+        self.statics: list[list[float]] = []  # rows of GroundTruth.vehicles (columns VehicleCol)
         self.blocked_lanes: set[int] = set()
 
     def setup(self, route: Route) -> None:
@@ -62,8 +62,8 @@ class ScenarioManager:
                     raise ValueError(f"scenario B at {sc.at} is not on a lane")
                 L = w.town.lanes[lp.lane]
                 yaw = float(np.interp(lp.s, L.s, L.heading))
-                self.statics.append([90000 + k, at[0], at[1], yaw, DOUBLE_PARKED[0], DOUBLE_PARKED[1], 0.0, 1.0,
-                                     DOUBLE_PARKED[2]])
+                self.statics.append([ActorId.DOUBLE_PARKED_FIRST + k, at[0], at[1], yaw, DOUBLE_PARKED[0],
+                                     DOUBLE_PARKED[1], 0.0, 1.0, DOUBLE_PARKED[2]])
                 self.blocked_lanes.add(lp.lane)
                 # the scenario owns the oncoming lane too: background traffic does not route into it,
                 # only the scenario's own oncoming cars use it (as CARLA's background activity clears
@@ -78,14 +78,15 @@ class ScenarioManager:
                 yaw = float(np.interp(route.s[i], route.s, np.unwrap(_route_yaw(route))))
                 fwd = np.array([np.cos(yaw), np.sin(yaw)])
                 left = np.array([-fwd[1], fwd[0]])
-                self.statics.append([91000 + k, at[0], at[1], yaw, TRUCK[0], TRUCK[1], 0.0, 1.0, TRUCK[2]])
+                self.statics.append([ActorId.TRUCK_FIRST + k, at[0], at[1], yaw, TRUCK[0], TRUCK[1], 0.0, 1.0,
+                                     TRUCK[2]])
                 ped_xy = at + fwd * (TRUCK[0] / 2 + 0.8)
                 cross = lane.width / 2 + w.town.cfg.parking_width_m / 2 + 2 * lane.width + w.town.cfg.parking_width_m \
                     + w.town.cfg.sidewalk_width_m / 2 + 0.5
                 s_ped = float(route.s[route.project(ped_xy, 0, len(route.points))[0]])
                 w.peds.add_hidden(ped_xy, ped_xy + left * cross, s_ped - C_TRIGGER_M, C_SPEED)
                 self.items.append(ActiveScenario(sc, s_ped - C_TRIGGER_M, triggered=True))
-        w.remove_parked_near([np.array(s[1:3]) for s in self.statics], radius=9.0)
+        w.remove_parked_near([np.array(s[XY]) for s in self.statics], radius=9.0)
 
     def update(self, t: float, progress_m: float) -> None:
         for it in self.items:

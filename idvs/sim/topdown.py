@@ -9,6 +9,8 @@ import numpy as np
 
 from idvs.sim.geometry import box_corners
 from idvs.sim.layout import RES
+from idvs.sim.signals import GREEN, RED, YELLOW
+from idvs.sim.types import LINE_A, LINE_B, XY, LightCol, VehicleCol
 
 if TYPE_CHECKING:
     from idvs.sim.town import Town
@@ -71,18 +73,18 @@ class TopDown:
             self._poly(img, route[::4], COLORS["route"], filled=False, thick=2)
         if gt is not None:
             for jl in gt.lights:
-                col = COLORS[{0: "red", 1: "yellow", 2: "green"}[int(jl[4])]]
-                a, b = self.px(jl[:2].reshape(1, 2))[0], self.px(jl[2:4].reshape(1, 2))[0]
+                col = COLORS[{RED: "red", YELLOW: "yellow", GREEN: "green"}[int(jl[LightCol.STATE])]]
+                a, b = self.px(jl[LINE_A].reshape(1, 2))[0], self.px(jl[LINE_B].reshape(1, 2))[0]
                 cv2.line(img, tuple(np.round(a).astype(int)), tuple(np.round(b).astype(int)), col, 2)
             for sl in gt.stop_signs:
-                a, b = self.px(sl[:2].reshape(1, 2))[0], self.px(sl[2:4].reshape(1, 2))[0]
+                a, b = self.px(sl[LINE_A].reshape(1, 2))[0], self.px(sl[LINE_B].reshape(1, 2))[0]
                 cv2.line(img, tuple(np.round(a).astype(int)), tuple(np.round(b).astype(int)), COLORS["stop"], 2)
             v = gt.vehicles
             for row in v:
-                col = COLORS["parked"] if row[7] > 0 else COLORS["npc"]
-                self._poly(img, box_corners(*row[1:6].reshape(5, 1))[0], col)
+                col = COLORS["parked"] if row[VehicleCol.STATIC] > 0 else COLORS["npc"]
+                self._poly(img, box_corners(*row[VehicleCol.X:VehicleCol.WIDTH + 1].reshape(5, 1))[0], col)
             for p in gt.pedestrians:
-                c = np.round(self.px(p[1:3].reshape(1, 2))[0]).astype(int)
+                c = np.round(self.px(p[XY].reshape(1, 2))[0]).astype(int)
                 cv2.circle(img, tuple(c), max(2, int(self.ppm * 0.5)), COLORS["ped"], -1)
             e = gt.ego
             self._poly(img, box_corners(e.x, e.y, e.yaw, gt.ego_size[0], gt.ego_size[1])[0], COLORS["ego"])

@@ -21,7 +21,7 @@ from highway_env.road.lane import CircularLane, LineType, PolyLaneFixedWidth, St
 from highway_env.road.road import RoadNetwork
 
 from idvs.sim.config import TownConfig
-from idvs.sim.geometry import DIRS, E, N, S, W, hermite, polyline_length, resample, right_normal, wrap_angle
+from idvs.sim.geometry import DIRS, E, N, S, W, hermite, polyline_length, resample, right_normal
 from idvs.sim.types import RoadOption
 
 LANE_DS = 0.5  # [m] sampling step of lane centre lines
@@ -369,7 +369,10 @@ class TownBuilder:
                     jn.connectors.append(ln.idx)
 
     def _make_roundabout(self, jn: Junction) -> None:
-        """Counter-clockwise single-lane ring (right-hand traffic) with an entry and exit per arm."""
+        """Counter-clockwise single-lane ring (right-hand traffic) with an entry and exit per arm.
+
+        Ring, entry and exit lanes keep ``turn = LANEFOLLOW``: the command of a roundabout traversal
+        (LEFT / RIGHT / STRAIGHT from the heading change) is set per route (``routes._find_junctions``)."""
         c = self.cfg
         R, w, beta = c.roundabout_radius_m, c.lane_width_m + 1.0, np.deg2rad(28.0)
         speed = float(np.sqrt(2.5 * R))
@@ -400,12 +403,6 @@ class TownBuilder:
                 ln = self._add_lane(frm, to, hw, "connector", c.lane_width_m, speed, junction=jn.id,
                                     arm_in=a_in, arm_out=a_out)
                 jn.connectors.append(ln.idx)
-        self._label_roundabout_turns(jn, order)
-
-    def _label_roundabout_turns(self, jn: Junction, order: list[int]) -> None:
-        # Entry connectors carry LANEFOLLOW; the command of a roundabout traversal is given by the route.
-        for li in jn.connectors:
-            self.lanes[li].turn = RoadOption.LANEFOLLOW
 
     def _link_successors(self) -> None:
         by_from: dict[str, list[int]] = {}
@@ -609,4 +606,4 @@ def build_town(cfg: TownConfig) -> Town:
     return _CACHE[key]
 
 
-__all__ = ["Town", "Lane", "Junction", "Arm", "Edge", "build_town", "wrap_angle", "LANE_DS"]
+__all__ = ["Town", "Lane", "Junction", "Arm", "Edge", "build_town", "LANE_DS"]

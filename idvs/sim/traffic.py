@@ -20,10 +20,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 
+from idvs.sim import junction_rules
 from idvs.sim.config import DT, TrafficConfig
-from idvs.sim.signals import GREEN, RED, YELLOW, SignalTiming
-from idvs.sim.town import CONTROL_SIGNAL, CONTROL_STOP, CONTROL_YIELD, Town
-from idvs.sim.types import RoadOption
+from idvs.sim.geometry import wrap_angle
+from idvs.sim.signals import GREEN, SignalTiming
+from idvs.sim.town import CONTROL_SIGNAL, CONTROL_STOP, Town
+from idvs.sim.types import ActorId, RoadOption
 
 # highway-env's IDM constants (IDMVehicle class attributes), read once.
 IDM_ACC_MAX = IDMVehicle.ACC_MAX  # 6.0 [m/s2]
@@ -31,22 +33,6 @@ IDM_COMFORT_ACC = IDMVehicle.COMFORT_ACC_MAX  # 3.0 [m/s2]
 IDM_COMFORT_DEC = -IDMVehicle.COMFORT_ACC_MIN  # 5.0 [m/s2]
 IDM_TIME_WANTED = IDMVehicle.TIME_WANTED  # 1.5 [s]
 IDM_DELTA = IDMVehicle.DELTA  # 4.0
-GAP_VEHICLE = 3.0  # [m] bumper gap at standstill behind a vehicle (highway-env uses 5 m: tighter town queues)
-GAP_STOPLINE = 0.6  # [m] front bumper to stop line
-GAP_PED = 3.0  # [m] front bumper to a pedestrian
-LOOKAHEAD = 60.0  # [m]
-CORRIDOR = 25.0  # [m] path-corridor check length for pedestrians / the ego
-EGO_DISC_R = 1.1  # [m] radius of each of the discs that stand for the ego's body in an NPC's corridor check
-EGO_DISC_AT = np.array([-1.0, 0.0, 1.0])  # disc centres in units of (half length - radius) along the ego
-MERGE_LAT = 4.5  # [m] at most this far from the lane it signals for (beside it)
-MERGE_MAX_V = 1.0  # [m/s] only a waiting ego is let in
-MERGE_MAX_DH = np.radians(35.0)
-MERGE_RANGE = 20.0  # [m]
-LEFT_COURTESY_LINE_M = 8.0  # [m] an oncoming car standing this close to its line for COURTESY_S is let go first
-SIGN_STOP_BUMPER_M = 1.6  # [m] a full stop at a stop sign counts with the front bumper this close to the line
-STANDING_V = 1.0  # [m/s] at a stop-sign junction, slower than this counts as standing (creeping to the line)
-COURTESY_S = 6.0  # [s] through traffic at a stop-sign junction lets in a car that has waited this long
-SPAWN_SPACING = 9.0  # [m] minimum centre distance between a new NPC and any other vehicle
 
 
 @dataclass
@@ -84,7 +70,10 @@ class Traffic:
         self.rng = rng
         self.blocked = set(blocked_lanes)
         self.npcs: list[NPC] = []
-        self.next_uid = 1000
+        self.next_uid = ActorId.NPC_FIRST
+        self.b = cfg.behaviour
+        self.rules = cfg.rules
+        self._ego_disc_at = np.asarray(cfg.behaviour.ego_disc_at, float)
         self.static_in_lane: dict[int, list[Occupant]] = {}  # scenario obstacles standing in lanes
         self.lanemap = lanemap
         self._arm_conn: dict[tuple[int, int], frozenset[int]] = {}
@@ -145,7 +134,7 @@ class Traffic:
             if made >= n:
                 break
             p = lm.pts[i]
-            if len(occupied) and float(np.min(np.sum((occupied - p) ** 2, axis=1))) < SPAWN_SPACING**2:
+            if len(occupied) and float(np.min(np.sum((occupied - p) ** 2, axis=1))) < self.b.spawn_spacing_m**2:
                 continue
             lane = int(lm.lane_of[i])
             L = self.town.lanes[lane]
@@ -185,14 +174,14 @@ class Traffic:
         n = len(self.npcs)
         gap = np.full(n, 1e3)
         v_lead = np.zeros(n)
-        d0 = np.full(n, GAP_VEHICLE)
+        d0 = np.full(n, self.b.gap_vehicle_m)
         # the ego's body as three discs along its heading (rear, centre, front): an NPC merging behind it
         # must see its rear, not only its centre
         ego_dir = np.array([np.cos(ego_yaw), np.sin(ego_yaw)])
-        ego_discs = np.asarray(ego_xy, float)[None] + np.outer(EGO_DISC_AT * max(ego_half_len - EGO_DISC_R, 0.0),
-                                                                  ego_dir)
+        disc_at = self._ego_disc_at * max(ego_half_len - self.b.ego_disc_r_m, 0.0)
+        ego_discs = np.asarray(ego_xy, float)[None] + np.outer(disc_at, ego_dir)
         corridor_objs = np.concatenate([peds.reshape(-1, 2), ego_discs])
-        obj_r = np.concatenate([np.full(len(peds), 0.4), np.full(len(ego_discs), EGO_DISC_R)])
+        obj_r = np.concatenate([np.full(len(peds), 0.4), np.full(len(ego_discs), self.b.ego_disc_r_m)])
         obj_is_ego = np.zeros(len(obj_r), bool)
         obj_is_ego[len(peds):] = True
         ego_in_chain = {lane for lane, _ in ego_lanes}
@@ -203,21 +192,21 @@ class Traffic:
             c, s_ = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
             lx = c * d[..., 0] + s_ * d[..., 1]
             ly = -s_ * d[..., 0] + c * d[..., 1]
-            near_obj = (lx > 0.0) & (lx < CORRIDOR + 2.0) & (np.abs(ly) < 2.5 + 0.45 * lx)
+            near_obj = (lx > 0.0) & (lx < self.b.corridor_m + 2.0) & (np.abs(ly) < 2.5 + 0.45 * lx)
         merging = self._merging_ego(ego_xy, ego_v, ego_yaw, ego_half_len, ego_signal)
         for i, npc in enumerate(self.npcs):
             g, vl, dd = self._leader(npc, i, occ)
             mg = merging.get(i)
             if mg is not None and mg < g:
-                g, vl, dd = mg, ego_v, GAP_VEHICLE
+                g, vl, dd = mg, ego_v, self.b.gap_vehicle_m
             sg = self._junction_stop(npc, t, occ, conn_busy)
             if sg is not None and sg < g:
-                g, vl, dd = sg, 0.0, GAP_STOPLINE
+                g, vl, dd = sg, 0.0, self.b.gap_stopline_m
             if near_obj[i].any():
                 cg = self._corridor(npc, corridor_objs[near_obj[i]], obj_r[near_obj[i]],
                                     obj_is_ego[near_obj[i]] & bool(ego_in_chain & ({npc.lane} | set(npc.route))))
                 if cg is not None and cg < g:
-                    g, vl, dd = cg, 0.0, GAP_PED
+                    g, vl, dd = cg, 0.0, self.b.gap_ped_m
             gap[i], v_lead[i], d0[i] = g, vl, dd
         if n == 0:
             return
@@ -253,20 +242,20 @@ class Traffic:
         in that lane has not yet reached it (its front behind the ego's rear): the NPC treats the ego as
         its leader and stops behind it, which opens the gap."""
         out: dict[int, float] = {}
-        if signal < 0 or ego_v > MERGE_MAX_V or not self.npcs:
+        if signal < 0 or ego_v > self.b.merge_max_v or not self.npcs:
             return out
         L = self.town.lanes[signal]
         d = np.hypot(L.pts[:, 0] - ego_xy[0], L.pts[:, 1] - ego_xy[1])
         k = int(np.argmin(d))
-        dh = abs((ego_yaw - float(L.heading_u[k]) + np.pi) % (2 * np.pi) - np.pi)
-        if d[k] > MERGE_LAT or dh > MERGE_MAX_DH:
+        dh = abs(float(wrap_angle(ego_yaw - float(L.heading_u[k]))))
+        if d[k] > self.b.merge_lat_m or dh > np.radians(self.b.merge_max_dh_deg):
             return out
         s_ego = float(L.s[k])
         for i, npc in enumerate(self.npcs):
             if npc.lane != signal:
                 continue
             ahead = s_ego - npc.s
-            if npc.length / 2 < ahead - ego_half_len + 1.0 and ahead < MERGE_RANGE:
+            if npc.length / 2 < ahead - ego_half_len + 1.0 and ahead < self.b.merge_range_m:
                 out[i] = ahead - ego_half_len
         return out
 
@@ -281,20 +270,22 @@ class Traffic:
                 ahead = offset + o.s
                 if ahead > 0.0 or (k == 0 and o.s > npc.s - 0.01 and o.who != i and ahead >= 0):
                     if ahead > 0.0:
-                        return ahead - o.half_len, o.v, GAP_VEHICLE
+                        return ahead - o.half_len, o.v, self.b.gap_vehicle_m
             offset += lanes[ln].length
-            if offset > LOOKAHEAD:
+            if offset > self.b.lookahead_m:
                 break
-        return 1e3, 0.0, GAP_VEHICLE
+        return 1e3, 0.0, self.b.gap_vehicle_m
 
     def _junction_stop(self, npc: NPC, t: float, occ: dict[int, list[Occupant]], busy: set[int]) -> float | None:
-        """Distance to a stop line the NPC must stop at (None = may proceed)."""
+        """Distance to a stop line the NPC must stop at (None = may proceed): the junction rules
+        (`idvs.sim.junction_rules`, with ``cfg.rules``), then the NPC's own "do not block the box"."""
         lanes = self.town.lanes
         L = lanes[npc.lane]
         if L.kind == "connector" and L.turn == RoadOption.LEFT and self.town.junctions[L.junction].kind == "signal":
             # unprotected left: wait inside the junction at the turn's waiting point until oncoming is clear
             s_wait = L.wait_s
-            if npc.s < s_wait and self.oncoming(self.town.junctions[L.junction], L, occ, t=t):
+            if npc.s < s_wait and junction_rules.waits_for_gap(self, self.town.junctions[L.junction], L, occ, t,
+                                                               self.rules):
                 return s_wait - npc.s
             return None
         if L.kind != "road":
@@ -306,44 +297,13 @@ class Traffic:
         if jn.kind == "corner":
             return None
         dist = L.length - npc.s
-        if dist > LOOKAHEAD:
+        if dist > self.rules.lookahead_m:
             return None
-        arm = jn.arms[nxt.arm_in]
-        stop = False
-        if arm.control == CONTROL_SIGNAL:
-            st = self.timing.state(arm.group, t, jn.signal_offset)
-            if st == RED:
-                stop = True
-            elif st == YELLOW:
-                stop = dist > npc.v**2 / (2 * IDM_COMFORT_DEC) + 2.0
-            if not stop and nxt.turn == RoadOption.LEFT:
-                stop = self.left_wait_taken(nxt, occ)  # enter and wait inside, one car at a time
-        elif arm.control == CONTROL_STOP:
-            if not npc.stopped_at_sign:
-                if dist - npc.length / 2 < SIGN_STOP_BUMPER_M and npc.v < 0.2:  # front bumper at the line
-                    npc.stopped_at_sign = True
-                else:
-                    stop = True
-            if npc.stopped_at_sign and not stop:
-                stop = self.priority_traffic(jn, arm.d, occ)
-        elif jn.kind == "stop" and self._stem_wait.get(jn.id, 0.0) > COURTESY_S and \
-                (npc.v < 0.5 or (dist > 2.0 and dist > npc.v**2 / (2 * IDM_COMFORT_DEC))):
-            stop = True  # courtesy: let a car that has waited at the stop sign in (and stay stopped until it has)
-        elif arm.control == CONTROL_YIELD and dist < 20.0:
-            stop = self.ring_traffic(jn, nxt, occ)
-        if not stop and jn.kind == "stop" and arm.control != CONTROL_STOP and nxt.turn == RoadOption.LEFT and \
-                dist < 15.0:
-            stop = self.oncoming(jn, nxt, occ)  # a left turn off the through road yields to oncoming traffic
-        if not stop and dist < 15.0:
-            conflicts = jn.conflicts.get(nxt.idx, frozenset())
-            if nxt.turn == RoadOption.LEFT and arm.control == CONTROL_SIGNAL:
-                conflicts = conflicts - self._from_arm(jn, (nxt.arm_in + 2) % 4)  # handled by waiting inside
-            elif arm.control == CONTROL_SIGNAL:
-                conflicts = conflicts - self.yielding_lefts(jn, nxt.arm_in, occ)
-            if conflicts & busy:
-                stop = True
-            elif self._exit_full(npc, occ):
-                stop = True
+        approach = junction_rules.Approach(jn, nxt, t, npc.v, dist, room_m=dist, line_m=dist - npc.length / 2,
+                                           stopped=npc.stopped_at_sign)
+        dec = junction_rules.entry_decision(self, approach, self.rules, occ, lambda c: bool(c & busy))
+        npc.stopped_at_sign = dec.stopped
+        stop = bool(dec.reason) or (dist < self.rules.conflict_check_m and self._exit_full(npc, occ))
         if stop:
             if npc.v < 0.1 and dist < 8.0:
                 npc.wait += DT
@@ -352,13 +312,17 @@ class Traffic:
             busy.add(nxt.idx)  # reserve: later NPCs in this step see the connector as taken
         return None
 
+    def stem_wait_s(self, jn) -> float:
+        """[s] how long some vehicle (NPC or ego) has been standing at junction `jn`'s stop-sign line."""
+        return self._stem_wait.get(jn.id, 0.0)
+
     def _update_stem_waits(self, occ) -> None:
         """Seconds that some vehicle (NPC or ego) has been standing at each stop-sign line."""
         lanes = self.town.lanes
         for jn in self.town.junctions:
             if jn.kind != "stop" or np.hypot(*(jn.center - self._ego_xy)) > 150.0:
                 continue
-            waiting = any(lanes[ln].length - o.s < 8.0 and o.v < STANDING_V
+            waiting = any(lanes[ln].length - o.s < 8.0 and o.v < self.b.standing_v
                           for a in jn.arms.values() if a.control == CONTROL_STOP
                           for ln in a.in_lanes for o in occ.get(ln, ()))
             self._stem_wait[jn.id] = self._stem_wait.get(jn.id, 0.0) + DT if waiting else 0.0
@@ -385,7 +349,7 @@ class Traffic:
                 out.append(ci)
         return frozenset(out)
 
-    def _from_arm(self, jn, d: int) -> frozenset[int]:
+    def from_arm(self, jn, d: int) -> frozenset[int]:
         key = (jn.id, d)
         if key not in self._arm_conn:
             self._arm_conn[key] = frozenset(c for c in jn.connectors if self.town.lanes[c].arm_in == d)
@@ -403,8 +367,10 @@ class Traffic:
             v.sort(key=lambda o: o.s)
         return occ
 
-    def oncoming(self, jn, conn, occ, base: float = 12.0, per_mps: float = 4.5, t: float | None = None) -> bool:
-        """Would oncoming traffic reach the junction within the gap (base + per_mps * v metres)?
+    def oncoming(self, jn, conn, occ, base: float | None = None, per_mps: float | None = None,
+                 t: float | None = None) -> bool:
+        """Would oncoming traffic reach the junction within the gap (base + per_mps * v metres; default the
+        NPC rules' left-turn gap)?
 
         Opposing left-turners do not conflict (right-hand traffic) and are ignored; at yellow/red an
         oncoming vehicle that can still stop comfortably (d > v^2 / 2b + 2 m) is expected to stop; a
@@ -413,6 +379,8 @@ class Traffic:
         opp = jn.arms.get((conn.arm_in + 2) % 4)
         if opp is None:
             return False
+        base = self.rules.left_gap_base_m if base is None else base
+        per_mps = self.rules.left_gap_per_mps if per_mps is None else per_mps
         lanes = self.town.lanes
         stopping = t is not None and opp.control == CONTROL_SIGNAL and \
             self.timing.state(opp.group, t, jn.signal_offset) != GREEN
@@ -421,10 +389,10 @@ class Traffic:
                 d = lanes[ln].length - o.s
                 if o.who >= 0 and self.npcs[o.who].route and lanes[self.npcs[o.who].route[0]].turn == RoadOption.LEFT:
                     continue
-                if stopping and d > o.v**2 / (2 * IDM_COMFORT_DEC) + 2.0:
+                if stopping and d > o.v**2 / (2 * self.rules.comfort_dec) + self.rules.yellow_margin_m:
                     continue
                 if o.v < 0.3:
-                    if not stopping and d < LEFT_COURTESY_LINE_M and self._standing_s(o) > COURTESY_S:
+                    if not stopping and d < self.b.left_courtesy_line_m and self._standing_s(o) > self.rules.courtesy_s:
                         return True  # it has waited long enough at the line: the left turner lets it go
                     continue  # standing: it yields to whoever is already in the junction
                 if d < base + per_mps * o.v:
@@ -435,8 +403,12 @@ class Traffic:
                 return True
         return False
 
-    def priority_traffic(self, jn, stem: int, occ, base: float = 10.0, per_mps: float = 4.0) -> bool:
+    def priority_traffic(self, jn, stem: int, occ, base: float | None = None, per_mps: float | None = None) -> bool:
+        """Would through traffic reach a stop junction within base + per_mps * v metres (default the NPC
+        rules' priority gap) of a car leaving its stem `stem`?"""
         lanes = self.town.lanes
+        base = self.rules.priority_base_m if base is None else base
+        per_mps = self.rules.priority_per_mps if per_mps is None else per_mps
         for d, a in jn.arms.items():
             if d == stem:
                 continue
@@ -445,7 +417,7 @@ class Traffic:
                     continue
                 o = max(occ[ln], key=lambda x: x.s)  # the first in the lane: those behind it queue behind it
                 d = lanes[ln].length - o.s
-                if o.v < STANDING_V:
+                if o.v < self.b.standing_v:
                     continue  # standing or creeping (queued, or letting us in at its line): not coming
                 if d < base + per_mps * o.v:
                     return True
@@ -483,12 +455,12 @@ class Traffic:
         offset = -npc.s
         for ln in [npc.lane] + npc.route:
             L = lanes[ln]
-            m = (L.s + offset > 0.0) & (L.s + offset < CORRIDOR)
+            m = (L.s + offset > 0.0) & (L.s + offset < self.b.corridor_m)
             if m.any():
                 pts.append(L.pts[m][::2])
                 ss.append((L.s[m] + offset)[::2])
             offset += L.length
-            if offset > CORRIDOR:
+            if offset > self.b.corridor_m:
                 break
         if not pts:
             return None

@@ -19,6 +19,7 @@ from highway_env.road.road import Road
 
 from idvs.sim.config import DT, WorldConfig, load_world_config
 from idvs.sim.ego import EgoVehicle
+from idvs.sim.geometry import wrap_angle
 from idvs.sim.lanemap import LaneMap
 from idvs.sim.lighting import LightingConfig, LightingState, load_lighting_config
 from idvs.sim.pedestrians import Pedestrians
@@ -27,7 +28,7 @@ from idvs.sim.scenarios import ScenarioManager, static_occupant
 from idvs.sim.signals import SignalTiming
 from idvs.sim.town import CONTROL_SIGNAL, CONTROL_STOP, Town, build_town
 from idvs.sim.traffic import Traffic
-from idvs.sim.types import Control, EgoState
+from idvs.sim.types import ActorId, Control, EgoState, PedestrianCol, VehicleCol
 
 GT_RADIUS_M = 90.0  # ground-truth actor lists cover this radius around the ego
 RESPAWN_EVERY = 10  # steps between despawn / respawn passes
@@ -36,16 +37,20 @@ SIGNAL_AHEAD_M = 30.0  # [m] the ego signals a lane change its route makes withi
 
 @dataclass(frozen=True)
 class GroundTruth:
-    """Privileged world state at one instant (world frame, metres, radians, m/s)."""
+    """Privileged world state at one instant (world frame, metres, radians, m/s).
+
+    Index the arrays' columns by name (`idvs.sim.types.VehicleCol`, `PedestrianCol`, `LightCol`, `SignCol`);
+    actor ids fall in the ranges of `idvs.sim.types.ActorId`.
+    """
 
     t: float  # [s]
     step: int
     ego: EgoState
     ego_size: tuple[float, float]  # length, width [m]
-    vehicles: np.ndarray  # (n, 9) id, x, y, yaw, length, width, speed, static (0/1), height
-    pedestrians: np.ndarray  # (m, 7) id, x, y, yaw, speed, gait phase, mode
-    lights: np.ndarray  # (k, 10) stop line x0, y0, x1, y1, state (0 red 1 yellow 2 green), junction, arm, head xyz
-    stop_signs: np.ndarray  # (j, 9) stop line x0, y0, x1, y1, junction, arm, sign xyz
+    vehicles: np.ndarray  # (n, 9) columns VehicleCol: id, x, y, yaw, length, width, speed, static, height
+    pedestrians: np.ndarray  # (m, 7) columns PedestrianCol: id, x, y, yaw, speed, gait phase, mode
+    lights: np.ndarray  # (k, 10) columns LightCol: stop line x0 y0 x1 y1, state, junction, arm, head xyz
+    stop_signs: np.ndarray  # (j, 9) columns SignCol: stop line x0 y0 x1 y1, junction, arm, sign xyz
     lighting: LightingState
     route_index: int  # nearest route point
     route_progress_m: float
@@ -97,10 +102,10 @@ class World:
             if it.spec.kind == "B":
                 self.traffic.static_in_lane.setdefault(it.data["lane"], []).append(static_occupant(it.data["s"]))
         self._statics = np.array(self.scenarios.statics, dtype=float).reshape(-1, 9)
-        self._parked_rows = np.concatenate([np.arange(len(self._parked))[:, None] + 50000, self._parked[:, :5],
-                                            np.zeros((len(self._parked), 1)), np.ones((len(self._parked), 1)),
-                                            np.full((len(self._parked), 1), 1.5)], axis=1)
-        self._parked_rows = self._parked_rows[:, [0, 1, 2, 3, 4, 5, 6, 7, 8]]
+        n_parked = len(self._parked)  # rows in VehicleCol order: id, x, y, yaw, length, width, speed 0, static 1, h
+        self._parked_rows = np.concatenate([np.arange(n_parked)[:, None] + ActorId.PARKED_FIRST, self._parked[:, :5],
+                                            np.zeros((n_parked, 1)), np.ones((n_parked, 1)),
+                                            np.full((n_parked, 1), 1.5)], axis=1)
         ego_xy = self.ego.position.copy()
         ahead = self.route.points[min(40, len(self.route.points) - 1)]
         self.traffic.spawn_around(ego_xy, min_dist=15.0, others=[ego_xy, ahead])
@@ -177,7 +182,7 @@ class World:
         for c in cands:
             L = self.town.lanes[c.lane]
             h = float(np.interp(c.s, L.s, L.heading))
-            if abs((h - self.ego.heading + np.pi) % (2 * np.pi) - np.pi) < np.pi / 3 and c.dist < L.width / 2 + 0.6:
+            if abs(float(wrap_angle(h - self.ego.heading))) < np.pi / 3 and c.dist < L.width / 2 + 0.6:
                 out.append((c.lane, c.s))
         self._ego_lane_s = out
         self._ego_lanes = tuple(ln for ln, _ in out)
@@ -207,9 +212,9 @@ class World:
         """PRIVILEGED. Only the expert, the label generator and the evaluator may call this."""
         xy = self.ego.position
         veh = np.concatenate([self.traffic.arrays(), self.static_obstacles()])
-        veh = veh[np.hypot(veh[:, 1] - xy[0], veh[:, 2] - xy[1]) < radius]
+        veh = veh[np.hypot(veh[:, VehicleCol.X] - xy[0], veh[:, VehicleCol.Y] - xy[1]) < radius]
         peds = self.peds.arrays()
-        peds = peds[np.hypot(peds[:, 1] - xy[0], peds[:, 2] - xy[1]) < radius]
+        peds = peds[np.hypot(peds[:, PedestrianCol.X] - xy[0], peds[:, PedestrianCol.Y] - xy[1]) < radius]
         lights, signs = [], []
         for jn in self.town.junctions:
             if np.linalg.norm(jn.center - xy) > radius + 40.0:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from idvs.eval.infractions import RouteMonitor, load_criteria
+from idvs.sim.geometry import wrap_angle
 from idvs.sim.routes import RouteSpec
 from idvs.sim.signals import GREEN, RED
 from idvs.sim.types import Control
@@ -25,7 +26,7 @@ def _cruise(w, v=5.0):
     e = w.ego
     i = min(w.route_index + 6, len(w.route.points) - 1)
     d = w.route.points[i] - e.position
-    err = (np.arctan2(d[1], d[0]) - e.heading + np.pi) % (2 * np.pi) - np.pi
+    err = float(wrap_angle(np.arctan2(d[1], d[0]) - e.heading))
     return Control(float(np.clip(-1.6 * err, -1, 1)), 0.5 if e.speed < v else 0.0, 0.0)
 
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from idvs.sim.geometry import wrap_angle
 from idvs.sim.town import CONTROL_SIGNAL, CONTROL_STOP
 
 
@@ -46,7 +47,7 @@ def test_lanes_join_continuously(town):
     for ln in town.lanes:
         for nx in ln.successors:
             assert np.linalg.norm(town.lanes[nx].pts[0] - ln.pts[-1]) < 0.75
-            dh = (town.lanes[nx].heading[0] - ln.heading[-1] + np.pi) % (2 * np.pi) - np.pi
+            dh = float(wrap_angle(town.lanes[nx].heading[0] - ln.heading[-1]))
             assert abs(dh) < 0.35, (ln.key, town.lanes[nx].key)
 
 

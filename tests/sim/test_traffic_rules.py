@@ -2,9 +2,12 @@
 
 import numpy as np
 
-from idvs.sim.traffic import STANDING_V, Occupant
+from idvs.sim.config import NPCBehaviour
+from idvs.sim.traffic import Occupant
 from idvs.sim.types import RoadOption
 from idvs.sim.world import World
+
+STANDING_V = NPCBehaviour().standing_v
 
 
 def _stop_junction(w):
