@@ -1,0 +1,189 @@
+"""Typed configuration of the InterFuser / InterFuserDVS model and its loss (``configs/model/*.yaml``).
+
+One code path builds both models: ``interfuser`` (RGB x4 + LiDAR) and ``interfuser_dvs`` (+ DVS x3) differ
+only in ``ModelConfig.dvs_views``. Each YAML file under ``configs/model/`` has the top-level sections
+``model:`` (``ModelConfig``) and ``loss:`` (``LossConfig``); other sections (the trainer's ``train:``) are
+ignored here: ``load_model_config(name_or_path)`` loads exactly these two, each with ``section=``, and
+returns them as a ``ModelSpec`` (``.model``, ``.loss``).
+
+Sources of the numbers: "§x.y" = the paper's sections (§3.7 Feature Extraction and Fusion, §3.8 Safety
+Controllers and Decoding, §3.10 Loss Functions, §4.2 Implementation Details, App. A Loss Function Design);
+"InterFuser" = InterFuser's code (``interfuser/timm/models/interfuser.py``, ``train.py``); "ours" =
+choices of this reimplementation where both are silent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import timm
+
+from idvs.configio import CONFIG_DIR, REPO_ROOT, ConfigError, load, require
+from idvs.data.density import DENSITY_R
+from idvs.sensors.rig import rig_path
+
+MODEL_CONFIG_DIR = CONFIG_DIR / "model"
+RGB_VIEWS = ("front", "left", "right", "focus")  # §3.2: three cameras + the front focus crop
+DVS_VIEWS = ("front", "left", "right")  # one DVS per RGB camera (§3.7)
+MAX_STAGE = 4  # timm ResNet feature levels 0..4 (strides 2, 4, 8, 16, 32)
+
+
+def resolve_local_file(path: str) -> Path | None:
+    """`path` as an existing local file: absolute, relative to the working directory or to the repository."""
+    p = Path(path).expanduser()
+    for cand in (p, REPO_ROOT / p):
+        if cand.is_file():
+            return cand
+    return None
+
+
+def _looks_remote(path: str) -> bool:
+    return "://" in path or path.startswith(("hf-hub:", "hf_hub:", "timm/"))
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Architecture of InterFuser(DVS): which sensors, which backbones, the transformer and the heads.
+
+    Token layout, positional encodings and query indices are derived from these fields and the real
+    feature-map sizes (``idvs.models.tokens``), never hard-coded.
+    """
+
+    name: str = "interfuser"  # label saved with checkpoints and results
+    rig: str = "tiny"  # sensor rig (configs/sensors/rig_<rig>.yaml) giving the nominal input sizes (profiling)
+    rgb_views: tuple[str, ...] = RGB_VIEWS  # subset of RGB_VIEWS, all through ONE shared RGB backbone (§3.7)
+    lidar: bool = True  # LiDAR BEV histogram branch (§3.2)
+    dvs_views: tuple[str, ...] = ()  # subset of DVS_VIEWS; () = InterFuser, all three = InterFuserDVS
+    rgb_backbone: str = "resnet50d"  # timm model name (InterFuser: resnet50d; §3.7: ResNet-26 / -50)
+    lidar_backbone: str = "resnet18d"  # timm model name, 2 input channels (InterFuser: resnet18d)
+    dvs_backbone: str = "resnet50d"  # timm model name, 2 input channels; = rgb_backbone for dvs_init "rgb"
+    rgb_stage: int = 4  # timm feature level whose map becomes tokens (4 = stride 32, InterFuser)
+    lidar_stage: int = 4
+    dvs_stage: int = 4
+    backbone_stem_width: int | None = None  # timm ResNet ``stem_width`` for every backbone (None: the model's own)
+    backbone_channels: tuple[int, int, int, int] | None = None  # timm ResNet ``channels`` per stage (None: own)
+    dvs_init: Literal["rgb", "scratch"] = "rgb"  # §3.7 Cross-Modal Transfer Initialization, or random
+    pretrained: str | None = None  # LOCAL .safetensors of the RGB backbone's timm state dict (absolute, or
+    # relative to the working directory or the repository); never downloaded
+    embed_dim: int = 256  # D, §4.2
+    heads: int = 8  # §3.3 / §4.2
+    enc_layers: int = 6  # §3.7 / §4.2
+    dec_layers: int = 6  # InterFuser (the paper gives only the encoder's depth)
+    ffn_mult: int = 4  # FFN expansion, §4.2
+    dropout: float = 0.1  # InterFuser
+    density_grid: int = DENSITY_R  # Q: Q x Q density queries, each owning an (R/Q) x (R/Q) patch of cells
+    density_hidden: int = 64  # hidden width of the per-cell density MLP (InterFuser: 64)
+    density_cell_dim: int = 0  # learned per-cell embedding fed to that MLP (0 = none, InterFuser)
+    gru_hidden: int = 64  # waypoint GRU hidden size (InterFuser: 64)
+    channels_last: bool = True  # feed backbones NHWC tensors (ours: ~25 % faster CPU convolutions)
+
+    def __post_init__(self) -> None:
+        for views, known, what in ((self.rgb_views, RGB_VIEWS, "rgb_views"), (self.dvs_views, DVS_VIEWS, "dvs_views")):
+            bad = [v for v in views if v not in known]
+            require(not bad, f"{what}: unknown view(s) {bad}; known: {list(known)}")
+            require(len(set(views)) == len(views), f"{what}: duplicate views in {list(views)}")
+        require(bool(self.rgb_views) or self.lidar or bool(self.dvs_views), "model: no sensor configured")
+        used = [("rgb_backbone", self.rgb_backbone, bool(self.rgb_views)), ("lidar_backbone", self.lidar_backbone,
+                self.lidar), ("dvs_backbone", self.dvs_backbone, bool(self.dvs_views))]
+        for field_name, model_name, on in used:
+            require(not on or timm.is_model(model_name),
+                    f"{field_name}: unknown timm model '{model_name}' (see timm.list_models())")
+        if self.backbone_stem_width is not None or self.backbone_channels is not None:
+            for field_name, model_name, on in used:
+                require(not on or timm.models.is_model_in_modules(model_name, ["resnet"]),
+                        f"{field_name}: backbone_stem_width / backbone_channels need a timm ResNet, got '{model_name}'")
+            require(self.backbone_stem_width is None or self.backbone_stem_width >= 1, "backbone_stem_width: need >= 1")
+            require(self.backbone_channels is None or min(self.backbone_channels) >= 1, "backbone_channels: need >= 1")
+        for field_name in ("rgb_stage", "lidar_stage", "dvs_stage"):
+            s = getattr(self, field_name)
+            require(1 <= s <= MAX_STAGE, f"{field_name}: feature level must lie in [1, {MAX_STAGE}], got {s}")
+        if self.dvs_views and self.dvs_init == "rgb":
+            require(bool(self.rgb_views), "dvs_init 'rgb' needs an RGB backbone to copy (rgb_views empty); "
+                    "use dvs_init: scratch")
+            require(self.dvs_backbone == self.rgb_backbone, f"dvs_init 'rgb' needs dvs_backbone == rgb_backbone, "
+                    f"got '{self.dvs_backbone}' vs '{self.rgb_backbone}'")
+            require(self.dvs_stage <= self.rgb_stage, "dvs_init 'rgb' needs dvs_stage <= rgb_stage")
+        if self.pretrained is not None:
+            require(not _looks_remote(self.pretrained),
+                    f"pretrained: '{self.pretrained}' is not a local file (weights are never downloaded)")
+            require(self.pretrained.endswith(".safetensors"),
+                    f"pretrained: '{self.pretrained}' must be a .safetensors state dict")
+            require(resolve_local_file(self.pretrained) is not None, f"pretrained: file not found: '{self.pretrained}'")
+            require(bool(self.rgb_views), "pretrained: weights for the RGB backbone, but rgb_views is empty")
+        require(rig_path(self.rig).is_file(), f"rig: no rig file {rig_path(self.rig)}")
+        require(self.embed_dim > 0 and self.embed_dim % 4 == 0, "embed_dim: must be a positive multiple of 4 "
+                "(2-D sinusoidal encoding: D/2 per axis, sin/cos pairs)")
+        require(self.heads > 0 and self.embed_dim % self.heads == 0, "heads: must divide embed_dim")
+        require(self.enc_layers >= 1 and self.dec_layers >= 1, "enc_layers / dec_layers: need >= 1")
+        require(self.ffn_mult >= 1, "ffn_mult: need >= 1")
+        require(0.0 <= self.dropout < 1.0, "dropout: must lie in [0, 1)")
+        require(self.density_grid >= 1 and DENSITY_R % self.density_grid == 0,
+                f"density_grid: must divide R = {DENSITY_R}, got {self.density_grid}")
+        require(self.density_hidden >= 1 and self.gru_hidden >= 1, "density_hidden / gru_hidden: need >= 1")
+        require(self.density_cell_dim >= 0, "density_cell_dim: need >= 0")
+
+    @property
+    def sources(self) -> tuple[str, ...]:
+        """Sample field names of the configured sensors, in token order (RGB, LiDAR, DVS)."""
+        return (tuple(f"rgb_{v}" for v in self.rgb_views) + (("lidar",) if self.lidar else ())
+                + tuple(f"dvs_{v}" for v in self.dvs_views))
+
+    @property
+    def density_patch(self) -> int:
+        """P = R / Q: density cells decoded by one query along each axis."""
+        return DENSITY_R // self.density_grid
+
+
+@dataclass(frozen=True)
+class LossConfig:
+    """Weights and forms of the training loss (``idvs.models.losses`` has the equations).
+
+    L = lambda_wp L_wp + lambda_traffic L_map + lambda_cls (w_l L_light + w_s L_stop + w_j L_junction)
+    (§3.10 Loss Functions / App. A, with App. A's L_tf written out).
+    """
+
+    lambda_wp: float = 0.2  # §3.10 / §4.2
+    lambda_traffic: float = 0.5  # §3.10 / §4.2 (the density map, App. A's L_map)
+    lambda_cls: float = 0.1  # §4.2
+    light_weight: float = 1.0  # App. A lambda_l (value not given: ours; InterFuser's total uses 0.1)
+    stop_weight: float = 1.0  # App. A lambda_s (ours; InterFuser 0.01)
+    junction_weight: float = 1.0  # App. A lambda_j (ours; InterFuser 0.05)
+    waypoint_form: Literal["paper", "interfuser"] = "paper"  # App. A plain sum | InterFuser's WaypointL1Loss
+    density_form: Literal["paper", "interfuser"] = "paper"  # App. A per map | InterFuser's MVTL1Loss
+    density_pos_threshold: float = 0.5  # label prob > this = positive cell (App. A: labels 0/1; InterFuser 0.01)
+    speed_weight: float = 0.05  # density_form "interfuser" only: its separate speed-channel L1 (InterFuser)
+
+    def __post_init__(self) -> None:
+        for name in ("lambda_wp", "lambda_traffic", "lambda_cls", "light_weight", "stop_weight", "junction_weight",
+                     "speed_weight"):
+            require(getattr(self, name) >= 0.0, f"{name}: must be >= 0")
+        require(0.0 <= self.density_pos_threshold < 1.0, "density_pos_threshold: must lie in [0, 1)")
+
+
+def model_config_path(name_or_path: str | Path) -> Path:
+    """``interfuser_dvs_tiny`` -> ``configs/model/interfuser_dvs_tiny.yaml``; a ``.yaml`` path is used as is."""
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml"):
+        return p
+    path = MODEL_CONFIG_DIR / f"{name_or_path}.yaml"
+    if not path.is_file():
+        known = sorted(q.stem for q in MODEL_CONFIG_DIR.glob("*.yaml"))
+        raise ConfigError(f"model config '{name_or_path}': no {path}; known: {known}")
+    return path
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """The ``model:`` and ``loss:`` sections of one ``configs/model/*.yaml`` (other sections, e.g. the
+    trainer's ``train:``, are not read here)."""
+
+    model: ModelConfig
+    loss: LossConfig
+
+
+def load_model_config(name_or_path: str | Path) -> ModelSpec:
+    """A model YAML (by name or path) -> its ``model:`` (ModelConfig) and ``loss:`` (LossConfig) sections."""
+    path = model_config_path(name_or_path)
+    return ModelSpec(model=load(ModelConfig, path, section="model"), loss=load(LossConfig, path, section="loss"))

@@ -1,0 +1,127 @@
+"""Training loss (§3.10 Loss Functions, App. A Loss Function Design), default weights from §4.2.
+
+Total (App. A's L = lambda_pt L_pt + lambda_map L_map + lambda_tf L_tf, with the paper's lambda names):
+
+    L = lambda_wp L_wp + lambda_traffic L_map + lambda_cls L_tf,   L_tf = w_l L_light + w_s L_stop + w_j L_junction
+
+Every term is computed per sample and averaged over the batch (B samples). ``LossConfig.waypoint_form`` /
+``density_form`` = "interfuser" switch to InterFuser's code (``WaypointL1Loss`` / ``MVTL1Loss``) where it
+differs from App. A; "paper" (App. A) is the default.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+
+from idvs.data.dataset import Sample
+from idvs.data.density import DensityChannel
+from idvs.models.config import LossConfig
+from idvs.models.outputs import ModelOutput
+
+# InterFuser's WaypointL1Loss per-step weights (decaying, sum 1), used by waypoint_form "interfuser"
+INTERFUSER_WAYPOINT_WEIGHTS = (0.1407, 0.1335, 0.1259, 0.1178, 0.1090, 0.0995, 0.0890, 0.0771, 0.0629, 0.0445)
+INTERFUSER_INVALID_WAYPOINT = 1000.0  # [m] InterFuser masks targets >= this as invalid
+
+
+def waypoint_loss(pred: torch.Tensor, target: torch.Tensor, form: str = "paper") -> torch.Tensor:
+    """Waypoint loss L_pt (App. A "Waypoint loss function"), (B, L, 2) each [m].
+
+    paper:      L_pt = (1/B) sum_b sum_{l=1..L} || w_bl - w^p_bl ||_1      (L1 norm summed over L and x, y)
+    interfuser: (1/L) sum_l c_l * mean_{b, xy} |w_bl - w^p_bl|, c = INTERFUSER_WAYPOINT_WEIGHTS, targets
+                >= 1000 m masked (InterFuser's WaypointL1Loss)
+    """
+    if form == "paper":
+        return (pred - target).abs().sum(dim=(1, 2)).mean()
+    valid = target < INTERFUSER_INVALID_WAYPOINT
+    err = ((pred - target).abs() * valid).mean(dim=(0, 2))  # (L,)
+    c = torch.tensor(INTERFUSER_WAYPOINT_WEIGHTS, dtype=err.dtype, device=err.device)[: err.shape[0]]
+    return (err * c).mean()
+
+
+def _masked_mean(x: torch.Tensor, mask: torch.Tensor, dims: tuple[int, ...]) -> torch.Tensor:
+    """sum(x * mask) / count(mask) over `dims`; 0 where the mask is empty (an empty sum contributes nothing)."""
+    m = mask.to(x.dtype)
+    return (x * m).sum(dim=dims) / m.sum(dim=dims).clamp(min=1.0)
+
+
+def density_loss(logit: torch.Tensor, meta: torch.Tensor, target: torch.Tensor, pos_threshold: float = 0.5,
+                 ) -> dict[str, torch.Tensor]:
+    """Object density loss L_map = L_prob + L_meta (App. A "Object density loss function"), per map.
+
+    logit (B, R, R), meta (B, R, R, 6) [label units], target (B, R, R, 7) (idvs.data.density layout);
+    M_ij0 = sigmoid(logit_ij) the predicted probability, positives = cells whose label prob > pos_threshold
+    (App. A's indicator [M_ij0 = 1]; labels are 0 / 1), C_1 / C_0 = positive / negative counts per map:
+
+        L^0_prob = (1/C_0) sum_ij 1[neg] |M_ij0 - M^_ij0|,      L^1_prob = (1/C_1) sum_ij 1[pos] |M_ij0 - M^_ij0|
+        L_prob   = (L^0_prob + L^1_prob) / 2
+        L_meta   = (1/C_1) sum_ij 1[pos] sum_{k=1..6} |M_ijk - M^_ijk|     (summed over the 6 channels, / C_1)
+
+    C_1 = 0 (no object in the map): L^1_prob = L_meta = 0 for that map (empty sums; L_prob = L^0_prob / 2,
+    as InterFuser's 0.5 / 0.5 weights stay fixed); likewise L^0_prob = 0 when C_0 = 0. Averaged over the batch.
+    """
+    p = torch.sigmoid(logit)  # (B, R, R)
+    y = target[..., DensityChannel.PROB]
+    pos = y > pos_threshold
+    err = (y - p).abs()
+    prob0 = _masked_mean(err, ~pos, (1, 2))  # (B,)
+    prob1 = _masked_mean(err, pos, (1, 2))
+    prob = 0.5 * (prob0 + prob1)
+    meta_err = (target[..., DensityChannel.OFFSET_X:] - meta).abs().sum(-1)  # (B, R, R) summed over 6 channels
+    meta_l = _masked_mean(meta_err, pos, (1, 2))
+    return {"map": (prob + meta_l).mean(), "prob": prob.mean(), "prob0": prob0.mean(), "prob1": prob1.mean(),
+            "meta": meta_l.mean()}
+
+
+def density_loss_interfuser(logit: torch.Tensor, meta: torch.Tensor, target: torch.Tensor,
+                            pos_threshold: float = 0.01) -> dict[str, torch.Tensor]:
+    """InterFuser's MVTL1Loss: cells pooled over the whole batch (not per map), meta as a mean over
+    (positive cells x channels 1..5), the speed channel's L1 returned separately:
+
+        L_map = 0.5 * (0.5 L^0 + 0.5 L^1) + 0.5 * mean_{pos, k=1..5} |M_k - M^_k|,  L_speed = mean_pos |M_6 - M^_6|
+    """
+    p = torch.sigmoid(logit)
+    y = target[..., DensityChannel.PROB]
+    pos = y > pos_threshold
+    err = (y - p).abs()
+    all_dims = (0, 1, 2)
+    prob0, prob1 = _masked_mean(err, ~pos, all_dims), _masked_mean(err, pos, all_dims)
+    prob = 0.5 * prob0 + 0.5 * prob1
+    m_err = (target[..., DensityChannel.OFFSET_X:] - meta).abs()  # (B, R, R, 6)
+    meta_l = _masked_mean(m_err[..., :-1].mean(-1), pos, all_dims)  # OFFSET_X .. WIDTH
+    speed = _masked_mean(m_err[..., -1], pos, all_dims)  # SPEED
+    return {"map": 0.5 * prob + 0.5 * meta_l, "prob": prob, "prob0": prob0, "prob1": prob1, "meta": meta_l,
+            "speed": speed}
+
+
+def traffic_loss(out: ModelOutput, batch: Sample) -> dict[str, torch.Tensor]:
+    """Traffic information terms (App. A "Traffic information loss function"), each a batch mean:
+
+        L_light    = -sum_c y_c log softmax(z)_c           (cross-entropy over red / yellow / green / none,
+                                                           y the one-hot label)
+        L_stop     = BCE(sigmoid(z_s), y_s),   L_junction = BCE(sigmoid(z_j), y_j)
+    """
+    light = -(batch.traffic_light * F.log_softmax(out.traffic_light, dim=-1)).sum(-1).mean()
+    stop = F.binary_cross_entropy_with_logits(out.stop_sign, batch.stop_sign.float())
+    junction = F.binary_cross_entropy_with_logits(out.junction, batch.junction.float())
+    return {"light": light, "stop": stop, "junction": junction}
+
+
+def compute_losses(out: ModelOutput, batch: Sample, cfg: LossConfig) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """The total loss (module docstring) and its detached terms for logging.
+
+    Terms: ``loss`` (total), ``wp``, ``map``, ``prob``, ``prob0``, ``prob1``, ``meta``, ``tf``, ``light``,
+    ``stop``, ``junction`` (+ ``speed`` with density_form "interfuser", weighted by ``speed_weight``).
+    """
+    wp = waypoint_loss(out.waypoints, batch.waypoints, cfg.waypoint_form)
+    if cfg.density_form == "paper":
+        dens = density_loss(out.density_logit, out.density_meta, batch.density, cfg.density_pos_threshold)
+    else:
+        dens = density_loss_interfuser(out.density_logit, out.density_meta, batch.density, cfg.density_pos_threshold)
+    tf = traffic_loss(out, batch)
+    l_tf = cfg.light_weight * tf["light"] + cfg.stop_weight * tf["stop"] + cfg.junction_weight * tf["junction"]
+    total = cfg.lambda_wp * wp + cfg.lambda_traffic * dens["map"] + cfg.lambda_cls * l_tf
+    if "speed" in dens:
+        total = total + cfg.speed_weight * dens["speed"]
+    terms = {"loss": total, "wp": wp, **dens, "tf": l_tf, **tf}
+    return total, {k: v.detach() for k, v in terms.items()}

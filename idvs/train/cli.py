@@ -1,0 +1,87 @@
+"""``idvs train`` and ``idvs val`` argument parsing and entry points (wired into ``idvs.cli``).
+
+    idvs train --model interfuser_dvs_tiny --config tiny --data data/train --out runs/dvs [--resume]
+        [--max-steps N] [--init-from runs/rgb] [--device auto|cpu|cuda] [--quiet]
+    torchrun --nproc-per-node 4 -m idvs.cli train ...          (DDP: same arguments)
+    idvs val --checkpoint runs/dvs --data data/train [--split val|train|all] [--json] [--out results.json]
+
+Input errors (bad config, missing data directory, damaged shards, data from other sensors, a missing or
+mismatched checkpoint) print ONE line to stderr and return 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from idvs import fsio
+from idvs.configio import ConfigError
+
+
+def add_train_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", default="interfuser_dvs_tiny", help="model config name (configs/model/) or YAML path")
+    p.add_argument("--config", default="tiny", help="train config name (configs/train/: tiny | paper) or YAML path")
+    p.add_argument("--data", required=True, help="dataset directory (with manifest.json)")
+    p.add_argument("--out", required=True, help="run directory (checkpoints, metrics.csv, summary.json)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
+    p.add_argument("--max-steps", type=int, default=None, help="stop (with a checkpoint) after N optimizer steps")
+    p.add_argument("--init-from", default=None, help="run directory or .safetensors of a trained `interfuser` to "
+                   "initialise the DVS backbone from (two-stage recipe)")
+    p.add_argument("--device", default="auto", help="auto | cpu | cuda | cuda:K (DDP: cuda:LOCAL_RANK)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def add_val_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--checkpoint", required=True, help="run directory or model .safetensors (model_config.yaml beside)")
+    p.add_argument("--data", required=True, help="dataset directory (with manifest.json)")
+    p.add_argument("--split", default="val", choices=["val", "train", "all"],
+                   help="the run's held-out routes (val), its training routes, or every frame")
+    p.add_argument("--batch-size", type=int, default=8)
+    p.add_argument("--device", default="auto")
+    p.add_argument("--json", action="store_true", help="print JSON instead of the markdown table")
+    p.add_argument("--out", default=None, help="also write the results JSON here")
+
+
+def _fail(cmd: str, e: BaseException) -> int:
+    msg = " ".join(str(e).split()) or type(e).__name__
+    print(f"idvs {cmd}: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def _errors() -> tuple[type[BaseException], ...]:
+    from idvs.data.shards import ShardError
+
+    return ConfigError, ShardError, FileNotFoundError
+
+
+def run_train(args: argparse.Namespace) -> int:
+    """Train (``idvs.train.trainer.train``); 0 on success, 2 (one stderr line) on bad inputs."""
+    try:
+        from idvs.train.trainer import train
+
+        s = train(args.model, args.config, args.data, args.out, resume=args.resume, max_steps=args.max_steps,
+                  init_from=args.init_from, device=args.device, progress=not args.quiet)
+    except ModuleNotFoundError as e:
+        return _fail("train", ConfigError(f"model package not available ({e})"))
+    except _errors() as e:
+        return _fail("train", e)
+    sps = s["samples_per_s"]
+    print(f"idvs train: {s['status']} at step {s['steps']}/{s['total_steps']}, "
+          f"{sps:.1f} samples/s" if sps else f"idvs train: {s['status']} at step {s['steps']}", file=sys.stderr)
+    return 0
+
+
+def run_val(args: argparse.Namespace) -> int:
+    """Open-loop evaluation (``idvs.train.openloop.evaluate``); prints the table (or JSON)."""
+    try:
+        from idvs.train.openloop import evaluate, format_table, to_json
+
+        res = evaluate(args.checkpoint, args.data, split=args.split, batch_size=args.batch_size, device=args.device)
+        if args.out:
+            fsio.atomic_write_text(args.out, to_json(res))
+    except ModuleNotFoundError as e:
+        return _fail("val", ConfigError(f"model package not available ({e})"))
+    except _errors() as e:
+        return _fail("val", e)
+    print(to_json(res) if args.json else format_table(res))
+    return 0

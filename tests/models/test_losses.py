@@ -1,0 +1,125 @@
+"""Loss equations (App. A) against hand-computed values on a small synthetic batch."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from idvs.data.density import DENSITY_R
+from idvs.models.config import LossConfig
+from idvs.models.inputs import random_batch
+from idvs.models.losses import (
+    INTERFUSER_WAYPOINT_WEIGHTS,
+    compute_losses,
+    density_loss,
+    density_loss_interfuser,
+    waypoint_loss,
+)
+from idvs.models.outputs import ModelOutput
+from tests.models.conftest import MICRO_SHAPES
+
+A, B = (3, 4), (10, 17)  # the two object cells of map 0; map 1 has none (C_1 = 0)
+META_A = [0.1, -0.2, 0.5, 4.0, 2.0, 3.0]  # |.| sum 9.8, offsets may be negative
+META_B = [-0.3, 0.4, -1.0, 0.8, 0.8, 1.5]  # |.| sum 4.8
+
+
+def _logit(p: float) -> float:
+    return math.log(p / (1 - p))
+
+
+def _example() -> tuple[ModelOutput, object]:
+    batch = random_batch(MICRO_SHAPES, 2)
+    dens = torch.zeros(2, DENSITY_R, DENSITY_R, 7)
+    dens[0, A[0], A[1]] = torch.tensor([1.0, *META_A])
+    dens[0, B[0], B[1]] = torch.tensor([1.0, *META_B])
+    batch.density = dens
+    logit = torch.full((2, DENSITY_R, DENSITY_R), _logit(0.2))  # negatives predicted at p = 0.2
+    logit[0, A[0], A[1]], logit[0, B[0], B[1]] = _logit(0.6), _logit(0.9)
+    meta = torch.full((2, DENSITY_R, DENSITY_R, 6), 100.0)  # garbage on negative cells: must not count
+    meta[0, A[0], A[1]] = 0.0
+    meta[0, B[0], B[1]] = 0.0
+    wp = torch.zeros(2, 10, 2)
+    batch.waypoints = wp.clone()
+    wp[0, 0] = torch.tensor([1.0, -2.0])  # map 0: one waypoint off by (1, -2): L1 = 3
+    wp[1] += 0.5  # map 1: every waypoint off by (0.5, 0.5): L1 = 10
+    batch.traffic_light = torch.tensor([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])
+    batch.stop_sign = torch.tensor([1.0, 1.0])
+    batch.junction = torch.tensor([0.0, 0.0])
+    out = ModelOutput(waypoints=wp, traffic_light=torch.zeros(2, 4), stop_sign=torch.zeros(2),
+                      junction=torch.full((2,), math.log(3.0)), density_logit=logit, density_meta=meta)
+    return out, batch
+
+
+def test_waypoint_l1_sum_over_steps_mean_over_batch():
+    out, batch = _example()
+    assert waypoint_loss(out.waypoints, batch.waypoints).item() == pytest.approx((3.0 + 10.0) / 2)
+
+
+def test_waypoint_interfuser_form():
+    out, batch = _example()
+    step = torch.tensor([1.0] + [0.25] * 9)  # mean over (batch, x, y) of |error| per step
+    expect = (step * torch.tensor(INTERFUSER_WAYPOINT_WEIGHTS)).mean().item()
+    assert waypoint_loss(out.waypoints, batch.waypoints, "interfuser").item() == pytest.approx(expect)
+    target = batch.waypoints.clone()
+    target[1, 5:] = 2000.0  # invalid targets (>= 1000 m) are masked
+    assert torch.isfinite(waypoint_loss(out.waypoints, target, "interfuser"))
+
+
+def test_balanced_density_loss():
+    out, batch = _example()
+    d = density_loss(out.density_logit, out.density_meta, batch.density)
+    # map 0: L0 = 0.2 (398 negatives at 0.2), L1 = (0.4 + 0.1) / 2 = 0.25 -> L_prob = 0.225
+    # map 1: L0 = 0.2, no positives: L1 = 0 -> L_prob = 0.1  (an unbalanced mean would give ~0.2)
+    assert d["prob0"].item() == pytest.approx(0.2)
+    assert d["prob1"].item() == pytest.approx(0.25 / 2)
+    assert d["prob"].item() == pytest.approx((0.225 + 0.1) / 2)
+    # meta on positives only, summed over 6 channels, / C_1: map 0 (9.8 + 4.8) / 2 = 7.3, map 1 (C_1 = 0): 0
+    assert d["meta"].item() == pytest.approx(7.3 / 2)
+    assert d["map"].item() == pytest.approx(((0.225 + 7.3) + (0.1 + 0.0)) / 2)
+
+
+def test_density_loss_without_any_object_is_finite():
+    out, batch = _example()
+    batch.density.zero_()
+    d = density_loss(out.density_logit, out.density_meta, batch.density)
+    assert d["prob1"].item() == 0.0 and d["meta"].item() == 0.0
+    map0 = 0.5 * (398 * 0.2 + 0.6 + 0.9) / 400  # the former positives are now negatives
+    assert d["prob"].item() == pytest.approx((map0 + 0.1) / 2)
+
+
+def test_density_interfuser_form_pools_the_batch():
+    out, batch = _example()
+    d = density_loss_interfuser(out.density_logit, out.density_meta, batch.density)
+    assert d["prob"].item() == pytest.approx(0.5 * 0.2 + 0.5 * 0.25)
+    assert d["meta"].item() == pytest.approx((1.36 + 0.66) / 2)  # mean over 5 channels, then cells
+    assert d["speed"].item() == pytest.approx((3.0 + 1.5) / 2)
+    assert d["map"].item() == pytest.approx(0.5 * 0.225 + 0.5 * 1.01)
+
+
+def test_total_and_logged_terms():
+    out, batch = _example()
+    total, terms = compute_losses(out, batch, LossConfig())
+    light, stop, junction = math.log(4), math.log(2), math.log(4)  # CE of uniform logits, BCE(0.5, 1), BCE(0.75, 0)
+    assert terms["light"].item() == pytest.approx(light)
+    assert terms["stop"].item() == pytest.approx(stop)
+    assert terms["junction"].item() == pytest.approx(junction)
+    expect = 0.2 * 6.5 + 0.5 * 3.8125 + 0.1 * (light + stop + junction)  # lambda_wp, lambda_traffic, lambda_cls
+    assert total.item() == pytest.approx(expect)
+    assert terms["loss"].item() == pytest.approx(expect)
+    assert all(not t.requires_grad for t in terms.values())
+    cfg = LossConfig(light_weight=2.0, stop_weight=0.0, junction_weight=0.5)
+    total2, _ = compute_losses(out, batch, cfg)
+    assert total2.item() == pytest.approx(0.2 * 6.5 + 0.5 * 3.8125 + 0.1 * (2 * light + 0.5 * junction))
+
+
+def test_gradient_flows_to_logits():
+    out, batch = _example()
+    out.density_logit.requires_grad_(True)
+    out.density_meta.requires_grad_(True)
+    total, _ = compute_losses(out, batch, LossConfig())
+    total.backward()
+    g = out.density_meta.grad
+    assert g[1].abs().sum() == 0 and g[0, A[0], A[1]].abs().sum() > 0  # meta gradient only on positives
+    assert out.density_logit.grad[0, A[0], A[1]] < 0  # push the positive's probability up
