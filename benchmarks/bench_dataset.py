@@ -18,8 +18,9 @@ import torch
 from torch.utils.data import DataLoader
 
 from idvs.data import shards as sh
-from idvs.data.collect import collect, load_collect_config
+from idvs.data.collect import load_collect_config
 from idvs.data.dataset import DrivingDataset, collate
+from idvs.eval.collect_runner import collect
 
 
 def samples_per_s(ds: DrivingDataset, workers: int, batch: int, epochs: int) -> tuple[float, float]:

@@ -5,8 +5,18 @@
     idvs profile sim --suite town_long [--steps N]
     idvs profile visibility --suite adverse [--seeds 1,2] [--every 5] [--workers 2] [--json F] [--figure F.png]
     idvs collect --recipe train --out DIR --workers 2 [--frames K] [--rig tiny] [--fault K:S:ON:DUR[:P]]
+                          (exit 1 if an episode failed in this run: rerun with the same --out to retry it)
     idvs data check DIR
     idvs view sample DIR --index I --out FILE.png
+    idvs train --model interfuser_dvs_tiny --config tiny --data DIR --out RUN [--resume] [--max-steps K]
+    idvs val --checkpoint RUN --data DIR [--json]
+    idvs profile model --model interfuser_dvs_tiny [--json F]
+
+Bad input fails before anything runs or is written, in one line on stderr, exit 2 (argparse's usage
+errors included: ``ArgumentParser.error`` prints one line, not the usage). SIGINT / SIGTERM stop the
+workers too and print one line (exit 130 / 143); ``eval`` and ``collect`` then resume on a rerun with the
+same ``--out``, which must have been made by the same agent, configs, seeds and step limits (its run
+manifest, ``idvs.eval.run_manifest``), else a one-line error names the field that differs.
 """
 
 from __future__ import annotations
@@ -14,17 +24,22 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 from idvs.configio import ConfigError
+from idvs.eval.preflight import int_at_least, nonempty, output_file, seed_list
+
+RESUMABLE = ("eval", "collect")  # commands an interrupted run of which a rerun resumes
 
 
-def _seeds(text: str) -> list[int]:
-    try:
-        return [int(s) for s in text.split(",") if s.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--seeds expects comma-separated integers, got {text!r}") from None
+class OneLineParser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line (the full usage stays in --help), exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
 
 
 def _faults(texts: list[str]) -> tuple:
@@ -34,70 +49,56 @@ def _faults(texts: list[str]) -> tuple:
     return tuple(parse_fault(t) for t in texts)
 
 
-def _check_agent_faults(agent_cls, name: str, agent_config: str | None, faults: tuple) -> None:
-    """Every fault hits a sensor the agent requests (checked before anything runs)."""
-    from idvs.sensors.faults import check_faults
-
-    agent = agent_cls()
-    agent.setup(agent_config)
-    try:
-        check_faults(faults, agent.sensors(), f"agent '{name}'")
-    finally:
-        agent.destroy()
-
-
-def _check_resume_faults(out: Path, faults: tuple) -> None:
-    """Resuming `out` is only allowed with the faults its recorded routes ran with."""
-    from idvs.eval.results import scan_routes
-
-    for rec in scan_routes(out).records.values():
-        if tuple(rec.faults) != faults:
-            raise ConfigError(f"{out}: route {rec.route_id} seed {rec.seed} ran with faults "
-                              f"{[f.to_cli() for f in rec.faults]}, this run asks for {[f.to_cli() for f in faults]}"
-                              "; use another --out")
-
-
 def _load_routes(suite: str, seeds: list[int] | None, world_config: str | None):
-    from idvs.sim.config import load_world_config
-    from idvs.sim.routegen import load_suite
-    from idvs.sim.town import build_town
+    """(world config, town, route specs of `suite` on `seeds`), every config checked (one-line errors)."""
+    from idvs.eval.preflight import build_checked_town, load_world_checked
+    from idvs.sim.routegen import load_suite, load_suite_file
     from idvs.sim.world import lanemap_for
 
-    cfg = load_world_config(world_config)
-    town = build_town(cfg.town)
-    return town, load_suite(town, lanemap_for(town), suite, seeds)
+    load_suite_file(suite)  # a bad suite name or file fails before the town is built
+    cfg = load_world_checked(world_config)
+    town = build_checked_town(cfg, world_config)
+    return cfg, town, load_suite(town, lanemap_for(town), suite, seeds)
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
+    """Validate everything (agent, its config and checkpoint, faults, configs, suite, --out), open or resume
+    the run directory under its run manifest, run the routes, print the tables."""
     from idvs.configio import to_dict
-    from idvs.control.agent import resolve_agent
-    from idvs.eval.evaluator import evaluate
+    from idvs.eval.evaluator import evaluate, load_evaluator_config
+    from idvs.eval.infractions import load_criteria
+    from idvs.eval.preflight import check_out_path
     from idvs.eval.results import load_route_records
     from idvs.eval.route_runner import RouteJob, run_route
+    from idvs.eval.run_manifest import eval_manifest, inspect_agent, open_run
+    from idvs.eval.scoring import load_scoring_config
     from idvs.eval.table import format_route_table, format_table2, load_paper_table2
-    from idvs.sim.config import load_world_config
+    from idvs.sensors.faults import check_faults
 
-    agent_cls = resolve_agent(args.agent)  # fail on a bad name before anything is written
+    agent = inspect_agent(args.agent, args.agent_config)  # name, config, checkpoint: before anything is written
     faults = _faults(args.fault)
-    if faults:
-        _check_agent_faults(agent_cls, args.agent, args.agent_config, faults)
-    town, specs = _load_routes(args.suite, args.seeds, args.world_config)
-    if args.max_routes:
-        specs = specs[: args.max_routes]
-    tag = args.suite + (f"_seeds{'-'.join(map(str, args.seeds))}" if args.seeds else "")
+    check_faults(faults, list(agent.sensors), f"agent '{args.agent}'")
+    tag = Path(args.suite).stem + (f"_seeds{'-'.join(map(str, args.seeds))}" if args.seeds else "")
     tag += "".join(f"_{f.to_cli().replace(':', '-')}" for f in faults)
-    out = Path(args.out or f"runs/eval/{args.agent.replace(':', '_')}_{tag}")
-    _check_resume_faults(out, faults)
+    out = check_out_path(args.out or f"runs/eval/{args.agent.replace(':', '_')}_{tag}")
+    world, _, all_specs = _load_routes(args.suite, args.seeds, args.world_config)
+    criteria, scoring, eval_cfg = load_criteria(), load_scoring_config(), load_evaluator_config()
+    specs = all_specs[: args.max_routes] if args.max_routes else all_specs
+    manifest = eval_manifest(agent, world, args.suite, all_specs, args.seeds, args.max_steps, faults, criteria,
+                             scoring)
+    for note in open_run(out, manifest):  # refuses an --out made by another agent / config / limit
+        print(note)
     jobs = [RouteJob(s.route_id, s.seed, s, args.agent, args.suite, args.world_config, args.agent_config,
                      args.max_steps, faults) for s in specs]
-    meta = {"agent": args.agent, "suite": args.suite, "seeds_arg": args.seeds,
-            "config": {"world": to_dict(load_world_config(args.world_config)), "agent": args.agent,
+    meta = {"agent": args.agent, "suite": args.suite, "seeds_arg": args.seeds, "run_manifest": "run_manifest.json",
+            "config": {"world": to_dict(world), "agent": args.agent,
                        "agent_config": args.agent_config, "routes": [s.to_dict() for s in specs],
                        "faults": to_dict(faults)}}
-    suite = evaluate(jobs, run_route, out, workers=args.workers, progress=not args.quiet, meta=meta)
+    suite = evaluate(jobs, run_route, out, workers=args.workers, progress=not args.quiet, meta=meta,
+                     scoring=scoring, config=eval_cfg, say=print)
     keys = {(j.route_id, j.seed) for j in jobs}
     records = [r for r in load_route_records(out) if (r.route_id, r.seed) in keys]
-    note = "" if agent_cls.table_row else "  [test fixture: not a results-table row]"
+    note = "" if agent.table_row else "  [test fixture: not a results-table row]"
     print(format_table2(suite, f"{args.agent} on {args.suite} (idvs town, highway-env){note}", load_paper_table2()))
     print()
     print(format_route_table(records))
@@ -109,10 +110,14 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def cmd_routes(args: argparse.Namespace) -> int:
+    from idvs.eval.preflight import check_output_file
     from idvs.sim.routes import interpolate_route
     from idvs.sim.world import lanemap_for
 
-    town, specs = _load_routes(args.suite, args.seeds, args.world_config)
+    _, town, specs = _load_routes(args.suite, args.seeds, args.world_config)
+    for flag, path in (("--json", args.json), ("--png", args.png)):
+        if path:
+            check_output_file(path, flag)
     lm = lanemap_for(town)
     routes = [interpolate_route(town, lm, s) for s in specs]
     for s, r in zip(specs, routes, strict=True):
@@ -121,7 +126,10 @@ def cmd_routes(args: argparse.Namespace) -> int:
               f"scenarios {''.join(x.kind for x in s.scenarios) or '-':4s} lighting {s.lighting[0].preset:6s} "
               f"tunnel {'yes' if r.tunnels else 'no'}")
     if args.json:
-        Path(args.json).write_text(json.dumps([s.to_dict() for s in specs], indent=1))
+        from idvs.fsio import atomic_write_text
+
+        atomic_write_text(args.json, json.dumps([s.to_dict() for s in specs], indent=1))
+        print(f"wrote {args.json}")
     if args.png:
         import cv2
         import numpy as np
@@ -134,7 +142,8 @@ def cmd_routes(args: argparse.Namespace) -> int:
         for r in routes:
             col = tuple(int(c) for c in rng.integers(60, 255, 3))
             td._poly(img, r.points[::3], col, filled=False, thick=2)
-        cv2.imwrite(args.png, img)
+        if not cv2.imwrite(args.png, img):
+            raise OSError(f"{args.png}: could not write the image")
         print(f"wrote {args.png}")
     return 0
 
@@ -153,7 +162,25 @@ def cmd_profile(args: argparse.Namespace) -> int:
         return 0
     if args.target == "visibility":
         return _profile_visibility(args)
+    if args.target == "model":
+        return _profile_model(args)
     raise SystemExit(f"unknown profile target {args.target}")
+
+
+def _profile_model(args: argparse.Namespace) -> int:
+    """Parameters and MACs per component (torch.utils.flop_counter) and CPU ms per forward of a model config."""
+    from idvs.models import load_model_config
+    from idvs.models.profile import format_profile, profile_model
+
+    spec = load_model_config(args.model)
+    d = profile_model(spec.model, threads=args.threads, repeats=args.repeats, train_batch_size=args.train_batch)
+    d = {"model": args.model, **d}
+    if args.json:
+        from idvs.fsio import atomic_write_text
+
+        atomic_write_text(Path(args.json), json.dumps(d, indent=1, default=str))
+    print(format_profile(d))
+    return 0
 
 
 def _profile_visibility(args: argparse.Namespace) -> int:
@@ -164,11 +191,9 @@ def _profile_visibility(args: argparse.Namespace) -> int:
     from idvs.eval.visibility_run import VisibilityJob, measure_suite, worst_moments
     from idvs.sensors.rig import load_rig
 
-    if args.every < 1:
-        raise ConfigError(f"--every must be >= 1, got {args.every}")
     load_rig(args.rig)  # a bad rig fails before any route runs
     cfg = load_visibility_config()
-    _, specs = _load_routes(args.suite, args.seeds, args.world_config)
+    _, _, specs = _load_routes(args.suite, args.seeds, args.world_config)
     if args.max_routes:
         specs = specs[: args.max_routes]
     jobs = [VisibilityJob(s, args.suite, args.rig, args.every, args.max_steps, args.world_config, cfg, args.sensors)
@@ -203,58 +228,91 @@ def _profile_visibility(args: argparse.Namespace) -> int:
 def cmd_collect(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from idvs.data.collect import collect, load_collect_config
+    from idvs.data.collect import load_collect_config
+    from idvs.data.shards import ShardError, read_manifest
+    from idvs.eval.collect_runner import collect
+    from idvs.eval.preflight import check_out_path
 
+    check_out_path(args.out)
     cfg = load_collect_config(args.config)
     cfg = replace(cfg, recipe=args.recipe or cfg.recipe, rig=args.rig or cfg.rig)
-    if args.frames is not None and args.frames < 1:
-        raise ConfigError(f"--frames must be >= 1, got {args.frames}")
-    collect(Path(args.out), cfg, workers=args.workers, frames=args.frames, seeds=args.seeds,
-            max_routes=args.max_routes, world_config=args.world_config, progress=not args.quiet,
-            faults=_faults(args.fault))
-    return 0
+    try:  # failures recorded by an earlier run (not retried when the --frames cap is already reached)
+        before = read_manifest(Path(args.out)).get("failed", {})
+    except ShardError:
+        before = {}
+    m = collect(Path(args.out), cfg, workers=args.workers, frames=args.frames, seeds=args.seeds,
+                max_routes=args.max_routes, world_config=args.world_config, progress=not args.quiet,
+                faults=_faults(args.fault))
+    return 1 if any(before.get(k) != v for k, v in m["failed"].items()) else 0  # an episode failed in this run
 
 
 def cmd_data(args: argparse.Namespace) -> int:
-    from idvs.data.shards import check_dataset
+    """Validate every listed shard and report what the root holds that the manifest does not list."""
+    from idvs.data.shards import MANIFEST, ShardError, check_dataset, read_manifest, unlisted_entries
 
-    frames, problems = check_dataset(Path(args.dir), verify=not args.no_checksum)
+    root = Path(args.dir)
+    frames, problems = check_dataset(root, verify=not args.no_checksum)
+    extra: list[str] = []
+    if (root / MANIFEST).is_file():
+        try:
+            extra = unlisted_entries(root, read_manifest(root))
+        except ShardError:  # an unreadable manifest is already the one problem listed
+            pass
     for p in problems:
         print(f"DAMAGED {p}")
-    if problems:
-        print(f"idvs data check: {len(problems)} damaged file(s) in {args.dir}", file=sys.stderr)
+    for p in extra:
+        print(f"UNLISTED {p}")
+    if problems or extra:
+        print(f"idvs data check: {len(problems)} damaged file(s), {len(extra)} unlisted in {args.dir}",
+              file=sys.stderr)
         return 1
     print(f"idvs data check: {args.dir} OK, {frames} frames")
     return 0
 
 
 def cmd_view_sample(args: argparse.Namespace) -> int:
-    from idvs.data.contact import write_contact_sheet
+    """Contact sheet of one frame; the index is checked against the manifest first."""
+    from idvs.data.shards import read_manifest
+    from idvs.eval.preflight import check_output_file
+
+    n = int(read_manifest(Path(args.dir)).get("frames", 0))
+    if not 0 <= args.index < n:
+        raise ConfigError(f"--index {args.index}: dataset {args.dir} has {n} frames"
+                          + (f" (indices 0 .. {n - 1})" if n else ""))
+    check_output_file(args.out, "--out")
+    from idvs.data.contact import write_contact_sheet  # torch: only once the arguments are known to be good
 
     print(f"wrote {write_contact_sheet(Path(args.dir), args.index, Path(args.out))}")
     return 0
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from idvs.control.agent import resolve_agent
+    from idvs.eval.run_manifest import load_agent_class
 
     missing = [f"--{n}" for n in ("agent", "route", "out") if getattr(args, n) is None]
     if missing:
         raise ConfigError(f"idvs view: the following arguments are required: {', '.join(missing)} "
                           "(or `idvs view sample DIR --index I --out FILE.png`)")
+    from idvs.eval.preflight import check_output_file
     from idvs.eval.view import view_route
 
-    resolve_agent(args.agent)
-    _, specs = _load_routes(args.suite, args.seeds, args.world_config)
+    load_agent_class(args.agent)
+    if args.max_steps is not None and args.max_steps < args.every:
+        raise ConfigError(f"--max-steps {args.max_steps} is below --every {args.every}: no frame would be drawn")
+    _, _, specs = _load_routes(args.suite, args.seeds, args.world_config)
     ids = [s.route_id for s in specs]
     if args.route not in ids:
         try:
-            spec = specs[int(args.route)]
+            index = int(args.route)
+            if index < 0:
+                raise IndexError(index)
+            spec = specs[index]
         except (ValueError, IndexError):
             raise ConfigError(f"--route {args.route!r}: not a route id or index of suite {args.suite}; ids: {ids}") \
                 from None
     else:
         spec = specs[ids.index(args.route)]
+    check_output_file(args.out, "--out")
     print(json.dumps(view_route(spec, args.agent, Path(args.out), every=args.every, max_steps=args.max_steps)))
     return 0
 
@@ -265,63 +323,79 @@ FAULT_HELP = ("sensor fault (repeatable): rgb_black | rgb_frozen | dvs_noise[:ra
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="idvs", description="InterFuserDVS reimplementation: closed-loop driving "
+    p = OneLineParser(prog="idvs", description="InterFuserDVS reimplementation: closed-loop driving "
                                 "on a highway-env town with RGB, LiDAR and event cameras.")
     sub = p.add_subparsers(dest="cmd", required=True)
 
     e = sub.add_parser("eval", help="closed-loop evaluation of an agent on a route suite (Leaderboard 1.0 rules)")
     e.add_argument("--agent", required=True, help="registered agent name (expert, lane_follow) or module:Class")
     e.add_argument("--suite", required=True, help="suite name in configs/routes/ or a path to a suite YAML")
-    e.add_argument("--seeds", type=_seeds, default=None, help="comma-separated seeds: the suite's recipe on them")
-    e.add_argument("--workers", type=int, default=1, help="routes in parallel, each in its own process")
-    e.add_argument("--out", default=None, help="results directory (rerun with the same --out to resume)")
-    e.add_argument("--world-config", default=None, help="town/traffic YAML (default configs/town/default.yaml)")
-    e.add_argument("--agent-config", default=None, help="passed to agent.setup()")
-    e.add_argument("--max-routes", type=int, default=None, help="only the first K routes")
-    e.add_argument("--max-steps", type=int, default=None, help="stop each route after N steps (smoke tests)")
+    e.add_argument("--seeds", type=seed_list, default=None, help="comma-separated seeds: the suite's recipe on them")
+    e.add_argument("--workers", type=int_at_least(1), default=1, help="routes in parallel, each in its own process")
+    e.add_argument("--out", type=nonempty, default=None, help="results directory (rerun the same command with it "
+                   "to resume: crashed and cut-short routes are retried; another agent / config / limit is refused)")
+    e.add_argument("--world-config", type=nonempty, default=None,
+                   help="town/traffic YAML (default configs/town/default.yaml)")
+    e.add_argument("--agent-config", type=nonempty, default=None, help="passed to agent.setup()")
+    e.add_argument("--max-routes", type=int_at_least(1), default=None, help="only the first K routes")
+    e.add_argument("--max-steps", type=int_at_least(1), default=None,
+                   help="stop each route after N steps (smoke tests)")
     e.add_argument("--fault", action="append", default=[], metavar=FAULT_METAVAR, help=FAULT_HELP)
     e.add_argument("--quiet", action="store_true", help="no progress bar")
     e.set_defaults(fn=cmd_eval)
 
     r = sub.add_parser("routes", help="list (and draw) the routes of a suite")
     r.add_argument("--suite", required=True)
-    r.add_argument("--seeds", type=_seeds, default=None)
-    r.add_argument("--world-config", default=None)
-    r.add_argument("--png", default=None, help="draw all routes over the town map")
-    r.add_argument("--json", default=None, help="write the materialised route specs")
+    r.add_argument("--seeds", type=seed_list, default=None)
+    r.add_argument("--world-config", type=nonempty, default=None)
+    r.add_argument("--png", type=output_file((".png",)), default=None, help="draw all routes over the town map")
+    r.add_argument("--json", type=output_file((".json",)), default=None, help="write the materialised route specs")
     r.set_defaults(fn=cmd_routes)
 
     v = sub.add_parser("view", help="top-down video (.mp4/.gif) or PNG strip of one closed-loop drive")
     v.add_argument("--agent", default=None, help="required unless `view sample`")
     v.add_argument("--suite", default="town_short")
     v.add_argument("--route", default=None, help="route id or index within the suite")
-    v.add_argument("--seeds", type=_seeds, default=None)
-    v.add_argument("--world-config", default=None)
-    v.add_argument("--out", default=None, help="output .mp4, .gif or .png")
-    v.add_argument("--every", type=int, default=4, help="draw every k-th step")
-    v.add_argument("--max-steps", type=int, default=None)
+    v.add_argument("--seeds", type=seed_list, default=None)
+    v.add_argument("--world-config", type=nonempty, default=None)
+    v.add_argument("--out", type=output_file((".mp4", ".gif", ".png")), default=None, help="output .mp4, .gif or .png")
+    v.add_argument("--every", type=int_at_least(1), default=4, help="draw every k-th step")
+    v.add_argument("--max-steps", type=int_at_least(1), default=None)
     v.set_defaults(fn=cmd_view)
     vsub = v.add_subparsers(dest="view_what", required=False)
     vs = vsub.add_parser("sample", help="contact sheet of one dataset frame (views, DVS, LiDAR, labels)")
     vs.add_argument("dir", help="dataset directory (with manifest.json)")
-    vs.add_argument("--index", type=int, default=0, help="frame index in the dataset")
-    vs.add_argument("--out", required=True, help="output .png")
+    vs.add_argument("--index", type=int_at_least(0), default=0, help="frame index in the dataset")
+    vs.add_argument("--out", type=output_file((".png",)), required=True, help="output .png")
     vs.set_defaults(fn=cmd_view_sample)
 
     c = sub.add_parser("collect", help="expert drives training routes with noise injection; writes shards")
-    c.add_argument("--recipe", default=None, help="collection recipe suite (default from the config: train)")
-    c.add_argument("--out", required=True, help="dataset directory (rerun with the same --out to resume)")
-    c.add_argument("--workers", type=int, default=1, help="episodes in parallel, each in its own process")
-    c.add_argument("--frames", type=int, default=None, help="stop after K saved frames in total")
-    c.add_argument("--rig", default=None, help="sensor rig: tiny | paper | YAML path (default from the config)")
-    c.add_argument("--config", default=None, help="collection YAML (default configs/data/collect.yaml)")
-    c.add_argument("--seeds", type=_seeds, default=None, help="route seeds (default: the recipe's)")
-    c.add_argument("--max-routes", type=int, default=None, help="only the first M routes")
-    c.add_argument("--world-config", default=None)
+    c.add_argument("--recipe", type=nonempty, default=None,
+                   help="collection recipe suite (default from the config: train)")
+    c.add_argument("--out", type=nonempty, required=True,
+                   help="dataset directory (rerun with the same --out to resume)")
+    c.add_argument("--workers", type=int_at_least(1), default=1, help="episodes in parallel, each in its own process "
+                   "(a failing or killed one fails alone: exit 1, rerun with the same --out to retry it)")
+    c.add_argument("--frames", type=int_at_least(1), default=None, help="stop after K saved frames in total")
+    c.add_argument("--rig", type=nonempty, default=None,
+                   help="sensor rig: tiny | paper | YAML path (default from the config)")
+    c.add_argument("--config", type=nonempty, default=None, help="collection YAML (default configs/data/collect.yaml)")
+    c.add_argument("--seeds", type=seed_list, default=None, help="route seeds (default: the recipe's)")
+    c.add_argument("--max-routes", type=int_at_least(1), default=None, help="only the first M routes")
+    c.add_argument("--world-config", type=nonempty, default=None)
     c.add_argument("--fault", action="append", default=[], metavar=FAULT_METAVAR,
                    help=FAULT_HELP + "; added to the rig's own faults")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(fn=cmd_collect)
+
+    from idvs.train.cli import add_train_args, add_val_args, run_train, run_val
+
+    t = sub.add_parser("train", help="train a model (interfuser | interfuser_dvs) on a collected dataset")
+    add_train_args(t)
+    t.set_defaults(fn=run_train)
+    va = sub.add_parser("val", help="open-loop evaluation of a checkpoint per lighting condition")
+    add_val_args(va)
+    va.set_defaults(fn=run_val)
 
     d = sub.add_parser("data", help="dataset tools: check")
     dsub = d.add_subparsers(dest="data_cmd", required=True)
@@ -332,36 +406,64 @@ def build_parser() -> argparse.ArgumentParser:
 
     pr = sub.add_parser("profile", help="measure speed: sim (steps/s), controller (ms per step); visibility: "
                         "which objects RGB and DVS see per lighting condition (idvs.eval.visibility)")
-    pr.add_argument("target", choices=["sim", "controller", "visibility"])
+    pr.add_argument("target", choices=["sim", "controller", "visibility", "model"])
+    pr.add_argument("--model", default="interfuser_dvs_tiny",
+                    help="model: config name (configs/model/) or YAML path")
+    pr.add_argument("--threads", type=int_at_least(1), default=2, help="model: torch CPU threads")
+    pr.add_argument("--repeats", type=int_at_least(1), default=20, help="model: timed forwards (median reported)")
+    pr.add_argument("--train-batch", type=int, default=0, help="model: > 0 also times training steps at this batch")
     pr.add_argument("--suite", default="town_long")
-    pr.add_argument("--steps", type=int, default=2000)
-    pr.add_argument("--routes", type=int, default=3)
-    pr.add_argument("--seeds", type=_seeds, default=None, help="visibility: the suite's recipe on these seeds")
-    pr.add_argument("--max-routes", type=int, default=None, help="visibility: only the first K routes")
-    pr.add_argument("--max-steps", type=int, default=None, help="visibility: stop each route after N steps")
-    pr.add_argument("--every", type=int, default=5, help="visibility: measure every K-th step (sensors run every step)")
-    pr.add_argument("--workers", type=int, default=1, help="visibility: routes in parallel, each in its own process")
+    pr.add_argument("--steps", type=int_at_least(1), default=2000)
+    pr.add_argument("--routes", type=int_at_least(1), default=3)
+    pr.add_argument("--seeds", type=seed_list, default=None, help="visibility: the suite's recipe on these seeds")
+    pr.add_argument("--max-routes", type=int_at_least(1), default=None, help="visibility: only the first K routes")
+    pr.add_argument("--max-steps", type=int_at_least(1), default=None,
+                    help="visibility: stop each route after N steps")
+    pr.add_argument("--every", type=int_at_least(1), default=5,
+                    help="visibility: measure every K-th step (sensors run every step)")
+    pr.add_argument("--workers", type=int_at_least(1), default=1,
+                    help="visibility: routes in parallel, each in its own process")
     pr.add_argument("--rig", default="tiny", help="visibility: sensor rig (tiny | paper | YAML path)")
     pr.add_argument("--sensors", default=None, help="visibility: camera + DVS preset instead of the rig's (ideal)")
-    pr.add_argument("--world-config", default=None, help="visibility: town/traffic YAML")
+    pr.add_argument("--world-config", type=nonempty, default=None, help="visibility: town/traffic YAML")
     pr.add_argument("--json", default=None, help="visibility: write the results JSON here")
     pr.add_argument("--figure", default=None, help="visibility: write the PNG (bars + worst-moment strip) here")
     pr.set_defaults(fn=cmd_profile)
     return p
 
 
+def _one_line(e: BaseException) -> str:
+    return " ".join(str(e).split()) or type(e).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; bad input -> one line on stderr and 2, an interrupt -> one line and 130 / 143."""
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:  # usage error (one line, OneLineParser) or --help
+        return e.code if isinstance(e.code, int) else 2
     from idvs.control.agent import AgentError
     from idvs.data.shards import ShardError
+    from idvs.eval.pool import Interrupted, stop_on_signals
     from idvs.sim.routes import RouteError
 
     try:
-        return int(args.fn(args) or 0)
+        with stop_on_signals():
+            return int(args.fn(args) or 0)
     except (ConfigError, RouteError, AgentError, ShardError) as e:
-        print(f"idvs: error: {e}", file=sys.stderr)
+        print(f"idvs: error: {_one_line(e)}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # stdout closed early (`| head`): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except OSError as e:  # a file that cannot be read or written after the checks (disk full, permissions)
+        print(f"idvs: error: {_one_line(e)}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as e:
+        resume = "; rerun the same command to resume" if args.cmd in RESUMABLE else ""
+        print(f"idvs: interrupted{resume}", file=sys.stderr)
+        return e.exit_code if isinstance(e, Interrupted) else 130
 
 
 if __name__ == "__main__":

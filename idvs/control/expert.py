@@ -3,8 +3,9 @@
     ground truth -> ExpertPlanner (path + speed profile -> waypoints)
                  -> make_labels (the training labels) -> oracle_perception -> HybridController -> Control
 
-It is the oracle row of every table and the driver of data collection (`last` keeps this step's labels
-and controller debug for the collector and `idvs view`).
+It is the oracle row of every table and the driver of data collection: ``step_labels()`` returns what
+the collector saves of the last step (clean labels, route command, target); ``last`` keeps the whole
+step, planner and controller debug included, for `idvs view`.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from idvs.control.agent import AutonomousAgent, GlobalPlan, SensorSpec
+from idvs.control.agent import AgentError, AutonomousAgent, GlobalPlan, SensorSpec
 from idvs.control.config import load_controller_config
 from idvs.control.controller import ControllerDebug, HybridController
 from idvs.control.expert_planner import ExpertPlan, ExpertPlanner
@@ -29,8 +30,17 @@ class ExpertStep:
     labels: Labels
     plan: ExpertPlan
     debug: ControllerDebug
-    target_world: np.ndarray
-    command: int
+    target_world: np.ndarray  # (2,) [m] world x, y of the route planner's target
+    command: int  # RoadOption of that target
+
+
+@dataclass(frozen=True)
+class StepLabels:
+    """What data collection saves of one expert step (the labels are clean: from ground truth)."""
+
+    labels: Labels
+    command: int  # RoadOption of the route planner's target
+    target_world: np.ndarray  # (2,) [m] world x, y of that target (the collector maps it to the ego frame)
 
 
 class ExpertAgent(AutonomousAgent):
@@ -67,3 +77,9 @@ class ExpertAgent(AutonomousAgent):
         control, debug = self.controller.step(oracle_perception(labels), gt.ego, target_ego, cmd)
         self.last = ExpertStep(labels, plan, debug, target, int(cmd))
         return control
+
+    def step_labels(self) -> StepLabels:
+        """The labels, command and target of the last ``run_step``; AgentError before the first step."""
+        if self.last is None:
+            raise AgentError("expert: step_labels() before the first run_step()")
+        return StepLabels(self.last.labels, self.last.command, self.last.target_world)

@@ -6,7 +6,8 @@
 
 Every shard is validated the first time a process opens it (size, sha256, keys, dtypes, shapes, frame
 count; ``idvs.data.shards.open_shard``): a damaged shard raises ``ShardError`` naming the file, never a
-substituted frame. Stored (uncompressed) members are memory-mapped, so an item reads only its own bytes.
+substituted frame. Each ``.npy`` array is memory-mapped (``np.load(mmap_mode="r")``), so an item reads only
+its own bytes (``compress: true`` shards are read whole).
 
 Normalisation lives here and only here (``Normalizer``, constants in ``configs/data/collect.yaml``,
 section ``dataset``); an agent feeding a model at run time uses the same ``Normalizer``:

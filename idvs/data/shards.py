@@ -2,57 +2,71 @@
 
 Layout of a dataset directory::
 
-    DIR/manifest.json                          schema version, rig, config, episodes -> shards (frames, bytes, sha256)
-    DIR/<episode>.p000.npz                     one shard per route episode (split into parts of <= frames_per_part)
+    DIR/manifest.json                      format + version, rig, config, episodes -> shards (frames, members)
+    DIR/<episode>.p000.shard/              one shard per route episode (split into parts of <= frames_per_part)
+        header.json                        format version, episode, part, frames, rig
+        <key>.npy                          one standard numpy ``.npy`` file per array
+    DIR/logs/<episode>.log                 a collection worker's output; a failed episode's traceback
+    DIR/collect_config.yaml                the resolved collection config
 
-A shard is a zip archive in numpy's ``.npz`` layout: ``header.json`` (schema version, episode, frames) and
-one ``<key>.npy`` member per array. Members are stored uncompressed by default so that ``open_shard``
-memory-maps every array in place (random frame access without reading the file); ``compress: true`` in
-``configs/data/collect.yaml`` deflates them (smaller, then each array is read whole on open).
+A shard is a directory of ``.npy`` files (``FORMAT``, ``SCHEMA_VERSION``): ``open_shard`` opens each
+with ``np.load(path, mmap_mode="r")``, so random frame access reads only the bytes it touches. With
+``compress: true`` in ``configs/data/collect.yaml`` each array is instead a one-array deflated
+``<key>.npz`` (``np.savez_compressed``; smaller, then read whole on open).
 Per-frame arrays have the frame count F as their leading dimension; the variable-length raw events of each
 DVS camera are one ``events_<view>`` array of ``EVENT_DTYPE`` plus ``events_<view>_offsets`` (F + 1,) int64,
 frame i owning ``events[offsets[i]:offsets[i + 1]]``. ``shard_schema(rig)`` lists every key, its per-frame
 shape and dtype.
 
-Writes are atomic: a temporary file in the same directory, fsync, ``os.replace``, fsync of the directory;
-the manifest is rewritten the same way after each finished episode, so a killed run leaves at most an
-unlisted temporary file (removed on resume), never a half shard that the manifest points at.
+The manifest lists, per shard, every member file with its size and sha256 (``ShardInfo.members``) and a
+digest of the whole part (``ShardInfo.sha256``: sha256 of the sorted "name size sha256" lines).
+Writes are atomic (``idvs.fsio``): a shard is written into a temporary directory beside its final
+name, every file fsync-ed, then renamed into place; the manifest is rewritten atomically after each
+finished episode, so a killed run leaves at most an unlisted temporary (removed on resume), never a
+half shard that the manifest points at. A manifest of another format or version is refused with the
+command that regenerates the dataset.
 Validation (``open_shard``, ``check_dataset``) raises ``ShardError`` naming the file and the problem:
-size or sha256 mismatch, unreadable archive, missing / unexpected key, wrong dtype or shape, wrong frame
-count, inconsistent event offsets.
+missing / unexpected member file, size or sha256 mismatch (truncated, corrupted), unreadable ``.npy``,
+missing / unexpected key, wrong dtype or shape, wrong frame count, inconsistent event offsets.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
-import struct
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from idvs import fsio
 from idvs.data.density import DENSITY_CHANNELS, DENSITY_R
 from idvs.data.labels import N_WAYPOINTS
 from idvs.sensors.dvs import EVENT_DTYPE
 from idvs.sensors.rig import DVS, RGB, RigConfig
 
-SCHEMA_VERSION = 1
-FORMAT = "idvs-shard-npz"
+SCHEMA_VERSION = 2  # 1: one zip (.npz) file per shard, read by hand-parsed zip headers
+FORMAT = "idvs-shard-npy-dir"
 MANIFEST = "manifest.json"
-SHARD_SUFFIX = ".npz"
+SHARD_SUFFIX = ".shard"  # a shard part is a directory <episode>.p<NNN>.shard
 HEADER_MEMBER = "header.json"
-TMP_PREFIX = ".tmp-"
+ARRAY_SUFFIX = ".npy"  # one memory-mappable array per file
+DEFLATED_SUFFIX = ".npz"  # compress: one deflated array per file (member NPZ_ARRAY)
+NPZ_ARRAY = "array"
+TMP_PREFIX = fsio.TMP_PREFIX
 VIEWS = ("front", "left", "right")  # camera roles, from the sensor yaw (0, > 0, < 0)
 LIGHTING_NAMES = ("noon", "dusk", "night", "glare", "tunnel")  # `lighting` measurement index
-_ZIP_LOCAL_HEADER = struct.Struct("<4s5H3L2H")  # PKZIP local file header (30 bytes)
 
 
 class ShardError(ValueError):
-    """A shard or the manifest is damaged or does not match the schema. The message names the file."""
+    """A shard or the manifest is damaged or does not match the schema. The message names the file;
+    `problems` lists one '<file>: <problem>' per damaged file (several members of one shard can be)."""
+
+    def __init__(self, message: str, problems: list[str] | None = None) -> None:
+        super().__init__(message)
+        self.problems = list(problems) if problems else [message]
 
 
 @dataclass(frozen=True)
@@ -68,16 +82,34 @@ class ArraySpec:
 
 
 @dataclass(frozen=True)
-class ShardInfo:
-    """A written shard as the manifest lists it."""
+class MemberInfo:
+    """One file of a shard directory: size [B] and sha256 (hex)."""
 
-    file: str  # name inside the dataset directory
-    frames: int
     bytes: int
     sha256: str
 
     def to_dict(self) -> dict:
-        return {"file": self.file, "frames": self.frames, "bytes": self.bytes, "sha256": self.sha256}
+        return {"bytes": self.bytes, "sha256": self.sha256}
+
+
+@dataclass(frozen=True)
+class ShardInfo:
+    """A written shard as the manifest lists it."""
+
+    file: str  # directory name inside the dataset directory
+    frames: int
+    bytes: int  # [B] sum over the member files
+    sha256: str  # part digest: sha256 of the sorted "name size sha256" lines of the members
+    members: dict[str, MemberInfo] = field(default_factory=dict)  # file name in the shard -> size, sha256
+
+    def to_dict(self) -> dict:
+        return {"file": self.file, "frames": self.frames, "bytes": self.bytes, "sha256": self.sha256,
+                "members": {n: m.to_dict() for n, m in self.members.items()}}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ShardInfo:
+        return cls(d["file"], int(d["frames"]), int(d["bytes"]), d["sha256"],
+                   {n: MemberInfo(int(m["bytes"]), m["sha256"]) for n, m in d.get("members", {}).items()})
 
 
 # ------------------------------------------------------------------------------------------- schema
@@ -141,14 +173,6 @@ def _dtype_of(spec: ArraySpec) -> np.dtype:
 
 
 # ------------------------------------------------------------------------------------------- writing
-def fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def sha256_file(path: Path, chunk: int = 1 << 22) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as f:
@@ -157,51 +181,49 @@ def sha256_file(path: Path, chunk: int = 1 << 22) -> str:
     return h.hexdigest()
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f"{TMP_PREFIX}{os.getpid()}-{path.name}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    fsync_dir(path.parent)
+def part_digest(members: dict[str, MemberInfo]) -> str:
+    """The digest of a whole shard part from its members' sizes and sha256s."""
+    lines = "".join(f"{n} {m.bytes} {m.sha256}\n" for n, m in sorted(members.items()))
+    return hashlib.sha256(lines.encode()).hexdigest()
 
 
 def write_shard(path: Path, arrays: dict[str, np.ndarray], header: dict, compress: bool = False) -> ShardInfo:
-    """Write `arrays` + `header` atomically to `path`; returns its manifest entry (frames = header['frames'])."""
-    tmp = path.with_name(f"{TMP_PREFIX}{os.getpid()}-{path.name}")
-    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
-    try:
-        with open(tmp, "wb") as raw:
-            with zipfile.ZipFile(raw, "w", compression=method, compresslevel=1 if compress else None) as zf:
-                zf.writestr(HEADER_MEMBER, json.dumps({**header, "schema_version": SCHEMA_VERSION}))
-                for key, arr in arrays.items():
-                    with zf.open(f"{key}.npy", "w", force_zip64=True) as f:
-                        np.lib.format.write_array(f, np.ascontiguousarray(arr), allow_pickle=False)
-            raw.flush()
-            os.fsync(raw.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    fsync_dir(path.parent)
-    return ShardInfo(path.name, int(header["frames"]), path.stat().st_size, sha256_file(path))
+    """Write `arrays` + `header` atomically as the shard directory `path`; returns its manifest entry
+    (frames = header['frames']). An existing shard at `path` is replaced; on error it stays as it was."""
+    path = Path(path)
+    with fsio.atomic_directory(path) as tmp:
+        with fsio.synced_file(tmp / HEADER_MEMBER) as f:
+            f.write(json.dumps({**header, "format": FORMAT, "schema_version": SCHEMA_VERSION}).encode())
+        for key, arr in arrays.items():
+            arr = np.ascontiguousarray(arr)
+            if compress:
+                with fsio.synced_file(tmp / f"{key}{DEFLATED_SUFFIX}") as f:
+                    np.savez_compressed(f, allow_pickle=False, **{NPZ_ARRAY: arr})
+            else:
+                with fsio.synced_file(tmp / f"{key}{ARRAY_SUFFIX}") as f:
+                    np.lib.format.write_array(f, arr, allow_pickle=False)
+        members = {p.name: MemberInfo(p.stat().st_size, sha256_file(p)) for p in sorted(tmp.iterdir())}
+    return ShardInfo(path.name, int(header["frames"]), sum(m.bytes for m in members.values()),
+                     part_digest(members), members)
 
 
 def write_manifest(root: Path, manifest: dict) -> None:
-    atomic_write_bytes(root / MANIFEST, json.dumps(manifest, indent=1).encode())
+    fsio.atomic_write_bytes(Path(root) / MANIFEST, json.dumps(manifest, indent=1).encode())
+
+
+def remove_shard(path: Path) -> None:
+    """Delete one shard part (a directory; a missing one is fine)."""
+    fsio.remove_path(path)
 
 
 def remove_temporaries(root: Path) -> list[Path]:
-    """Delete the temporary files a killed run left behind (they were never listed)."""
-    gone = []
-    for p in root.glob(f"{TMP_PREFIX}*"):
-        p.unlink(missing_ok=True)
-        gone.append(p)
-    return gone
+    """Delete the temporary files and directories a killed run left behind (they were never listed)."""
+    return fsio.remove_temporaries(root)
 
 
 # ------------------------------------------------------------------------------------------- reading
 def read_manifest(root: Path) -> dict:
+    """The parsed manifest of dataset `root`; ShardError if missing, malformed or of another format."""
     path = Path(root) / MANIFEST
     if not path.is_file():
         raise ShardError(f"{path}: no manifest (not a dataset directory, or collection never finished a route)")
@@ -209,12 +231,26 @@ def read_manifest(root: Path) -> dict:
         m = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise ShardError(f"{path}: manifest is not valid JSON ({e})") from None
-    for k in ("schema_version", "rig", "episodes", "keys"):
+    if not isinstance(m, dict) or "schema_version" not in m:
+        raise ShardError(f"{path}: manifest lacks 'schema_version'")
+    if m["schema_version"] != SCHEMA_VERSION or m.get("format") != FORMAT:
+        raise ShardError(f"{path}: shard format {m.get('format')!r} version {m['schema_version']}, this code reads "
+                         f"{FORMAT!r} version {SCHEMA_VERSION}; regenerate the dataset with "
+                         f"`{regenerate_command(m)}` (a new --out, or delete this directory first)")
+    for k in ("rig", "episodes", "keys"):
         if k not in m:
             raise ShardError(f"{path}: manifest lacks '{k}'")
-    if m["schema_version"] != SCHEMA_VERSION:
-        raise ShardError(f"{path}: schema_version {m['schema_version']}, this code reads {SCHEMA_VERSION}")
     return m
+
+
+def regenerate_command(manifest: dict) -> str:
+    """The ``idvs collect`` command line that collects a dataset like `manifest`'s (its recipe and rig)."""
+    cfg = manifest.get("config") if isinstance(manifest.get("config"), dict) else {}
+    rig = manifest.get("rig") if isinstance(manifest.get("rig"), dict) else {}
+    cmd = f"idvs collect --recipe {cfg.get('recipe', 'train')} --rig {rig.get('name', 'tiny')} --out DIR"
+    if rig.get("faults"):
+        cmd += " --fault ... (the faults in the manifest's rig.faults that the rig does not have)"
+    return cmd
 
 
 def manifest_schema(manifest: dict) -> dict[str, ArraySpec]:
@@ -223,60 +259,75 @@ def manifest_schema(manifest: dict) -> dict[str, ArraySpec]:
 
 def manifest_shards(manifest: dict) -> list[ShardInfo]:
     """Every shard of the manifest, in episode order."""
-    return [ShardInfo(**s) for ep in manifest["episodes"].values() for s in ep["shards"]]
+    return [ShardInfo.from_dict(s) for ep in manifest["episodes"].values() for s in ep["shards"]]
 
 
-def _member_array(f, zf: zipfile.ZipFile, info: zipfile.ZipInfo, path: Path, mmap: bool) -> np.ndarray:
-    if info.compress_type != zipfile.ZIP_STORED or not mmap:
-        with zf.open(info) as m:
-            return np.lib.format.read_array(m, allow_pickle=False)
-    f.seek(info.header_offset)
-    sig, *_, n_name, n_extra = _ZIP_LOCAL_HEADER.unpack(f.read(_ZIP_LOCAL_HEADER.size))
-    if sig != b"PK\x03\x04":
-        raise ShardError(f"{path}: member {info.filename}: bad local header")
-    f.seek(info.header_offset + _ZIP_LOCAL_HEADER.size + n_name + n_extra)
-    version = np.lib.format.read_magic(f)
-    if version not in ((1, 0), (2, 0)):
-        with zf.open(info) as m:
-            return np.lib.format.read_array(m, allow_pickle=False)
-    read_header = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
-    shape, fortran, dtype = read_header(f)
-    offset = f.tell()
-    n_bytes = int(np.prod(shape)) * dtype.itemsize
-    if offset + n_bytes > path.stat().st_size:
-        raise ShardError(f"{path}: member {info.filename} is truncated")
-    if n_bytes == 0:
-        return np.zeros(shape, dtype)
-    return np.memmap(path, dtype=dtype, mode="r", offset=offset, shape=shape, order="F" if fortran else "C")
+def _load_member(p: Path, mmap: bool) -> np.ndarray:
+    """One array file of a shard: ``.npy`` memory-mapped (or read whole), ``.npz`` (deflated) read whole."""
+    try:
+        if p.suffix == ARRAY_SUFFIX:
+            return np.load(p, mmap_mode="r" if mmap else None, allow_pickle=False)
+        with np.load(p, allow_pickle=False) as z:
+            return z[NPZ_ARRAY]
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
+        raise ShardError(f"{p}: unreadable array file, truncated or corrupted ({type(e).__name__}: {e})") from None
+
+
+def _check_members(path: Path, expected: ShardInfo, names: set[str], verify: bool) -> None:
+    """The files of shard directory `path` against its manifest entry: names, sizes, sha256 (`verify`)."""
+    if not expected.members:
+        raise ShardError(f"{path}: the manifest lists no member files for this shard")
+    missing = sorted(set(expected.members) - names)
+    if missing:
+        raise ShardError(f"{path}: member file(s) {missing} missing")
+    extra = sorted(names - set(expected.members))
+    if extra:
+        raise ShardError(f"{path}: unexpected file(s) {extra} (not in the manifest)")
+    problems = []  # every damaged member of the shard, each naming its file
+    for name, want in sorted(expected.members.items()):
+        p = path / name
+        size = p.stat().st_size
+        if size != want.bytes:
+            problems.append(f"{p}: size {size} B, manifest says {want.bytes} B (truncated or replaced)")
+        elif verify and (digest := sha256_file(p)) != want.sha256:
+            problems.append(f"{p}: sha256 {digest[:12]}.. does not match the manifest's {want.sha256[:12]}.. "
+                            "(corrupted)")
+    if problems:
+        raise ShardError("; ".join(problems), problems)
 
 
 def open_shard(path: Path, schema: dict[str, ArraySpec], expected: ShardInfo | None = None, verify: bool = True,
                mmap: bool = True) -> dict[str, np.ndarray]:
-    """Validate and open one shard -> {key: (F, ...) array}; any problem raises ShardError naming `path`.
+    """Validate and open one shard directory -> {key: (F, ...) array}; any problem raises ShardError naming
+    the file. ``.npy`` arrays are memory-mapped read-only when `mmap`.
 
-    `expected` (the manifest entry) adds the size, sha256 (when `verify`) and frame-count checks.
+    `expected` (the manifest entry) adds the member names, sizes, sha256 (when `verify`) and frame-count checks.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ShardError(f"{path}: shard file missing")
+    if not path.is_dir():
+        raise ShardError(f"{path}: shard {'is not a directory' if path.exists() else 'directory missing'}")
+    names = {p.name for p in path.iterdir()}
     if expected is not None:
-        size = path.stat().st_size
-        if size != expected.bytes:
-            raise ShardError(f"{path}: size {size} B, manifest says {expected.bytes} B (truncated or replaced)")
-        if verify and (digest := sha256_file(path)) != expected.sha256:
-            raise ShardError(f"{path}: sha256 {digest[:12]}.. does not match the manifest's {expected.sha256[:12]}..")
+        _check_members(path, expected, names, verify)
+    if HEADER_MEMBER not in names:
+        raise ShardError(f"{path}: missing {HEADER_MEMBER}")
     try:
-        with open(path, "rb") as f, zipfile.ZipFile(f) as zf:
-            infos = {i.filename: i for i in zf.infolist()}
-            if HEADER_MEMBER not in infos:
-                raise ShardError(f"{path}: missing {HEADER_MEMBER}")
-            header = json.loads(zf.read(HEADER_MEMBER))
-            arrays = {n[:-4]: _member_array(f, zf, i, path, mmap) for n, i in infos.items() if n.endswith(".npy")}
-    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, struct.error) as e:
-        if isinstance(e, ShardError):
-            raise
-        raise ShardError(f"{path}: unreadable shard ({type(e).__name__}: {e})") from None
-    frames = int(header.get("frames", -1))
+        header = json.loads((path / HEADER_MEMBER).read_text())
+        frames = int(header.get("frames", -1))
+    except (OSError, ValueError, UnicodeDecodeError, AttributeError, TypeError) as e:
+        raise ShardError(f"{path / HEADER_MEMBER}: unreadable header ({type(e).__name__}: {e})") from None
+    if header.get("schema_version") != SCHEMA_VERSION:
+        raise ShardError(f"{path / HEADER_MEMBER}: schema_version {header.get('schema_version')}, this code "
+                         f"reads {SCHEMA_VERSION}")
+    stray = sorted(n for n in names - {HEADER_MEMBER} if not n.endswith((ARRAY_SUFFIX, DEFLATED_SUFFIX)))
+    if stray:
+        raise ShardError(f"{path}: unexpected file(s) {stray}")
+    arrays = {}
+    for n in sorted(names - {HEADER_MEMBER}):
+        key = n.rsplit(".", 1)[0]
+        if key in arrays:
+            raise ShardError(f"{path}: key '{key}' stored twice ({key}{ARRAY_SUFFIX} and {key}{DEFLATED_SUFFIX})")
+        arrays[key] = _load_member(path / n, mmap)
     if expected is not None and frames != expected.frames:
         raise ShardError(f"{path}: header says {frames} frames, manifest says {expected.frames}")
     validate_arrays(arrays, schema, frames, str(path))
@@ -309,7 +360,8 @@ def validate_arrays(arrays: dict[str, np.ndarray], schema: dict[str, ArraySpec],
 
 
 def check_dataset(root: Path, verify: bool = True) -> tuple[int, list[str]]:
-    """Validate every shard the manifest lists -> (frames checked, ['<file>: <problem>', ...])."""
+    """Validate every shard the manifest lists -> (frames checked, ['<file>: <problem>', ...], one per damaged
+    file)."""
     root = Path(root)
     try:
         m = read_manifest(root)
@@ -322,5 +374,29 @@ def check_dataset(root: Path, verify: bool = True) -> tuple[int, list[str]]:
             open_shard(root / s.file, schema, s, verify=verify)
             frames += s.frames
         except ShardError as e:
-            problems.append(str(e))
+            problems.extend(e.problems)
     return frames, problems
+
+
+KNOWN_ENTRIES = (MANIFEST, "logs", "collect_config.yaml")  # what a dataset root holds besides its shards
+
+
+def unlisted_entries(root: Path, manifest: dict | None = None) -> list[str]:
+    """'<path>: <why>' for every entry of dataset `root` that its manifest does not account for: a shard
+    part (or any other file or folder) the manifest does not list, a temporary a killed run left behind.
+    A loader never reads them; ``idvs collect`` removes an unlisted part of an episode it reruns."""
+    root = Path(root)
+    m = manifest if manifest is not None else read_manifest(root)
+    listed = {s.file for s in manifest_shards(m)} | set(KNOWN_ENTRIES)
+    out = []
+    for p in sorted(root.iterdir()):
+        if p.name in listed:
+            continue
+        if p.name.startswith(TMP_PREFIX):
+            why = "a temporary a killed run left behind (the next `idvs collect` on this --out removes it)"
+        elif p.name.endswith(SHARD_SUFFIX):
+            why = "a shard part the manifest does not list (a failed or cut-short episode's, or copied in)"
+        else:
+            why = "not part of the dataset (the manifest does not list it)"
+        out.append(f"{p}: {why}")
+    return out

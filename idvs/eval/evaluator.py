@@ -11,34 +11,61 @@ with the same ``out_dir`` skips every route already recorded.
 A route whose ``run_fn`` raises, or whose worker process dies, is recorded as crashed: status
 ``"Crashed - <ExcType: msg>"``, RC from what it completed (0 unless the runner raised ``RouteCrash``
 with a partial record), the traceback appended to ``logs/<route_id>__s<seed>.log``; the suite goes on.
+The worker processes are ``idvs.eval.pool.run_isolated``'s (data collection uses the same pool).
+
+Resume (``plan_resume``): a rerun retries every crashed route, and every route that was started but left
+no record (cut short: the run was interrupted or killed while it ran), and says so through ``say``. A
+route whose last ``max_identical_crashes`` attempts (``configs/eval/evaluator.yaml``, default 2) all
+crashed with the same status stays crashed; every crashed attempt's status is kept in the record's
+``crash_history``. An interrupted run (``Interrupted``, KeyboardInterrupt) records nothing for the routes
+it stops: they are cut short, not crashed.
+
+Which agent, configs and step limits produced ``out_dir`` is the caller's to check before resuming
+(``idvs.eval.run_manifest``); this module only keys routes by (route_id, seed).
 """
 
 from __future__ import annotations
 
 import logging
-import multiprocessing as mp
-import multiprocessing.connection as mpc
 import os
-import signal
-import sys
 import time
 import traceback
-from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from functools import partial
 from pathlib import Path
 from typing import Any, Protocol
 
 from tqdm import tqdm
 
+from idvs.configio import CONFIG_DIR, load, require
 from idvs.eval import results as res
+from idvs.eval.pool import WorkerDeath, append_log, run_isolated
 from idvs.eval.records import RouteRecord
 from idvs.eval.scoring import ScoringConfig, SuiteScore, load_scoring_config, score_route
 
 log = logging.getLogger(__name__)
 
-EXIT_GRACE_S = 60.0  # [s] a worker that sent its record but has not exited after this is terminated
 STATUS_MAX_CHARS = 300  # a crash message longer than this is cut in the status (the log has it all)
+EVALUATOR_YAML = CONFIG_DIR / "eval" / "evaluator.yaml"
+CRASHED = "Crashed"  # status prefix of a crashed route
+
+
+@dataclass(frozen=True)
+class EvaluatorConfig:
+    """The resume policy (``configs/eval/evaluator.yaml``)."""
+
+    max_identical_crashes: int = 2  # a route that crashed this many times in a row the same way is not retried
+
+    def __post_init__(self) -> None:
+        require(self.max_identical_crashes >= 1, "max_identical_crashes must be >= 1")
+
+
+def load_evaluator_config(path: str | Path | None = None) -> EvaluatorConfig:
+    """EvaluatorConfig from ``configs/eval/evaluator.yaml`` (or `path`); defaults if the default file is absent."""
+    if path is None and not EVALUATOR_YAML.is_file():
+        return EvaluatorConfig()
+    return load(EvaluatorConfig, path or EVALUATOR_YAML)
 
 
 class Job(Protocol):
@@ -66,13 +93,8 @@ def _job_key(job: Any) -> res.RouteKey:
     return (str(job.route_id), int(job.seed))
 
 
-def _append_log(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a", encoding="utf-8") as fh:
-        fh.write(text if text.endswith("\n") else text + "\n")
-
-
-def _crash_status(exc_type: str, message: str) -> str:
+def crash_status(exc_type: str, message: str) -> str:
+    """``"Crashed - <ExcType>: <first line of message>"``, cut to STATUS_MAX_CHARS."""
     first = message.strip().splitlines()[0] if message.strip() else ""
     status = f"Crashed - {exc_type}: {first}" if first else f"Crashed - {exc_type}"
     return status if len(status) <= STATUS_MAX_CHARS else status[: STATUS_MAX_CHARS - 3] + "..."
@@ -87,6 +109,81 @@ def _crashed_record(job: Any, status: str, partial: RouteRecord | None) -> Route
         route_id=route_id, seed=seed, length_m=float(getattr(job, "length_m", 0.0) or 0.0), status=status,
         faults=list(getattr(job, "faults", ())),
     )
+
+
+def is_crashed(rec: RouteRecord) -> bool:
+    return rec.status.startswith(CRASHED)
+
+
+def crash_streak(rec: RouteRecord) -> int:
+    """How many of the route's last attempts crashed with its current status (0 if it did not crash)."""
+    if not is_crashed(rec):
+        return 0
+    history = rec.crash_history or [rec.status]  # a record from before crash_history existed
+    n = 0
+    for status in reversed(history):
+        if status != rec.status:
+            break
+        n += 1
+    return max(n, 1)
+
+
+@dataclass
+class ResumePlan:
+    """What a (re)run of ``keys`` in a results directory does with each route."""
+
+    keep: list[res.RouteKey] = field(default_factory=list)  # recorded and finished: not rerun
+    retry: list[RouteRecord] = field(default_factory=list)  # crashed before: rerun (the last record)
+    stuck: list[RouteRecord] = field(default_factory=list)  # crashed the same way too often: kept crashed
+    cut_short: list[res.RouteKey] = field(default_factory=list)  # started by an earlier run, never recorded
+    new: list[res.RouteKey] = field(default_factory=list)  # never started
+    max_identical_crashes: int = 2
+
+    @property
+    def todo(self) -> set[res.RouteKey]:
+        return {(r.route_id, r.seed) for r in self.retry} | set(self.cut_short) | set(self.new)
+
+    def summary(self, out_dir: Path | str) -> str | None:
+        """One line for a resumed run (None for a fresh one): what is kept, retried and left crashed."""
+        n = len(self.keep) + len(self.retry) + len(self.stuck) + len(self.cut_short) + len(self.new)
+        if len(self.new) == n:
+            return None
+        parts = [f"resuming {out_dir}: {len(self.keep) + len(self.stuck)} of {n} routes recorded"]
+        if self.retry:
+            parts.append(f"retrying {len(self.retry)} crashed (" + "; ".join(
+                f"{r.route_id} seed {r.seed}: {r.status} [crash {crash_streak(r)} of "
+                f"{self.max_identical_crashes}]" for r in self.retry[:3]) + (", ..." if len(self.retry) > 3 else "")
+                + ")")
+        if self.cut_short:
+            parts.append(f"rerunning {len(self.cut_short)} cut short by an interrupted run")
+        if self.new:
+            parts.append(f"{len(self.new)} not run yet")
+        if self.stuck:
+            parts.append(f"{len(self.stuck)} stay crashed after {self.max_identical_crashes} identical crashes ("
+                         + "; ".join(f"{r.route_id} seed {r.seed}: {r.status}" for r in self.stuck[:3])
+                         + (", ..." if len(self.stuck) > 3 else "") + "; a fresh --out runs them again)")
+        return "; ".join(parts)
+
+
+def plan_resume(out_dir: Path | str, keys: Sequence[res.RouteKey], records: dict[res.RouteKey, RouteRecord],
+                max_identical_crashes: int) -> ResumePlan:
+    """Sort `keys` by what the results directory holds: kept, crashed (retried or stuck), cut short, new.
+
+    records: the readable route records of `out_dir` (``results.scan_routes``). A route counts as started
+    when its log exists (the evaluator writes a line there before running it).
+    """
+    plan = ResumePlan(max_identical_crashes=max_identical_crashes)
+    for k in keys:
+        rec = records.get(k)
+        if rec is None:
+            (plan.cut_short if res.log_path(out_dir, *k).exists() else plan.new).append(k)
+        elif not is_crashed(rec):
+            plan.keep.append(k)
+        elif crash_streak(rec) >= max_identical_crashes:
+            plan.stuck.append(rec)
+        else:
+            plan.retry.append(rec)
+    return plan
 
 
 def run_guarded(job: Any, run_fn: RunFn, log_file: Path) -> RouteRecord:
@@ -104,116 +201,51 @@ def run_guarded(job: Any, run_fn: RunFn, log_file: Path) -> RouteRecord:
                 f"run_fn returned the record of {(rec.route_id, rec.seed)} for job {_job_key(job)}"
             )
     except (Exception, SystemExit) as e:
-        _append_log(
+        append_log(
             log_file,
             f"[idvs.eval] route {_job_key(job)} crashed after {time.perf_counter() - t0:.1f} s:\n"
             + traceback.format_exc(),
         )
-        rec = _crashed_record(job, _crash_status(type(e).__name__, str(e)), getattr(e, "partial", None))
+        rec = _crashed_record(job, crash_status(type(e).__name__, str(e)), getattr(e, "partial", None))
     if rec.wall_s == 0:
         rec = replace(rec, wall_s=time.perf_counter() - t0)
     return rec
 
 
-def _child_main(job: Any, run_fn: RunFn, log_file: Path, conn: mpc.Connection) -> None:
-    """Worker process body: output goes to the route's log; the record goes back through ``conn``."""
-    log_file.parent.mkdir(parents=True, exist_ok=True)
-    with open(log_file, "ab") as fh:  # fd-level, so C extensions' output lands there too
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os.dup2(fh.fileno(), 1)
-        os.dup2(fh.fileno(), 2)
-    _append_log(log_file, f"[idvs.eval] route {_job_key(job)} in worker pid {os.getpid()}")
-    rec = run_guarded(job, run_fn, log_file)
-    conn.send(rec.to_json())
-    conn.close()
+def _route_worker(run_fn: RunFn, out_dir: Path, job: Any) -> dict:
+    """Worker process body (its output already goes to the route's log): the guarded record, as JSON."""
+    log_file = res.log_path(out_dir, *_job_key(job))
+    append_log(log_file, f"[idvs.eval] route {_job_key(job)} in worker pid {os.getpid()}")
+    return run_guarded(job, run_fn, log_file).to_json()
 
 
-def _exit_description(code: int | None) -> str:
-    if code is not None and code < 0:
-        try:
-            return f"killed by signal {signal.Signals(-code).name}"
-        except ValueError:
-            return f"killed by signal {-code}"
-    return f"exit code {code}"
-
-
-@dataclass
-class _Worker:
-    job: Any
-    proc: Any  # multiprocessing.context.SpawnProcess
-    conn: mpc.Connection
-    log_file: Path
-    t0: float
-    result: dict | None = None
-    reported: bool = False
-    eof: bool = False
-    sent_at: float | None = field(default=None)
+def _route_inprocess(job: Any, run_fn: RunFn, out_dir: Path) -> RouteRecord:
+    """One route in this process (workers = 1), its start logged like a worker's."""
+    log_file = res.log_path(out_dir, *_job_key(job))
+    append_log(log_file, f"[idvs.eval] route {_job_key(job)} in process pid {os.getpid()}")
+    return run_guarded(job, run_fn, log_file)
 
 
 def _run_parallel(
     todo: Sequence[Any], run_fn: RunFn, out_dir: Path, workers: int, finish: Callable[[RouteRecord], None]
 ) -> None:
     """Each job in its own 'spawn' process, at most ``workers`` alive at once; ``finish`` per record."""
-    ctx = mp.get_context("spawn")
-    queue = deque(todo)
-    active: list[_Worker] = []
-    try:
-        while queue or active:
-            while queue and len(active) < workers:
-                job = queue.popleft()
-                lf = res.log_path(out_dir, *_job_key(job))
-                recv, send = ctx.Pipe(duplex=False)
-                proc = ctx.Process(
-                    target=_child_main, args=(job, run_fn, lf, send), name=f"idvs-route-{lf.stem}"
-                )
-                proc.start()
-                send.close()  # the child holds the only write end: EOF on recv means it is gone
-                active.append(_Worker(job, proc, recv, lf, time.perf_counter()))
 
-            waitables: list[Any] = [w.proc.sentinel for w in active]
-            waitables += [w.conn for w in active if w.result is None and not w.eof]
-            graces = [w.sent_at + EXIT_GRACE_S - time.perf_counter() for w in active if w.sent_at]
-            ready = mpc.wait(waitables, timeout=max(min(graces), 0.0) if graces else None)
+    def died(job: Any, death: WorkerDeath) -> None:
+        append_log(
+            res.log_path(out_dir, *_job_key(job)),
+            f"[idvs.eval] worker pid {death.pid} for route {_job_key(job)} died ({death.description}) "
+            f"after {death.elapsed_s:.1f} s without returning a record",
+        )
+        rec = _crashed_record(job, crash_status("WorkerDied", f"worker process {death.description}"), None)
+        finish(replace(rec, wall_s=death.elapsed_s))
 
-            for w in list(active):
-                if w.result is None and not w.eof and (w.conn in ready or w.proc.sentinel in ready):
-                    try:
-                        if w.conn.poll():
-                            w.result = w.conn.recv()
-                            w.sent_at = time.perf_counter()
-                    except (EOFError, OSError):
-                        w.eof = True
-                if w.result is not None and not w.reported:
-                    w.reported = True
-                    finish(RouteRecord.from_json(w.result))
-                exited = w.proc.sentinel in ready or not w.proc.is_alive()
-                if w.sent_at and not exited and time.perf_counter() - w.sent_at > EXIT_GRACE_S:
-                    log.warning("worker %s sent its record but did not exit; terminating", w.proc.name)
-                    w.proc.terminate()
-                    w.proc.join(5.0)
-                    exited = True
-                if not exited:
-                    continue
-                w.proc.join()
-                w.conn.close()
-                active.remove(w)
-                if not w.reported:
-                    why = _exit_description(w.proc.exitcode)
-                    _append_log(
-                        w.log_file,
-                        f"[idvs.eval] worker pid {w.proc.pid} for route {_job_key(w.job)} died ({why}) "
-                        f"after {time.perf_counter() - w.t0:.1f} s without returning a record",
-                    )
-                    status = _crash_status("WorkerDied", f"worker process {why}")
-                    rec = _crashed_record(w.job, status, None)
-                    finish(replace(rec, wall_s=time.perf_counter() - w.t0))
-    finally:
-        for w in active:  # only on an exception in the parent (e.g. KeyboardInterrupt)
-            if w.proc.is_alive():
-                w.proc.terminate()
-            w.proc.join(5.0)
-            w.conn.close()
+    run_isolated(
+        todo, partial(_route_worker, run_fn, out_dir), workers,
+        on_result=lambda job, data: finish(RouteRecord.from_json(data)), on_death=died,
+        log_file=lambda job: res.log_path(out_dir, *_job_key(job)),
+        name=lambda job: f"idvs-route-{res.route_stem(*_job_key(job))}",
+    )
 
 
 def evaluate(
@@ -225,16 +257,19 @@ def evaluate(
     meta: dict[str, Any] | None = None,
     *,
     scoring: ScoringConfig | None = None,
-    rerun_crashed: bool = False,
+    config: EvaluatorConfig | None = None,
+    say: Callable[[str], None] | None = None,
 ) -> SuiteScore:
-    """Run every job not yet recorded in ``out_dir``, record and score it, return the suite score.
+    """Run every job not yet recorded in ``out_dir`` (and retry the crashed and cut-short ones, see the
+    module doc), record and score it, return the suite score.
 
     jobs: (route_id, seed) must be unique. run_fn: importable top-level ``run_fn(job, log_path)``.
     workers: 1 runs in this process; > 1 runs each route in its own 'spawn' process, at most
     ``workers`` at once. meta: written to ``results.json`` ``meta`` (e.g. agent, suite, config); its
     "agent"/"suite" fill records that leave them empty, and its "config" is saved as ``config.yaml``.
-    scoring: penalties (default: ``configs/eval/leaderboard.yaml``). rerun_crashed: also rerun routes
-    recorded as "Crashed - ...". Prints nothing (besides the tqdm bar on stderr); the caller prints
+    scoring: penalties (default: ``configs/eval/leaderboard.yaml``). config: the resume policy (default
+    ``configs/eval/evaluator.yaml``). say(line): told what a resumed run keeps, retries and leaves crashed
+    (one line). Prints nothing itself (besides the tqdm bar on stderr); the caller prints
     ``table.format_table2(suite, ...)``.
     """
     if workers < 1:
@@ -248,6 +283,7 @@ def evaluate(
     for k in keys:
         res.route_stem(*k)  # validates route ids as file names before anything runs
     scoring = scoring or load_scoring_config()
+    config = config or load_evaluator_config()
     meta = dict(meta or {})
     (out_dir / res.ROUTES_DIR).mkdir(parents=True, exist_ok=True)
     (out_dir / res.LOGS_DIR).mkdir(parents=True, exist_ok=True)
@@ -258,10 +294,13 @@ def evaluate(
     scan = res.scan_routes(out_dir)
     for c in scan.corrupt:
         log.warning("corrupt route file %s (%s): rerunning that route", c.path, c.reason)
-    done = {k for k, r in scan.records.items() if not (rerun_crashed and r.status.startswith("Crashed"))}
-    todo = [j for j, k in zip(jobs, keys, strict=True) if k not in done]
-    if len(todo) < len(jobs):
-        log.info("resuming %s: %d of %d routes already recorded", out_dir, len(jobs) - len(todo), len(jobs))
+    plan = plan_resume(out_dir, keys, scan.records, config.max_identical_crashes)
+    line = plan.summary(out_dir)
+    if line and say is not None:
+        say(line)
+    todo_keys = plan.todo
+    todo = [j for j, k in zip(jobs, keys, strict=True) if k in todo_keys]
+    history = {k: list(r.crash_history or [r.status]) for k, r in scan.records.items() if is_crashed(r)}
     suite = res.write_results(out_dir, full_meta, keys, scoring)
 
     bar = tqdm(
@@ -275,13 +314,16 @@ def evaluate(
 
     def finish(rec: RouteRecord) -> None:
         nonlocal suite
+        key = (rec.route_id, rec.seed)
+        crashes = history.get(key, []) + ([rec.status] if is_crashed(rec) else [])
         rec = replace(
-            rec, agent=rec.agent or str(meta.get("agent", "")), suite=rec.suite or str(meta.get("suite", ""))
+            rec, agent=rec.agent or str(meta.get("agent", "")), suite=rec.suite or str(meta.get("suite", "")),
+            crash_history=crashes,
         )
         scored = score_route(rec, scoring)
         res.write_route(out_dir, scored)
         suite = res.write_results(out_dir, full_meta, keys, scoring)
-        if scored.status.startswith("Crashed"):
+        if is_crashed(scored):
             log.warning(
                 "route %s seed %d %s (log: %s)",
                 scored.route_id,
@@ -295,7 +337,7 @@ def evaluate(
     try:
         if workers == 1:
             for job in todo:
-                finish(run_guarded(job, run_fn, res.log_path(out_dir, *_job_key(job))))
+                finish(_route_inprocess(job, run_fn, out_dir))
         else:
             _run_parallel(todo, run_fn, out_dir, workers, finish)
     finally:

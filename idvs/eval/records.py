@@ -54,6 +54,10 @@ class RouteRecord:
     agent: str = ""
     suite: str = ""
     faults: list[FaultSpec] = field(default_factory=list)  # the sensor faults the route ran with
+    # the status of every crashed attempt of this route in its results directory, oldest first (this one
+    # included if it crashed); a resumed run retries a crashed route until it crashed the same way
+    # ``EvaluatorConfig.max_identical_crashes`` times in a row
+    crash_history: list[str] = field(default_factory=list)
 
     def to_json(self) -> dict:
         return asdict(self)

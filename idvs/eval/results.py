@@ -6,9 +6,10 @@ Layout of ``out_dir``::
     logs/<route_id>__s<seed>.log      the runner's log; a crashed route's traceback is appended here
     results.json                      {"meta": {...}, "routes": [...], "suite": {...SuiteScore}}
     config.yaml                       the resolved config of the run
+    run_manifest.json                 what produced the directory, checked before a resume (idvs.eval.run_manifest)
 
-Every file is written atomically (temp file in the same directory, fsync, ``os.replace``, fsync of the
-directory), and ``results.json`` is rebuilt from ``routes/`` after every route. A reader therefore sees
+Every file is written atomically (``idvs.fsio``: temp file in the same directory, fsync, ``os.replace``,
+fsync of the directory), and ``results.json`` is rebuilt from ``routes/`` after every route. A reader therefore sees
 either the previous or the next complete file, and a SIGKILL loses at most the route in flight.
 """
 
@@ -18,7 +19,6 @@ import dataclasses
 import json
 import logging
 import os
-import tempfile
 import time
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -30,6 +30,7 @@ import yaml
 import idvs
 from idvs.eval.records import RouteRecord
 from idvs.eval.scoring import ScoringConfig, SuiteScore, score_suite
+from idvs.fsio import atomic_write_text
 
 log = logging.getLogger(__name__)
 
@@ -40,15 +41,6 @@ CONFIG_FILE = "config.yaml"
 RESULTS_FORMAT_VERSION = 1  # bump when the layout of results.json changes
 
 RouteKey = tuple[str, int]  # (route_id, seed)
-
-
-def _current_umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-_FILE_MODE = 0o666 & ~_current_umask()  # what open() would give; mkstemp alone gives 0o600
 
 
 def route_stem(route_id: str, seed: int) -> str:
@@ -64,40 +56,6 @@ def route_path(out_dir: Path | str, route_id: str, seed: int) -> Path:
 
 def log_path(out_dir: Path | str, route_id: str, seed: int) -> Path:
     return Path(out_dir) / LOGS_DIR / f"{route_stem(route_id, seed)}.log"
-
-
-def _fsync_dir(d: Path) -> None:
-    try:
-        fd = os.open(d, os.O_RDONLY)
-    except OSError:  # not supported on every platform / filesystem
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def atomic_write_text(path: Path | str, text: str) -> None:
-    """Write ``text`` to ``path`` so that readers see the old or the new file, never a partial one."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fchmod(fh.fileno(), _FILE_MODE)
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    _fsync_dir(path.parent)
 
 
 def _to_jsonable(obj: Any) -> Any:
@@ -153,7 +111,7 @@ def read_route(path: Path | str) -> RouteRecord:
 def scan_routes(out_dir: Path | str) -> RouteScan:
     """Read every ``routes/*.json``; unreadable ones are listed in ``corrupt`` with their path and reason.
 
-    Temp files of an interrupted write (``.<name>.*.tmp``) are ignored.
+    Temp files of an interrupted write (``.tmp-*``, ``idvs.fsio``) are ignored.
     """
     scan = RouteScan()
     d = Path(out_dir) / ROUTES_DIR

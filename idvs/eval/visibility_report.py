@@ -21,6 +21,7 @@ from matplotlib.patches import Rectangle
 from idvs.configio import to_dict
 from idvs.eval.visibility import CONDITIONS, ConditionSummary, VisibilityConfig, summarise
 from idvs.eval.visibility_run import Moment, RouteVisibility
+from idvs.fsio import atomic_write_text
 from idvs.sensors.provenance import git_commit
 
 VISIBLE_RGB, HIDDEN_RGB = "lime", "magenta"  # box colours in the image strip: seen / not seen by that sensor
@@ -76,8 +77,7 @@ def results_dict(routes: Sequence[RouteVisibility], cfg: VisibilityConfig, meta:
 
 def write_json(path: Path, doc: dict) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, indent=1))
+    atomic_write_text(path, json.dumps(doc, indent=1))
     return path
 
 

@@ -1,4 +1,5 @@
-"""Collection: a tiny run gives a valid manifest and loadable shards; resume; noise touches control only."""
+"""Collection: a tiny run gives a valid manifest and loadable shards; resume; noise touches control only;
+a failing episode fails alone and is retried; recipes cannot set lighting."""
 
 from __future__ import annotations
 
@@ -12,7 +13,9 @@ import pytest
 
 from idvs.configio import ConfigError
 from idvs.data import shards as sh
-from idvs.data.collect import CollectConfig, NoiseConfig, SteeringNoise, collect, load_collect_config
+from idvs.data.collect import CollectConfig, NoiseConfig, load_collect_config, load_recipe_routes
+from idvs.eval import collect_runner
+from idvs.eval.collect_runner import SteeringNoise, collect
 from idvs.sim.types import Control
 
 TINY = 12
@@ -70,13 +73,15 @@ def test_resume_skips_finished_routes(tmp_path):
     m = collect(root, cfg, frames=8, max_routes=2, progress=False)
     assert [e["status"] for e in m["episodes"].values()] == ["frame cap", "frame cap"]
     assert [e["lighting"] for e in m["episodes"].values()] == ["noon", "dusk"]  # lighting cycled over routes
-    stamps = {p.name: p.stat().st_mtime_ns for p in root.glob("*.npz")}
+    stamps = {p.name: p.stat().st_mtime_ns for p in root.glob(f"*{sh.SHARD_SUFFIX}")}
     m2 = collect(root, cfg, frames=8, max_routes=2, progress=False)  # nothing left to do
     assert m2["episodes"] == m["episodes"]
-    (root / ".tmp-999-train_99.p000.npz").write_bytes(b"half")  # what a killed run leaves
+    (root / ".tmp-999-train_99.p000.shard").mkdir()  # what a killed run leaves: a half shard directory
+    (root / ".tmp-999-train_99.p000.shard" / "rgb_front.npy").write_bytes(b"half")
+    (root / ".tmp-998-manifest.json").write_bytes(b"{")  # ... or a half manifest
     m3 = collect(root, cfg, frames=12, max_routes=3, progress=False)
     assert len(m3["episodes"]) == 3 and m3["frames"] == 12
-    assert {p.name: p.stat().st_mtime_ns for p in root.glob("*.npz") if p.name in stamps} == stamps
+    assert {p.name: p.stat().st_mtime_ns for p in root.glob(f"*{sh.SHARD_SUFFIX}") if p.name in stamps} == stamps
     assert not list(root.glob(".tmp-*"))
     assert sh.check_dataset(root) == (12, [])
 
@@ -140,3 +145,103 @@ def test_faults_reach_the_sensors_and_the_manifest(tmp_path):
         collect(tmp_path / "never", load_collect_config(), frames=2, progress=False,
                 faults=(FaultSpec("rgb_black", "rgb_rear", 0.0, 1.0),))
     assert not (tmp_path / "never").exists()
+
+
+def test_crashing_episode_fails_alone_and_is_retried(tmp_path, monkeypatch):
+    """An episode that raises is listed in 'failed' with its error, its parts are deleted and its frames go
+    back to the --frames budget, the others complete; a rerun with the same --out retries it."""
+    cfg = replace(load_collect_config(), max_frames_per_route=3, frames_per_part=2)
+    real = collect_runner.run_episode
+
+    def flaky(ep, root, *a, **kw):
+        res = real(ep, root, *a, **kw)  # writes its parts and takes its frames from the budget
+        if ep.episode_id.startswith("train_01_"):
+            raise RuntimeError("simulated crash")
+        return res
+
+    monkeypatch.setattr(collect_runner, "run_episode", flaky)
+    root = tmp_path / "ds"
+    m = collect(root, cfg, frames=6, max_routes=3, progress=False)
+    assert [k[:8] for k in m["episodes"]] == ["train_00", "train_02"] and m["frames"] == 6  # frames refunded
+    (bad,) = m["failed"]
+    f = m["failed"][bad]
+    assert bad.startswith("train_01_") and f["status"] == "Crashed - RuntimeError: simulated crash"
+    log_text = (root / f["log"]).read_text()
+    assert "Traceback" in log_text and "RuntimeError: simulated crash" in log_text
+    assert not list(root.glob(f"{bad}.p*"))  # its partial parts are gone
+    assert sh.check_dataset(root) == (6, [])
+    monkeypatch.setattr(collect_runner, "run_episode", real)
+    m2 = collect(root, cfg, frames=9, max_routes=3, progress=False)
+    assert m2["failed"] == {} and bad in m2["episodes"] and m2["frames"] == 9
+    assert {k: v for k, v in m2["episodes"].items() if k != bad} == m["episodes"]  # the others are not rerun
+    assert sh.check_dataset(root) == (9, [])
+
+
+def test_recipe_lighting_is_refused(tmp_path):
+    """Episode lighting is collect.lighting_cycle only: a recipe that sets its own is a one-line error."""
+    import yaml
+
+    from idvs.sim.routegen import suite_path
+
+    data = yaml.safe_load(suite_path("train").read_text())
+    assert "lighting" not in data["recipe"]
+    data["recipe"]["lighting"] = ["night"]
+    p = tmp_path / "train_lit.yaml"
+    p.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r"recipe.lighting: a collection recipe sets no lighting"):
+        load_recipe_routes(str(p))
+
+
+def test_killed_worker_fails_only_its_episode(tmp_path):
+    """kill -9 of one collection worker mid-episode: that episode is listed as failed (WorkerDied, SIGKILL)
+    and its parts are deleted; the other episodes complete and the dataset checks clean."""
+    import multiprocessing as mp
+    import os
+    import signal
+    import threading
+    import time
+
+    cfg = replace(load_collect_config(), max_frames_per_route=3, frames_per_part=1)
+    root = tmp_path / "ds"
+    killed: list[str] = []
+
+    def killer() -> None:  # kill the first episode's worker once it has written a part
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not killed:
+            for p in mp.active_children():
+                if p.name.startswith("idvs-collect-train_00_") and list(root.glob("train_00_*.p000.shard")):
+                    os.kill(p.pid, signal.SIGKILL)
+                    killed.append(p.name)
+            time.sleep(0.02)
+
+    t = threading.Thread(target=killer, daemon=True)
+    t.start()
+    m = collect(root, cfg, workers=2, max_routes=3, progress=False)
+    t.join()
+    assert killed
+    (bad,) = m["failed"]
+    assert bad.startswith("train_00_")
+    assert m["failed"][bad]["status"] == "Crashed - WorkerDied: worker process killed by signal SIGKILL"
+    assert "died (killed by signal SIGKILL)" in (root / m["failed"][bad]["log"]).read_text()
+    assert sorted(k[:8] for k in m["episodes"]) == ["train_01", "train_02"] and m["frames"] == 6
+    assert not list(root.glob(f"{bad}.p*"))
+    assert sh.check_dataset(root) == (6, [])
+
+
+def test_cli_exit_code_says_whether_an_episode_failed_in_this_run(tmp_path, monkeypatch, capsys):
+    from idvs.cli import main
+
+    real = collect_runner.run_episode
+
+    def first_fails(ep, root, *a, **kw):
+        if ep.episode_id.startswith("train_00_"):
+            raise RuntimeError("simulated crash")
+        return real(ep, root, *a, **kw)
+
+    monkeypatch.setattr(collect_runner, "run_episode", first_fails)
+    out = str(tmp_path / "ds")
+    assert main(["collect", "--out", out, "--frames", "2", "--max-routes", "2", "--quiet"]) == 1
+    assert "1 episode(s) failed" in capsys.readouterr().out
+    # the cap is reached by the other episode: nothing is retried, and nothing failed in this run
+    assert main(["collect", "--out", out, "--frames", "2", "--max-routes", "2", "--quiet"]) == 0
+    assert "1 failed episode(s) not retried" in capsys.readouterr().out

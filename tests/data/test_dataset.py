@@ -64,7 +64,7 @@ def test_same_index_same_sample(tiny_dataset):
 def test_damaged_shard_raises_naming_file(tiny_dataset, tmp_path):
     root = copy_dataset(tiny_dataset, tmp_path / "ds")
     ds = DrivingDataset(root)
-    p = root / ds.shards[0].file
+    p = root / ds.shards[0].file / "rgb_front.npy"
     raw = bytearray(p.read_bytes())
     raw[-5000] ^= 0x01
     p.write_bytes(bytes(raw))

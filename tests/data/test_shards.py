@@ -1,4 +1,5 @@
-"""Shards: atomic writes; corrupt, truncated or mis-shaped shards raise errors naming the file; data check."""
+"""Shards: atomic writes; corrupt, truncated or mis-shaped shards raise errors naming the file; data check;
+a dataset of an older format is refused with the command that regenerates it."""
 
 from __future__ import annotations
 
@@ -37,27 +38,71 @@ def _rewrite(root: Path, mutate) -> Path:
     return path
 
 
+def test_layout_is_a_directory_of_npy_files(tiny_dataset):
+    m, info = _first(tiny_dataset)
+    path = tiny_dataset / info.file
+    assert path.is_dir() and info.file.endswith(sh.SHARD_SUFFIX)
+    assert sorted(p.name for p in path.iterdir()) == sorted(info.members)
+    assert {n for n in info.members if n != sh.HEADER_MEMBER} == {f"{k}.npy" for k in m["keys"]}
+    assert info.bytes == sum(p.stat().st_size for p in path.iterdir())
+    assert info.sha256 == sh.part_digest(info.members)
+    a = np.load(path / "rgb_front.npy", mmap_mode="r")  # each array is a plain .npy file
+    assert isinstance(a, np.memmap) and a.shape[0] == info.frames
+    assert m["format"] == sh.FORMAT and m["schema_version"] == sh.SCHEMA_VERSION == 2
+
+
 def test_flipped_bytes_fail_checksum_naming_file(tiny_dataset, tmp_path):
     root = copy_dataset(tiny_dataset, tmp_path / "ds")
     m, info = _first(root)
-    path = root / info.file
+    path = root / info.file / "rgb_front.npy"
     raw = bytearray(path.read_bytes())
     raw[len(raw) // 2] ^= 0xFF
     path.write_bytes(bytes(raw))
-    with pytest.raises(sh.ShardError, match=rf"{info.file}.*sha256"):
-        sh.open_shard(path, sh.manifest_schema(m), info)
+    with pytest.raises(sh.ShardError, match=rf"{info.file}/rgb_front.npy.*sha256.*corrupted"):
+        sh.open_shard(root / info.file, sh.manifest_schema(m), info)
 
 
 def test_truncated_shard_names_file(tiny_dataset, tmp_path):
     root = copy_dataset(tiny_dataset, tmp_path / "ds")
     m, info = _first(root)
+    path = root / info.file / "rgb_front.npy"
+    path.write_bytes(path.read_bytes()[: info.members["rgb_front.npy"].bytes // 2])
+    with pytest.raises(sh.ShardError, match=rf"{info.file}/rgb_front.npy.*truncated"):
+        sh.open_shard(root / info.file, sh.manifest_schema(m), info)
+    # without a manifest entry the array file itself is unreadable
+    with pytest.raises(sh.ShardError, match=rf"{info.file}/rgb_front.npy.*(unreadable|truncated)"):
+        sh.open_shard(root / info.file, sh.manifest_schema(m))
+
+
+def test_missing_or_unexpected_member_file(tiny_dataset, tmp_path):
+    root = copy_dataset(tiny_dataset, tmp_path / "ds")
+    m, info = _first(root)
     path = root / info.file
-    path.write_bytes(path.read_bytes()[: info.bytes // 2])
-    with pytest.raises(sh.ShardError, match=rf"{info.file}.*truncated"):
+    (path / "density.npy").unlink()
+    with pytest.raises(sh.ShardError, match=r"member file\(s\) \['density.npy'\] missing"):
         sh.open_shard(path, sh.manifest_schema(m), info)
-    # without a manifest entry the archive itself is unreadable
-    with pytest.raises(sh.ShardError, match=rf"{info.file}.*(unreadable|truncated)"):
+    with pytest.raises(sh.ShardError, match=r"missing key\(s\) \['density'\]"):
         sh.open_shard(path, sh.manifest_schema(m))
+    root = copy_dataset(tiny_dataset, tmp_path / "ds2")
+    (root / info.file / "notes.txt").write_text("x")
+    with pytest.raises(sh.ShardError, match=r"unexpected file\(s\) \['notes.txt'\]"):
+        sh.open_shard(root / info.file, sh.manifest_schema(m), info)
+    (root / info.file).rename(root / "elsewhere")
+    assert "shard directory missing" in sh.check_dataset(root)[1][0]
+
+
+def test_old_format_is_refused_with_the_regenerate_command(tiny_dataset, tmp_path, capsys):
+    root = copy_dataset(tiny_dataset, tmp_path / "old")
+    m = json.loads((root / sh.MANIFEST).read_text())
+    m.update(schema_version=1, format="idvs-shard-npz")  # what the zip-shard code wrote
+    (root / sh.MANIFEST).write_text(json.dumps(m))
+    msg = r"format 'idvs-shard-npz' version 1.*regenerate the dataset with `idvs collect --recipe train --rig tiny"
+    with pytest.raises(sh.ShardError, match=msg):
+        sh.read_manifest(root)
+    assert main(["data", "check", str(root)]) == 1
+    assert "regenerate the dataset with `idvs collect" in capsys.readouterr().out
+    assert main(["collect", "--out", str(root), "--frames", "2", "--quiet"]) == 2  # never resumed into
+    assert "regenerate the dataset" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("mutate, msg", [
@@ -90,29 +135,40 @@ def test_data_check_lists_damaged_files(tiny_dataset, tmp_path, capsys):
     root = copy_dataset(tiny_dataset, tmp_path / "ds")
     assert main(["data", "check", str(root)]) == 0
     _, info = _first(root)
-    p = root / info.file
+    p = root / info.file / "lidar_bev.npy"
     p.write_bytes(p.read_bytes()[:-100])
     capsys.readouterr()
     assert main(["data", "check", str(root)]) == 1
     out = capsys.readouterr()
     assert f"DAMAGED {p}" in out.out and "1 damaged file" in out.err
+    q = root / info.file / "waypoints.npy"  # a second damaged file in the same shard is listed too
+    raw = bytearray(q.read_bytes())
+    raw[-1] ^= 0xFF
+    q.write_bytes(bytes(raw))
+    assert main(["data", "check", str(root)]) == 1
+    out = capsys.readouterr()
+    assert f"DAMAGED {p}" in out.out and f"DAMAGED {q}" in out.out and "2 damaged file" in out.err
     assert main(["data", "check", str(tmp_path / "nowhere")]) == 1
 
 
 def test_write_is_atomic(tmp_path):
     good = {"a": np.arange(4)}
-    info = sh.write_shard(tmp_path / "s.npz", good, {"frames": 4})
-    assert info.frames == 4 and info.sha256 == sh.sha256_file(tmp_path / "s.npz")
+    schema = {"a": sh.ArraySpec((), "int64")}
+    info = sh.write_shard(tmp_path / "s.shard", good, {"frames": 4})
+    assert info.frames == 4 and info.members["a.npy"].sha256 == sh.sha256_file(tmp_path / "s.shard" / "a.npy")
     with pytest.raises(ValueError):  # object arrays cannot be written: the old shard stays, no temp is left
-        sh.write_shard(tmp_path / "s.npz", {"a": np.array([object()])}, {"frames": 1})
-    assert sh.sha256_file(tmp_path / "s.npz") == info.sha256
-    assert [p.name for p in tmp_path.iterdir()] == ["s.npz"]
+        sh.write_shard(tmp_path / "s.shard", {"a": np.array([object()])}, {"frames": 1})
+    assert np.array_equal(sh.open_shard(tmp_path / "s.shard", schema, info)["a"], good["a"])  # sha256 verified
+    assert [p.name for p in tmp_path.iterdir()] == ["s.shard"]
+    new = sh.write_shard(tmp_path / "s.shard", {"a": np.arange(3)}, {"frames": 3})  # replacing a shard
+    assert np.array_equal(sh.open_shard(tmp_path / "s.shard", schema, new)["a"], np.arange(3))
+    assert [p.name for p in tmp_path.iterdir()] == ["s.shard"]
 
 
 def test_memmap_and_deflated_read_the_same(tmp_path):
     arrays = {"x": np.arange(24, dtype=np.float32).reshape(2, 3, 4), "e": np.zeros(0, sh.EVENT_DTYPE)}
     for compress in (False, True):
-        info = sh.write_shard(tmp_path / f"{compress}.npz", arrays, {"frames": 2}, compress=compress)
+        info = sh.write_shard(tmp_path / f"{compress}.shard", arrays, {"frames": 2}, compress=compress)
         schema = {"x": sh.ArraySpec((3, 4), "float32"), "e": sh.ArraySpec((), "EVENT_DTYPE", "events")}
         got = sh.open_shard(tmp_path / info.file, schema, info)
         assert isinstance(got["x"], np.memmap) != compress

@@ -3,6 +3,8 @@
     ok_*     returns a finished record at once (2 vehicle collisions on seed 1, else clean)
     slow_*   sleeps IDVS_FAKE_SLOW_S seconds (default 1.0), then returns like ok_*
     crash_*  raises RuntimeError("boom in <route_id>")
+    flaky_*  raises RuntimeError("flaky <route_id>") on its first call (no earlier call in its log), then like ok_*
+    vary_*   raises RuntimeError("boom <n>"), n = its earlier calls: a crash that differs every time
     partial_* raises RouteCrash with a partial record (250 of 1000 m completed)
     die_*    kills its own process with SIGKILL (only ever run it with workers > 1)
 
@@ -49,9 +51,16 @@ def calls(log_path: Path) -> list[dict[str, float]]:
 def run_route(job: FakeJob, log_path: Path) -> RouteRecord:
     start = time.time()
     name = job.route_id
+    earlier = len(calls(log_path))
     if name.startswith("crash_"):
         _call_line(log_path, start, None)
         raise RuntimeError(f"boom in {name}")
+    if name.startswith("vary_"):
+        _call_line(log_path, start, None)
+        raise RuntimeError(f"boom {earlier}")
+    if name.startswith("flaky_") and earlier == 0:
+        _call_line(log_path, start, None)
+        raise RuntimeError(f"flaky {name}")
     if name.startswith("partial_"):
         _call_line(log_path, start, None)
         part = RouteRecord(
@@ -67,7 +76,7 @@ def run_route(job: FakeJob, log_path: Path) -> RouteRecord:
         os.kill(os.getpid(), signal.SIGKILL)
     if name.startswith("slow_"):
         time.sleep(float(os.environ.get("IDVS_FAKE_SLOW_S", "1.0")))
-    elif not name.startswith("ok_"):
+    elif not name.startswith(("ok_", "flaky_")):
         raise ValueError(f"fake runner does not know route {name!r}")
     infractions = [
         Infraction("collision_vehicle", t=1.0 + i, x=0.0, y=0.0) for i in range(2 if job.seed == 1 else 0)

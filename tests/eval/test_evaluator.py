@@ -165,7 +165,9 @@ def test_sigkill_loses_at_most_the_route_in_flight(tmp_path: Path, monkeypatch):
 
     n_done = len(list(tmp_path.glob(ROUTE_FILES)))
     assert 2 <= n_done < n_jobs
-    assert len(json.loads(results_file.read_text())["routes"]) == n_done  # rebuilt after each route
+    # rebuilt after each route: complete, and at most the one route behind that the kill may have landed
+    # between (its route file written, results.json not yet rebuilt; a loaded machine makes that window wide)
+    assert n_done - 1 <= len(json.loads(results_file.read_text())["routes"]) <= n_done
 
     monkeypatch.setenv("IDVS_FAKE_SLOW_S", "0.01")
     jobs = [FakeJob(f"slow_{i}", 0) for i in range(n_jobs)]

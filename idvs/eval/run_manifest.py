@@ -1,0 +1,300 @@
+"""What produced a results directory: the run manifest, checked before a run resumes, so that resuming never
+mixes agents, checkpoints, configs, seeds or step limits.
+
+    agent = inspect_agent("expert", agent_config)            # validates the agent and its config up front
+    manifest = eval_manifest(agent, world, suite, specs, seeds, max_steps, faults)
+    notes = open_run(out_dir, manifest)                       # new dir: create it; else: check, one-line error
+
+``run_manifest.json`` in an ``idvs eval`` ``--out`` holds::
+
+    format_version, kind ("eval")
+    identity    every field a resume must match, each short: agent, agent_class, checkpoint (sha256 or
+                null), the sha256 (16 hex) of every resolved config (agent_config, world_config, sensors,
+                criteria, scoring), suite, suite_routes (hash of the suite's route specs on these seeds),
+                seeds (null: the suite's own), max_steps, faults, version (the idvs package)
+    configs     the resolved configs themselves (what the hashes are of), and the checkpoint path
+    provenance  commit and command of the run that created the directory; ``runs`` lists every start
+
+``--max-routes`` and ``--workers`` are not part of the identity: they choose how many of the suite's routes
+run and how, not what a route's result is, so a rerun with a larger ``--max-routes`` adds routes. A new
+commit is not refused (code changes without a commit are invisible to it anyway): ``open_run`` returns a
+note saying which commits the directory mixes. A dataset's ``manifest.json`` carries the same sections
+under ``run`` (``collect_run``), compared by the collection driver with ``check_identity`` (the rig, sensor
+hash and collection config by ``idvs.data.collect.check_compatible``).
+
+A checkpoint is what a set-up agent names in its ``checkpoint_path`` attribute (a learned agent reads it
+from its config); it is hashed here. An agent's resolved config is its ``cfg`` attribute after ``setup``
+when that is a dataclass (the expert's ControllerConfig), else the parsed ``--agent-config`` file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import idvs
+from idvs.configio import ConfigError, read_yaml, to_dict
+from idvs.control.agent import AGENTS, AgentError, resolve_agent
+from idvs.eval.preflight import make_out_dir
+from idvs.fsio import atomic_write_text
+from idvs.sensors.rig import SensorError, check_rig
+from idvs.sensors.spec import DVS, LIDAR, RGB, SensorSpec
+
+RUN_MANIFEST = "run_manifest.json"
+FORMAT_VERSION = 1
+HASH_CHARS = 16
+
+# identity field -> how a one-line error names it (the flag or file that sets it)
+FIELD_LABELS = {
+    "kind": "kind of run",
+    "agent": "--agent",
+    "agent_class": "agent class (the registry's 'module:Class' for --agent)",
+    "checkpoint": "agent checkpoint (sha256)",
+    "agent_config": "agent config (--agent-config, hash)",
+    "world_config": "world config (--world-config, hash)",
+    "sensors": "sensor configs (the agent's sensors, camera / DVS / LiDAR / lighting presets, hash)",
+    "criteria": "route criteria (configs/eval/criteria.yaml, hash)",
+    "scoring": "scoring (configs/eval/leaderboard.yaml, hash)",
+    "suite": "--suite (collect: --recipe)",
+    "suite_routes": "suite routes (the route specs of --suite on --seeds, hash)",
+    "recipe_routes": "recipe routes (the route specs of --recipe on --seeds, hash)",
+    "seeds": "--seeds",
+    "max_steps": "--max-steps",
+    "faults": "--fault",
+    "version": "idvs version",
+}
+
+
+def config_hash(obj: Any) -> str:
+    """sha256 (first 16 hex digits) of the canonical JSON of a plain structure or dataclass."""
+    blob = json.dumps(_plain(obj), sort_keys=True, default=str, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:HASH_CHARS]
+
+
+def file_sha256(path: Path | str, chunk: int = 1 << 22) -> str:
+    """The full sha256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while block := fh.read(chunk):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _plain(obj: Any) -> Any:
+    """Dataclasses, tuples, Paths -> JSON-able dicts, lists, strings."""
+    return json.loads(json.dumps(to_dict(obj), default=str))
+
+
+def _git_commit() -> str:
+    from idvs.sensors.provenance import git_commit
+
+    return git_commit()
+
+
+# ----------------------------------------------------------------------------------------------- agent
+@dataclass(frozen=True)
+class AgentInfo:
+    """An agent checked before any route runs: loadable, set up with its config, its sensors and checkpoint."""
+
+    name: str
+    spec: str  # "module:Class"
+    table_row: bool
+    config_path: str | None
+    config: Any  # the resolved config (plain), None when the agent has none
+    sensors: tuple[SensorSpec, ...]
+    checkpoint_path: str | None
+    checkpoint_sha256: str | None
+
+
+def load_agent_class(name: str) -> type:
+    """``resolve_agent(name)``, anything a 'module:Class' spec can raise on import (an empty or relative
+    module name, an error in the module itself) turned into one AgentError line."""
+    try:
+        return resolve_agent(name)
+    except AgentError:
+        raise
+    except Exception as e:
+        first = (str(e).strip().splitlines() or [""])[0]
+        raise AgentError(f"agent '{name}' cannot be loaded: {type(e).__name__}: {first}") from None
+
+
+def inspect_agent(name: str, agent_config: str | None = None) -> AgentInfo:
+    """Resolve `name`, check `agent_config` (exists, valid YAML), set the agent up with it once and read its
+    sensors, resolved config and checkpoint. Raises AgentError / ConfigError (one line) on any problem."""
+    cls = load_agent_class(name)
+    raw = None
+    if agent_config is not None:
+        if Path(agent_config).is_dir():
+            raise ConfigError(f"--agent-config {agent_config}: is a directory, expected a YAML file")
+        raw = read_yaml(agent_config)  # ConfigError: missing file, invalid YAML
+    try:
+        agent = cls()
+        agent.setup(agent_config)
+        sensors = tuple(agent.sensors())
+        cfg = getattr(agent, "cfg", None)
+        config = _plain(cfg) if dataclasses.is_dataclass(cfg) and not isinstance(cfg, type) else _plain(raw)
+        ckpt = getattr(agent, "checkpoint_path", None)
+        agent.destroy()
+    except (ConfigError, AgentError):
+        raise
+    except Exception as e:  # an agent's own setup error is still bad input, reported in one line
+        first = (str(e).strip().splitlines() or [""])[0]
+        raise AgentError(f"agent '{name}': setup({agent_config!r}) failed: {type(e).__name__}: {first}") from None
+    try:
+        check_rig(list(sensors), f"agent '{name}' sensors()")  # what each route's SensorSuite would refuse
+    except SensorError as e:
+        raise AgentError(str(e)) from None
+    ckpt_sha = None
+    if ckpt is not None:
+        if not Path(ckpt).is_file():
+            raise ConfigError(f"agent '{name}': checkpoint {ckpt}: file not found")
+        ckpt_sha = file_sha256(ckpt)
+    return AgentInfo(name, AGENTS.get(name, name), bool(cls.table_row), agent_config, config, sensors,
+                     None if ckpt is None else str(ckpt), ckpt_sha)
+
+
+def resolved_sensors(sensors: Sequence[SensorSpec]) -> dict:
+    """The sensor configs a route runs the agent's sensors with (the presets ``SensorSuite`` falls back to
+    when the evaluator gives it none), plain."""
+    from idvs.sensors.camera import load_camera_config
+    from idvs.sensors.dvs import load_dvs_config
+    from idvs.sensors.lidar import LidarConfig
+    from idvs.sim.lighting import load_lighting_config
+
+    types = {s.type for s in sensors}
+    return _plain({"specs": list(sensors),
+                   "camera": load_camera_config() if types & {RGB, DVS} else None,
+                   "dvs": load_dvs_config() if DVS in types else None,
+                   "lidar": LidarConfig() if LIDAR in types else None,
+                   "lighting": load_lighting_config()})
+
+
+# -------------------------------------------------------------------------------------------- manifests
+def _manifest(kind: str, identity: dict, configs: dict) -> dict:
+    identity = {"kind": kind, **identity, "version": idvs.__version__}
+    return {"format_version": FORMAT_VERSION, "kind": kind, "identity": identity, "configs": configs,
+            "provenance": {"commit": _git_commit(), "command": " ".join(sys.argv), "created": _now()}}
+
+
+def _now() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%S%z")
+
+
+def eval_manifest(agent: AgentInfo, world: Any, suite: str, specs: Sequence[Any], seeds: Sequence[int] | None,
+                  max_steps: int | None, faults: Sequence[Any], criteria: Any, scoring: Any) -> dict:
+    """The run manifest of an ``idvs eval`` run (see the module doc); `specs` are all the suite's routes on
+    `seeds` (before ``--max-routes``), `faults` FaultSpecs."""
+    configs = {"agent": agent.config, "world": _plain(world), "sensors": resolved_sensors(agent.sensors),
+               "criteria": _plain(criteria), "scoring": _plain(scoring), "checkpoint_path": agent.checkpoint_path,
+               "agent_config_path": agent.config_path}
+    identity = {  # the flags first, so that a mismatch names the flag rather than a hash it changed
+        "agent": agent.name, "suite": suite, "seeds": None if seeds is None else list(seeds),
+        "max_steps": max_steps, "faults": [f.to_cli() for f in faults], "agent_class": agent.spec,
+        "checkpoint": agent.checkpoint_sha256, "agent_config": config_hash(configs["agent"]),
+        "world_config": config_hash(configs["world"]), "sensors": config_hash(configs["sensors"]),
+        "criteria": config_hash(configs["criteria"]), "scoring": config_hash(configs["scoring"]),
+        "suite_routes": config_hash([s.to_dict() for s in specs]),
+    }
+    return _manifest("eval", identity, configs)
+
+
+def collect_run(agent: AgentInfo, world: Any, recipe: str, specs: Sequence[Any], seeds: Sequence[int] | None,
+                criteria: Any) -> dict:
+    """The ``run`` section of a dataset manifest: the expert (agent, checkpoint, config), world, criteria,
+    recipe routes and seeds (the rig, sensor hash and collection config are the manifest's own fields)."""
+    configs = {"agent": agent.config, "world": _plain(world), "criteria": _plain(criteria)}
+    identity = {
+        "agent": agent.name, "suite": recipe, "seeds": None if seeds is None else list(seeds),
+        "agent_class": agent.spec, "checkpoint": agent.checkpoint_sha256,
+        "agent_config": config_hash(configs["agent"]), "world_config": config_hash(configs["world"]),
+        "criteria": config_hash(configs["criteria"]), "recipe_routes": config_hash([s.to_dict() for s in specs]),
+    }
+    return _manifest("collect", identity, configs)
+
+
+def check_identity(old: dict | None, new: dict, where: Path | str, fresh: str) -> None:
+    """ConfigError (one line, ``mismatch_message``) unless the recorded run identity `old` equals `new`."""
+    diff = first_difference(old if isinstance(old, dict) else {}, new)
+    if diff is not None:
+        raise ConfigError(mismatch_message(where, *diff, fresh))
+
+
+def first_difference(old: dict, new: dict) -> tuple[str, Any, Any] | None:
+    """The first identity field (in `new`'s order) whose value differs: (field, old value, new value)."""
+    for key, value in new.items():
+        if old.get(key, "<not recorded>") != value:
+            return key, old.get(key, "<not recorded>"), value
+    return None
+
+
+def mismatch_message(where: Path | str, field: str, old: Any, new: Any, fresh: str) -> str:
+    """One line: which field differs, its recorded and requested value, and how to start fresh."""
+    def show(v: Any) -> str:
+        if v is None and field in ("seeds", "max_steps"):
+            return "the suite's own" if field == "seeds" else "no limit"
+        return _short(v)
+
+    return (f"{where}: made with a different {FIELD_LABELS.get(field, field)}: {show(old)} there, "
+            f"{show(new)} now; rerun with the arguments that made it to resume (they are in that file), "
+            f"or start a fresh {fresh}")
+
+
+def _short(v: Any, limit: int = 80) -> str:
+    text = "none" if v is None else json.dumps(v) if not isinstance(v, str) else v
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+# ----------------------------------------------------------------------------------------- the directory
+def read_run_manifest(out: Path | str) -> dict | None:
+    """The run manifest of `out`, None when there is none; ConfigError when it is unreadable."""
+    p = Path(out) / RUN_MANIFEST
+    if not p.exists():
+        return None
+    try:
+        m = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ConfigError(f"{p}: unreadable run manifest ({e}); start a fresh --out") from None
+    if not isinstance(m, dict) or not isinstance(m.get("identity"), dict):
+        raise ConfigError(f"{p}: not a run manifest (no 'identity'); start a fresh --out")
+    return m
+
+
+def open_run(out: Path | str, manifest: dict, flag: str = "--out") -> list[str]:
+    """Make `out` the directory of the run `manifest` describes, before anything else is written there.
+
+    A missing or empty `out` is created and gets the manifest. An `out` with a manifest is resumed when its
+    identity equals this run's (its ``runs`` list gains this start); otherwise ConfigError, one line naming
+    the first differing field. A non-empty `out` without one is refused (not made by this code's ``idvs
+    eval``: nothing says what produced it). Returns notes for the user (a commit change).
+    """
+    out = Path(out)
+    fresh = f"{flag} (another directory, or delete {out})"
+    make_out_dir(out, flag)
+    path = out / RUN_MANIFEST
+    old = read_run_manifest(out)
+    notes: list[str] = []
+    start = {"started": _now(), "commit": manifest["provenance"]["commit"], "command": " ".join(sys.argv)}
+    if old is None:
+        if any(p.name != "." for p in out.iterdir()):
+            raise ConfigError(f"{flag} {out}: not empty and has no {RUN_MANIFEST} (made by an older idvs or not by "
+                              f"idvs eval), so nothing says what produced it; start a fresh {fresh}")
+        doc = {**manifest, "runs": [start]}
+    else:
+        check_identity(old["identity"], manifest["identity"], path, fresh)
+        commits = sorted({r.get("commit") for r in old.get("runs", []) if isinstance(r, dict)} - {start["commit"]})
+        if commits:
+            notes.append(f"note: {out} was also run at commit(s) {', '.join(map(str, commits))}; this is "
+                         f"{start['commit']} (same agent, configs and limits; the code differs)")
+        doc = {**old, "runs": [*old.get("runs", []), start]}
+    try:
+        atomic_write_text(path, json.dumps(doc, indent=1, default=str) + "\n")
+    except OSError as e:
+        raise ConfigError(f"{flag} {out}: cannot write {RUN_MANIFEST} ({e.strerror or e})") from None
+    return notes
