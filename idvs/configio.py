@@ -135,6 +135,19 @@ def load(cls: type[T], path: str | Path, section: str | None = None) -> T:
     return from_dict(cls, data, where=f"{path}" + (f":{section}" if section else ""))
 
 
+def named_config(name_or_path: str | Path, folder: Path, what: str) -> Path:
+    """A config by name (``folder/<name>.yaml``) or by path (anything ending in .yaml / .yml, used as is);
+    an unknown name raises ConfigError listing the known ones."""
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml"):
+        return p
+    path = folder / f"{name_or_path}.yaml"
+    if not path.is_file():
+        known = sorted(q.stem for q in folder.glob("*.yaml"))
+        raise ConfigError(f"unknown {what} '{name_or_path}' (no {path}); known: {known}")
+    return path
+
+
 def deep_merge(base: Any, over: Any) -> Any:
     """`over` laid over `base`: mappings merge key by key (recursively), anything else is replaced."""
     if isinstance(base, dict) and isinstance(over, dict):

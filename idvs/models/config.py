@@ -20,7 +20,7 @@ from typing import Literal
 
 import timm
 
-from idvs.configio import CONFIG_DIR, REPO_ROOT, ConfigError, load, require
+from idvs.configio import CONFIG_DIR, REPO_ROOT, load, named_config, require
 from idvs.data.density import DENSITY_R
 from idvs.sensors.rig import rig_path
 
@@ -164,14 +164,7 @@ class LossConfig:
 
 def model_config_path(name_or_path: str | Path) -> Path:
     """``interfuser_dvs_tiny`` -> ``configs/model/interfuser_dvs_tiny.yaml``; a ``.yaml`` path is used as is."""
-    p = Path(name_or_path)
-    if p.suffix in (".yaml", ".yml"):
-        return p
-    path = MODEL_CONFIG_DIR / f"{name_or_path}.yaml"
-    if not path.is_file():
-        known = sorted(q.stem for q in MODEL_CONFIG_DIR.glob("*.yaml"))
-        raise ConfigError(f"model config '{name_or_path}': no {path}; known: {known}")
-    return path
+    return named_config(name_or_path, MODEL_CONFIG_DIR, "model config")
 
 
 @dataclass(frozen=True)

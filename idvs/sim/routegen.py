@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from idvs.configio import CONFIG_DIR, ConfigError, from_dict, read_yaml
+from idvs.configio import CONFIG_DIR, ConfigError, from_dict, named_config, read_yaml
 from idvs.sim.geometry import DIRS
 from idvs.sim.lanemap import LaneMap
 from idvs.sim.routes import (
@@ -56,14 +56,7 @@ class SuiteFile:
 
 
 def suite_path(name: str) -> Path:
-    p = Path(name)
-    if p.suffix in (".yaml", ".yml"):
-        return p
-    p = ROUTES_DIR / f"{name}.yaml"
-    if not p.is_file():
-        known = sorted(f.stem for f in ROUTES_DIR.glob("*.yaml"))
-        raise ConfigError(f"unknown suite '{name}' (no {p}); known suites: {known}")
-    return p
+    return named_config(name, ROUTES_DIR, "suite")
 
 
 def load_suite_file(name: str) -> tuple[SuiteFile, Path]:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from idvs.configio import CONFIG_DIR, ConfigError, load, require
+from idvs.configio import CONFIG_DIR, load, named_config, require
 
 TRAIN_CONFIG_DIR = CONFIG_DIR / "train"
 
@@ -92,14 +92,7 @@ class TrainConfig:
 
 def train_config_path(name_or_path: str | Path) -> Path:
     """``tiny`` -> configs/train/tiny.yaml; anything ending in .yaml / .yml is a path."""
-    s = str(name_or_path)
-    if s.endswith((".yaml", ".yml")):
-        return Path(s)
-    p = TRAIN_CONFIG_DIR / f"{s}.yaml"
-    if not p.is_file():
-        known = sorted(q.stem for q in TRAIN_CONFIG_DIR.glob("*.yaml"))
-        raise ConfigError(f"train config '{s}': not a YAML path and not one of {known} in {TRAIN_CONFIG_DIR}")
-    return p
+    return named_config(name_or_path, TRAIN_CONFIG_DIR, "train config")
 
 
 def load_train_config(name_or_path: str | Path = "tiny") -> TrainConfig:

@@ -33,7 +33,7 @@ def test_unknown_key_and_bad_values_name_file_and_field(tmp_path):
     p.write_text("train:\n  amp: fp16\n")
     with pytest.raises(ConfigError, match="amp"):
         load_train_config(p)
-    with pytest.raises(ConfigError, match="not a YAML path"):
+    with pytest.raises(ConfigError, match="unknown train config .nope."):
         load_train_config("nope")
 
 
