@@ -7,9 +7,9 @@
 
 Seeds are the integers 0 .. SEED_MAX (numpy's generators refuse negative seeds; the bound keeps every
 seed derived from them, e.g. a collection episode's ``seed * traffic_seed_stride + e``, inside int64).
-The town checks are the geometric invariants ``idvs.sim.town.build_town`` relies on without checking them
-(a grid of at least 2 x 2 nodes, positive sizes, referenced nodes inside the grid); anything else that
-stops the town from building is reported with the config file's name.
+The geometric invariants ``idvs.sim.town.build_town`` relies on are checked by ``TownConfig`` itself
+(``idvs.sim.config.check_town_config``: a grid of at least 2 x 2 nodes, positive sizes, referenced nodes
+inside the grid); anything else that stops the town from building is reported with the config file's name.
 """
 
 from __future__ import annotations
@@ -135,48 +135,13 @@ def check_output_file(path: Path | str, flag: str) -> Path:
 
 
 # ------------------------------------------------------------------------------------------------ world
-def check_town_config(town: Any, where: str) -> None:
-    """The invariants ``build_town`` assumes of a TownConfig (module doc); ConfigError naming the field."""
-    def need(ok: bool, field: str, rule: str) -> None:
-        if not ok:
-            raise ConfigError(f"{where}: town.{field}: {rule}, got {getattr(town, field, '?')!r}")
-
-    def inside(node: Any) -> bool:
-        return len(node) == 2 and 0 <= node[0] < town.nx and 0 <= node[1] < town.ny
-
-    need(town.nx >= 2, "nx", "must be >= 2 (grid nodes)")
-    need(town.ny >= 2, "ny", "must be >= 2 (grid nodes)")
-    need(town.seed >= 0, "seed", "must be >= 0")
-    for f in ("spacing_m", "lane_width_m", "corner_radius_m", "roundabout_radius_m", "parking_slot_m",
-              "town_speed_mps", "arterial_speed_mps"):
-        need(getattr(town, f) > 0, f, "must be > 0")
-    for f in ("parking_width_m", "sidewalk_width_m", "crosswalk_width_m"):
-        need(getattr(town, f) >= 0, f, "must be >= 0")
-    need(0.0 <= town.parked_prob <= 1.0, "parked_prob", "must be in [0, 1]")
-    need(0 <= town.arterial_row < town.ny, "arterial_row", f"must be a grid row in [0, {town.ny - 1}]")
-    need(town.arterial_lanes >= 1, "arterial_lanes", "must be >= 1")
-    need(inside(town.roundabout), "roundabout", f"must be a grid node inside {town.nx} x {town.ny}")
-    need(all(inside(n) for n in town.stop_nodes), "stop_nodes", f"must be grid nodes inside {town.nx} x {town.ny}")
-    for k, t in enumerate(town.tunnels):
-        ok = inside(t.a) and inside(t.b) and abs(t.a[0] - t.b[0]) + abs(t.a[1] - t.b[1]) == 1
-        if not ok:
-            raise ConfigError(f"{where}: town.tunnels[{k}]: a {t.a} and b {t.b} must be neighbouring grid nodes")
-        if not (0.0 <= t.start_frac < t.end_frac <= 1.0 and t.height_m > 0):
-            raise ConfigError(f"{where}: town.tunnels[{k}]: need 0 <= start_frac < end_frac <= 1 and height_m > 0")
-    s = town.signal
-    if not (s.green_s > 0 and s.yellow_s > 0 and s.all_red_s >= 0 and s.ped_clearance_s >= 0):
-        raise ConfigError(f"{where}: town.signal: need green_s, yellow_s > 0 and all_red_s, ped_clearance_s >= 0")
-
-
 def load_world_checked(path: str | None) -> Any:
     """``load_world_config(path)`` with the town checked (a directory or a bad value: one line)."""
-    from idvs.sim.config import CONFIG_DIR, load_world_config
+    from idvs.sim.config import load_world_config
 
     if path is not None and Path(path).is_dir():
         raise ConfigError(f"--world-config {path}: is a directory, expected a YAML file")
-    cfg = load_world_config(path)
-    check_town_config(cfg.town, str(path or CONFIG_DIR / "town" / "default.yaml"))
-    return cfg
+    return load_world_config(path)  # TownConfig checks its invariants itself (ConfigError naming the file)
 
 
 def build_checked_town(cfg: Any, path: str | None) -> Any:

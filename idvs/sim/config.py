@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from idvs.configio import CONFIG_DIR, load, require
+from idvs.configio import CONFIG_DIR, ConfigError, load, require
 
 DT = 0.05  # [s] 20 Hz simulation and control, the paper's control loop (§3.7: 1000 steps = 50 s)
 
@@ -55,6 +55,42 @@ class TownConfig:
     parked_prob: float = 0.35  # probability that a kerbside parking slot holds a car
     parking_slot_m: float = 7.0
     signal: SignalConfig = field(default_factory=SignalConfig)
+
+    def __post_init__(self) -> None:
+        check_town_config(self)
+
+
+def check_town_config(town: TownConfig) -> None:
+    """The invariants ``build_town`` assumes of a TownConfig; ConfigError naming the field."""
+    def need(ok: bool, field: str, rule: str) -> None:
+        if not ok:
+            raise ConfigError(f"town.{field}: {rule}, got {getattr(town, field, '?')!r}")
+
+    def inside(node: tuple[int, int] | list[int]) -> bool:
+        return len(node) == 2 and 0 <= node[0] < town.nx and 0 <= node[1] < town.ny
+
+    need(town.nx >= 2, "nx", "must be >= 2 (grid nodes)")
+    need(town.ny >= 2, "ny", "must be >= 2 (grid nodes)")
+    need(town.seed >= 0, "seed", "must be >= 0")
+    for f in ("spacing_m", "lane_width_m", "corner_radius_m", "roundabout_radius_m", "parking_slot_m",
+              "town_speed_mps", "arterial_speed_mps"):
+        need(getattr(town, f) > 0, f, "must be > 0")
+    for f in ("parking_width_m", "sidewalk_width_m", "crosswalk_width_m"):
+        need(getattr(town, f) >= 0, f, "must be >= 0")
+    need(0.0 <= town.parked_prob <= 1.0, "parked_prob", "must be in [0, 1]")
+    need(0 <= town.arterial_row < town.ny, "arterial_row", f"must be a grid row in [0, {town.ny - 1}]")
+    need(town.arterial_lanes >= 1, "arterial_lanes", "must be >= 1")
+    need(inside(town.roundabout), "roundabout", f"must be a grid node inside {town.nx} x {town.ny}")
+    need(all(inside(n) for n in town.stop_nodes), "stop_nodes", f"must be grid nodes inside {town.nx} x {town.ny}")
+    for k, t in enumerate(town.tunnels):
+        ok = inside(t.a) and inside(t.b) and abs(t.a[0] - t.b[0]) + abs(t.a[1] - t.b[1]) == 1
+        if not ok:
+            raise ConfigError(f"town.tunnels[{k}]: a {t.a} and b {t.b} must be neighbouring grid nodes")
+        if not (0.0 <= t.start_frac < t.end_frac <= 1.0 and t.height_m > 0):
+            raise ConfigError(f"town.tunnels[{k}]: need 0 <= start_frac < end_frac <= 1 and height_m > 0")
+    s = town.signal
+    if not (s.green_s > 0 and s.yellow_s > 0 and s.all_red_s >= 0 and s.ped_clearance_s >= 0):
+        raise ConfigError("town.signal: need green_s, yellow_s > 0 and all_red_s, ped_clearance_s >= 0")
 
 
 @dataclass(frozen=True)

@@ -96,3 +96,16 @@ def test_left_turn_waiting_points_clear_the_oncoming_paths(town):
             if c.wait_s < LEFT_WAIT_FRAC * c.length - 0.25:
                 assert dist.min() < width / 2 + LEFT_WAIT_CLEAR_M + 0.6
     assert n > 0
+
+
+def test_town_config_checks_its_invariants_at_every_load():
+    import pytest
+
+    from idvs.configio import ConfigError, from_dict
+    from idvs.sim.config import WorldConfig
+
+    with pytest.raises(ConfigError, match=r"town\.nx: must be >= 2"):
+        from_dict(WorldConfig, {"town": {"nx": 0}}, "w.yaml")
+    with pytest.raises(ConfigError, match=r"town\.roundabout: must be a grid node"):
+        from_dict(WorldConfig, {"town": {"nx": 2, "ny": 2, "arterial_row": 0, "stop_nodes": [], "roundabout": [5, 5]}},
+                  "w.yaml")
