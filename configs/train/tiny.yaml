@@ -1,11 +1,11 @@
 # CPU-sized training (2 cores, the `tiny` rig): the paper's optimiser, schedule shape and augmentation
 # (configs/train/paper.yaml, §4.2), a small batch and a short run. Only the marked values differ from paper.yaml.
 train:
-  batch_size: 8           # (paper 32)
-  epochs: 10              # (paper 50)
+  batch_size: 16          # (paper 32) per-sample cost at 16 is ~85 % of that at 8 on this CPU
+  epochs: 4               # (paper 50) the two-stage recipe's <= 90 min wall on 2 cores (issue 12)
   lr: 5.0e-4              # §4.2
   min_lr: 0.0
-  warmup_epochs: 1.0      # (paper 5 of 50)
+  warmup_epochs: 0.4      # (paper 5 of 50: the same 10 % of the run)
   weight_decay: 0.01      # §4.2
   betas: [0.9, 0.999]
   eps: 1.0e-8

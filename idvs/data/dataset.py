@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from torch.utils.data import Dataset
+from tqdm import tqdm
 
 from idvs.configio import CONFIG_DIR, load, require
 from idvs.data import shards as sh
@@ -132,7 +133,7 @@ class DrivingDataset(Dataset):
     """Frames of every shard the manifest of `root` lists, in manifest order."""
 
     def __init__(self, root: str | Path, verify: bool = True, with_events: bool = False,
-                 norm: NormConfig | None = None, max_open: int = 64, rig: str | RigConfig | None = None,
+                 norm: NormConfig | None = None, max_open: int = 256, rig: str | RigConfig | None = None,
                  check_sensors: bool = True) -> None:
         """`rig`: the rig the data must match (default: the manifest's rig name, resolved with today's
         configs); a dataset whose recorded sensor hash differs is refused unless `check_sensors` is False."""
@@ -148,11 +149,14 @@ class DrivingDataset(Dataset):
         self.starts = np.concatenate([[0], np.cumsum([s.frames for s in self.shards])]).astype(np.int64)
         self.max_open = max_open  # LRU of open shards (memory-mapped: cheap; deflated shards sit in RAM)
         self._open: OrderedDict[int, dict[str, np.ndarray]] = OrderedDict()
+        # shards whose sha256 passed (in this process, or before it was pickled into a loader worker): a
+        # shard evicted from the LRU and opened again is checked for sizes and shapes, not hashed again
+        self._verified: set[int] = set()
 
     def __len__(self) -> int:
         return int(self.starts[-1])
 
-    def __getstate__(self) -> dict:  # workers re-open (and re-verify) shards themselves, never copy memmaps
+    def __getstate__(self) -> dict:  # workers re-open shards themselves (never copy memmaps), keep `_verified`
         return {**self.__dict__, "_open": OrderedDict()}
 
     def locate(self, index: int) -> tuple[int, int]:
@@ -167,10 +171,18 @@ class DrivingDataset(Dataset):
             self._open.move_to_end(k)
             return self._open[k]
         s = self.shards[k]
-        self._open[k] = sh.open_shard(self.root / s.file, self.schema, s, verify=self.verify)
+        verify = self.verify and k not in self._verified
+        self._open[k] = sh.open_shard(self.root / s.file, self.schema, s, verify=verify)
+        self._verified.add(k)
         while len(self._open) > self.max_open:
             self._open.popitem(last=False)
         return self._open[k]
+
+    def verify_all(self, progress: bool = False) -> None:
+        """Open (and, with `verify`, hash) every shard now, so that loader workers made afterwards start with
+        every shard checked instead of hashing each one on first touch (~0.1 s per 50 MB shard)."""
+        for k in tqdm(range(len(self.shards)), desc="verify shards", unit="shard", disable=not progress):
+            self.shard(k)
 
     def raw(self, index: int) -> dict[str, np.ndarray]:
         """The stored arrays of one frame (uint8 images, counts, events), unnormalised (pictures, debugging)."""

@@ -533,6 +533,7 @@ def _train(tc: TrainConfig, mcfg: Any, mcfg_dict: dict, model_name: str, ds: Dri
     sched = WarmupCosine(tc.lr, tc.min_lr, round(tc.warmup_epochs * steps_per_epoch), total_steps)
     sensor_hash = str(ds.manifest.get("sensor_hash"))
 
+    ds.verify_all(progress=progress and ctx.is_main)  # hash every shard once, before the loader workers fork
     train_set = Subset(ds, split.train_indices.tolist())
     sampler = ResumableSampler(train_set, world, ctx.rank, tc.seed)
     loader = DataLoader(train_set, batch_size=per_rank, sampler=sampler, collate_fn=collate,
