@@ -4,8 +4,9 @@ python benchmarks/bench_model.py [--rounds 3] [--threads 2] [--no-paper] [--json
 
 Budget for the `tiny` models (2 threads): training >= 20 samples/s (forward + loss + backward + AdamW step,
 batch 16) and one batch-1 forward <= 30 ms (p50), for interfuser_tiny and interfuser_dvs_tiny. Inputs are
-random `Sample`s at the tiny rig's sizes (RGB front 96, sides 64, focus 64, LiDAR 96); the DVS model is run
-with event frames at sensor resolution (front 96 x 128, sides 72 x 96) and at the RGB view sizes (96 / 64).
+random `Sample`s at the tiny rig's sizes (RGB front 96, sides 64, focus 64, LiDAR 96, DVS at sensor resolution:
+front 96 x 128, sides 72 x 96); the DVS model is run with both ``dvs_geometry`` values: "sensor" (the backbone
+sees the sensor's frame) and "view" (mapped onto the RGB views' squares, 96 / 64; the shipped configs).
 The paper models get forward timings only (batch 1).
 
 Each round builds every model and measures it (forward: p50 of --fwd-repeats after warm-up; training: the
@@ -22,6 +23,7 @@ import argparse
 import json
 import os
 import statistics
+from dataclasses import replace
 
 import torch
 
@@ -31,14 +33,19 @@ from idvs.models.profile import format_profile, profile_model
 TRAIN_BATCH = 16
 BUDGET_SAMPLES_PER_S = 20.0
 BUDGET_FWD_MS = 30.0
-ROWS = [  # (config, dvs inputs, timed training?)
-    ("interfuser_tiny", "sensor", True),
+ROWS = [  # (config, dvs_geometry, timed training?)
+    ("interfuser_tiny", "-", True),
     ("interfuser_dvs_tiny", "sensor", True),
     ("interfuser_dvs_tiny", "view", True),
-    ("interfuser_paper", "sensor", False),
+    ("interfuser_paper", "-", False),
     ("interfuser_dvs_paper", "view", False),
     ("interfuser_dvs_paper", "sensor", False),
 ]
+
+
+def model_config(name: str, dvs: str):
+    cfg = load_model_config(name).model
+    return cfg if dvs == "-" else replace(cfg, dvs_geometry=dvs)
 
 
 def run_round(rows: list[tuple[str, str, bool]], threads: int, fwd_repeats: int, train_steps: int,
@@ -46,13 +53,13 @@ def run_round(rows: list[tuple[str, str, bool]], threads: int, fwd_repeats: int,
     out = []
     for name, dvs, train in rows:
         paper = name.endswith("_paper")
-        d = profile_model(load_model_config(name).model, batch_size=1, threads=threads, dvs=dvs,
+        d = profile_model(model_config(name, dvs), batch_size=1, threads=threads,
                           repeats=3 if paper else fwd_repeats, warmup=1 if paper else 3,
                           train_batch_size=TRAIN_BATCH if train else 0, train_repeats=train_steps, fused=not paper,
                           loss_cfg=load_model_config(name).loss)
         d["config"] = name
         if not paper and threads != 1:  # the same forward on one thread: no OpenMP barriers between ops
-            one = profile_model(load_model_config(name).model, batch_size=1, threads=1, dvs=dvs, repeats=fwd_repeats,
+            one = profile_model(model_config(name, dvs), batch_size=1, threads=1, repeats=fwd_repeats,
                                 fused=False)
             d["fwd_1thread_ms"] = one["fwd_ms"]
         out.append(d)
@@ -75,7 +82,7 @@ def over_rounds(rounds: list[list[dict]], i: int, *keys: str) -> list[float]:
 
 def table(rounds: list[list[dict]]) -> str:
     """Medians over rounds (best round in parentheses: the least disturbed by other processes)."""
-    head = (f"{'model':<21}{'dvs in':>7}{'tokens':>7}{'params M':>9}{'GMAC':>7}{'fwd ms (best)':>16}"
+    head = (f"{'model':<21}{'dvs':>7}{'tokens':>7}{'params M':>9}{'GMAC':>7}{'fwd ms (best)':>16}"
             f"{'folded':>7}{'1 thread':>9}{'train/s (best)':>16}{'cpu ms/sample':>14}  budget")
     lines = [head, "-" * len(head)]
     for i, d in enumerate(rounds[0]):
@@ -87,7 +94,7 @@ def table(rounds: list[list[dict]]) -> str:
         ok = ""
         if d["config"].endswith("_tiny"):
             ok = "ok" if med(fwd) <= BUDGET_FWD_MS and med(sps) >= BUDGET_SAMPLES_PER_S else "MISS"
-        lines.append(f"{d['config']:<21}{d['dvs_inputs']:>7}{d['tokens']:>7}{d['params']['total'] / 1e6:>9.2f}"
+        lines.append(f"{d['config']:<21}{d['dvs_geometry']:>7}{d['tokens']:>7}{d['params']['total'] / 1e6:>9.2f}"
                      f"{d['macs']['total'] / 1e9:>7.2f}{f'{med(fwd):.1f} ({min(fwd):.1f})':>16}"
                      f"{f'{med(fused):.1f}' if fused else '-':>7}{f'{med(one):.1f}' if one else '-':>9}{train:>16}"
                      f"{f'{med(tcpu):.1f}' if tcpu else '-':>14}  {ok}")

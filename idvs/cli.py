@@ -8,9 +8,9 @@
                           (exit 1 if an episode failed in this run: rerun with the same --out to retry it)
     idvs data check DIR
     idvs view sample DIR --index I --out FILE.png
-    idvs train --model interfuser_dvs_tiny --config tiny --data DIR --out RUN [--resume] [--max-steps K]
+    idvs train --model interfuser_dvs --config tiny --data DIR --out RUN [--resume] [--max-steps K]
     idvs val --checkpoint RUN --data DIR [--json]
-    idvs profile model --model interfuser_dvs_tiny [--json F]
+    idvs profile model --model interfuser_dvs --config tiny|paper [--json F]
 
 Bad input fails before anything runs or is written, in one line on stderr, exit 2 (argparse's usage
 errors included: ``ArgumentParser.error`` prints one line, not the usage). SIGINT / SIGTERM stop the
@@ -170,9 +170,10 @@ def cmd_profile(args: argparse.Namespace) -> int:
 def _profile_model(args: argparse.Namespace) -> int:
     """Parameters and MACs per component (torch.utils.flop_counter) and CPU ms per forward of a model config."""
     from idvs.models import load_model_config
+    from idvs.models.config import resolve_model_name
     from idvs.models.profile import format_profile, profile_model
 
-    spec = load_model_config(args.model)
+    spec = load_model_config(resolve_model_name(args.model, args.config))
     d = profile_model(spec.model, threads=args.threads, repeats=args.repeats, train_batch_size=args.train_batch)
     d = {"model": args.model, **d}
     if args.json:
@@ -407,8 +408,10 @@ def build_parser() -> argparse.ArgumentParser:
     pr = sub.add_parser("profile", help="measure speed: sim (steps/s), controller (ms per step); visibility: "
                         "which objects RGB and DVS see per lighting condition (idvs.eval.visibility)")
     pr.add_argument("target", choices=["sim", "controller", "visibility", "model"])
-    pr.add_argument("--model", default="interfuser_dvs_tiny",
-                    help="model: config name (configs/model/) or YAML path")
+    pr.add_argument("--model", default="interfuser_dvs",
+                    help="model: interfuser | interfuser_dvs (sized by --config), a config name (configs/model/) "
+                    "or a YAML path")
+    pr.add_argument("--config", default="tiny", help="model: size, tiny | paper")
     pr.add_argument("--threads", type=int_at_least(1), default=2, help="model: torch CPU threads")
     pr.add_argument("--repeats", type=int_at_least(1), default=20, help="model: timed forwards (median reported)")
     pr.add_argument("--train-batch", type=int, default=0, help="model: > 0 also times training steps at this batch")

@@ -17,6 +17,7 @@ model:
   backbone_stem_width: null            # timm defaults
   backbone_channels: null
   dvs_init: rgb                        # §3.7 Cross-Modal Transfer Initialization
+  dvs_geometry: view                   # the RGB views' squares (front 224, sides 128), as InterFuser's images
   pretrained: null                     # a LOCAL .safetensors of ImageNet weights for the RGB backbone, if any
   embed_dim: 256                       # D, §4.2
   heads: 8                             # §4.2

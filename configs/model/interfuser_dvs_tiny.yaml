@@ -21,6 +21,7 @@ model:
   backbone_stem_width: 8               # ours (test_resnet: 16)
   backbone_channels: [16, 32, 48, 64]  # ours (test_resnet: 32, 48, 48, 96); stage 3 Bottleneck -> 192 channels
   dvs_init: rgb                        # §3.7 Cross-Modal Transfer Initialization
+  dvs_geometry: view                   # the RGB views' squares (front 96, sides 64 in tiny): ours, fewer DVS tokens
   pretrained: null
   embed_dim: 128                       # ours (paper D = 256, §4.2)
   heads: 4                             # ours (paper 8)

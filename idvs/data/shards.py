@@ -253,6 +253,28 @@ def regenerate_command(manifest: dict) -> str:
     return cmd
 
 
+def write_subset(src: Path, dst: Path, episodes: list[str]) -> dict:
+    """A dataset at `dst` made of the listed episodes of dataset `src`, in `src`'s order: a manifest naming
+    only them (frame and byte counts recomputed, ``subset_of`` recording the source) and a symbolic link per
+    shard directory (no array is copied). `dst` must not exist or be empty. Returns the new manifest."""
+    src, dst = Path(src).resolve(), Path(dst)
+    m = read_manifest(src)
+    unknown = sorted(set(episodes) - set(m["episodes"]))
+    if unknown:
+        raise ShardError(f"{src / MANIFEST}: no episode(s) {unknown[:3]}{' ...' if len(unknown) > 3 else ''}")
+    if dst.exists() and any(dst.iterdir()):
+        raise ShardError(f"{dst}: exists and is not empty; choose a new directory for the subset")
+    keep = {e: m["episodes"][e] for e in m["episodes"] if e in set(episodes)}
+    shards = [sh for ep in keep.values() for sh in ep["shards"]]
+    dst.mkdir(parents=True, exist_ok=True)
+    for sh in shards:
+        (dst / sh["file"]).symlink_to(src / sh["file"], target_is_directory=True)
+    sub = {**m, "episodes": keep, "failed": {}, "frames": sum(int(sh["frames"]) for sh in shards),
+           "bytes": sum(int(sh["bytes"]) for sh in shards), "subset_of": {"root": str(src), "episodes": len(keep)}}
+    write_manifest(dst, sub)
+    return sub
+
+
 def manifest_schema(manifest: dict) -> dict[str, ArraySpec]:
     return {k: ArraySpec(tuple(v["shape"]), v["dtype"], v["kind"]) for k, v in manifest["keys"].items()}
 

@@ -259,6 +259,9 @@ def collect(root: Path, cfg: CollectConfig, workers: int = 1, frames: int | None
     manifest = new_manifest(rig, cfg, run)
     if (root / sh.MANIFEST).is_file():
         old = sh.read_manifest(root)
+        if "subset_of" in old:
+            raise ConfigError(f"--out {root}: a subset of {old['subset_of'].get('root')} (links to its shards), "
+                              "not a collection to resume; use another --out")
         check_compatible(old, manifest, root)
         if isinstance(old.get("run"), dict):
             check_identity(old["run"].get("identity"), run["identity"], root / sh.MANIFEST, "--out (another directory)")

@@ -20,7 +20,7 @@ from typing import Literal
 
 import timm
 
-from idvs.configio import CONFIG_DIR, REPO_ROOT, load, named_config, require
+from idvs.configio import CONFIG_DIR, REPO_ROOT, ConfigError, load, named_config, require
 from idvs.data.density import DENSITY_R
 from idvs.sensors.rig import rig_path
 
@@ -65,6 +65,9 @@ class ModelConfig:
     backbone_stem_width: int | None = None  # timm ResNet ``stem_width`` for every backbone (None: the model's own)
     backbone_channels: tuple[int, int, int, int] | None = None  # timm ResNet ``channels`` per stage (None: own)
     dvs_init: Literal["rgb", "scratch"] = "rgb"  # §3.7 Cross-Modal Transfer Initialization, or random
+    # DVS event frames into the backbone at the sensor's resolution ("sensor"), or mapped onto the matching
+    # RGB view's square (short side to the view size, centre crop; ``idvs.models.interfuser.square_view``)
+    dvs_geometry: Literal["sensor", "view"] = "sensor"
     pretrained: str | None = None  # LOCAL .safetensors of the RGB backbone's timm state dict (absolute, or
     # relative to the working directory or the repository); never downloaded
     embed_dim: int = 256  # D, §4.2
@@ -85,6 +88,7 @@ class ModelConfig:
             require(not bad, f"{what}: unknown view(s) {bad}; known: {list(known)}")
             require(len(set(views)) == len(views), f"{what}: duplicate views in {list(views)}")
         require(bool(self.rgb_views) or self.lidar or bool(self.dvs_views), "model: no sensor configured")
+        require(self.dvs_geometry in ("sensor", "view"), f"dvs_geometry: 'sensor' or 'view', got {self.dvs_geometry!r}")
         used = [("rgb_backbone", self.rgb_backbone, bool(self.rgb_views)), ("lidar_backbone", self.lidar_backbone,
                 self.lidar), ("dvs_backbone", self.dvs_backbone, bool(self.dvs_views))]
         for field_name, model_name, on in used:
@@ -165,6 +169,19 @@ class LossConfig:
 def model_config_path(name_or_path: str | Path) -> Path:
     """``interfuser_dvs_tiny`` -> ``configs/model/interfuser_dvs_tiny.yaml``; a ``.yaml`` path is used as is."""
     return named_config(name_or_path, MODEL_CONFIG_DIR, "model config")
+
+
+def resolve_model_name(model: str, size: str | None) -> str:
+    """The model config a CLI names: ``--model interfuser_dvs --config tiny`` -> ``interfuser_dvs_tiny``; a
+    full config name (``interfuser_dvs_tiny``) or a ``.yaml`` path is used as is."""
+    if Path(model).suffix in (".yaml", ".yml") or (MODEL_CONFIG_DIR / f"{model}.yaml").is_file():
+        return model
+    if size and Path(size).suffix not in (".yaml", ".yml") and (MODEL_CONFIG_DIR / f"{model}_{size}.yaml").is_file():
+        return f"{model}_{size}"
+    known = sorted(q.stem for q in MODEL_CONFIG_DIR.glob("*.yaml"))
+    if size and Path(size).suffix in (".yaml", ".yml"):
+        raise ConfigError(f"model '{model}': with a config file ({size}) name the model config in full, one of {known}")
+    raise ConfigError(f"unknown model '{model}'{f' at size {size!r}' if size else ''}; known model configs: {known}")
 
 
 @dataclass(frozen=True)

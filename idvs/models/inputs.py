@@ -4,8 +4,6 @@ for profiling, benchmarks and tests. The model itself accepts any spatial size.
 
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 import torch
 
@@ -20,13 +18,9 @@ from idvs.sim.types import RoadOption
 IMAGE_FIELDS = ("rgb_front", "rgb_left", "rgb_right", "rgb_focus", "dvs_front", "dvs_left", "dvs_right", "lidar")
 
 
-def input_shapes(rig: str | RigConfig = "tiny", dvs: Literal["sensor", "view"] = "sensor",
-                 ) -> dict[str, tuple[int, int, int]]:
-    """Sample field -> (C, H, W) of the image-like inputs that `rig` produces.
-
-    `dvs`: "sensor" = event frames at each DVS's resolution (what the dataset stores today), "view" = at the
-    matching RGB view's size (front / side square views).
-    """
+def input_shapes(rig: str | RigConfig = "tiny") -> dict[str, tuple[int, int, int]]:
+    """Sample field -> (C, H, W) of the image-like inputs that `rig` produces (DVS event frames at each
+    sensor's resolution, as the dataset stores them; the model may map them to view squares itself)."""
     r = load_rig(rig) if isinstance(rig, str) else rig
     sch = shard_schema(r)
     out: dict[str, tuple[int, int, int]] = {}
@@ -34,11 +28,7 @@ def input_shapes(rig: str | RigConfig = "tiny", dvs: Literal["sensor", "view"] =
         h, w, c = sch[f"rgb_{v}"].shape
         out[f"rgb_{v}"] = (c, h, w)
     for v in ("front", "left", "right"):
-        if dvs == "sensor":
-            out[f"dvs_{v}"] = tuple(sch[f"evframe_{v}"].shape)
-        else:
-            s = r.views.front if v == "front" else r.views.side
-            out[f"dvs_{v}"] = (2, s, s)
+        out[f"dvs_{v}"] = tuple(sch[f"evframe_{v}"].shape)
     out["lidar"] = tuple(sch["lidar_bev"].shape)
     return out
 

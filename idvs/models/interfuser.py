@@ -18,6 +18,7 @@ import copy
 from collections.abc import Mapping
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 from torch.fx.experimental.optimization import fuse as fx_fuse_conv_bn
 
@@ -36,6 +37,21 @@ from idvs.models.heads import Heads
 from idvs.models.inputs import input_shapes
 from idvs.models.outputs import ModelOutput
 from idvs.models.tokens import Tokenizer, TokenLayout, modality, sine_position_encoding
+from idvs.sensors.rig import load_rig
+
+
+def square_view(x: torch.Tensor, size: int) -> torch.Tensor:
+    """(B, C, H, W) -> (B, C, size, size): the shorter side resized to `size` (area average when shrinking,
+    bilinear when growing), then the centre square, as ``idvs.sensors.views`` makes the RGB views. On DVS
+    frames the area average keeps the event density per pixel; a 1:1 case is an exact crop."""
+    h, w = int(x.shape[-2]), int(x.shape[-1])
+    k = size / min(h, w)
+    nh, nw = max(size, round(h * k)), max(size, round(w * k))
+    if (nh, nw) != (h, w):
+        x = F.interpolate(x, size=(nh, nw), mode="area") if k < 1 else \
+            F.interpolate(x, size=(nh, nw), mode="bilinear", align_corners=False)
+    y0, x0 = (nh - size) // 2, (nw - size) // 2
+    return x[..., y0:y0 + size, x0:x0 + size]
 
 
 class TokenEncoder(nn.Module):
@@ -143,6 +159,10 @@ class InterFuser(nn.Module):
         self.decoder = QueryDecoder(cfg.embed_dim, cfg.heads, cfg.dec_layers, cfg.ffn_mult, cfg.dropout,
                                     cfg.density_grid)
         self.heads = Heads(cfg.embed_dim, cfg.density_grid, cfg.density_hidden, cfg.density_cell_dim, cfg.gru_hidden)
+        self.view_size: dict[str, int] = {}  # source -> square size its input is mapped to (dvs_geometry "view")
+        if cfg.dvs_views and cfg.dvs_geometry == "view":
+            v = load_rig(cfg.rig).views
+            self.view_size = {f"dvs_{d}": v.front if d == "front" else v.side for d in cfg.dvs_views}
         self.nominal_layout = self.token_layout(input_shapes(cfg.rig))  # at the config rig's input sizes
 
     def backbones(self) -> dict[str, Backbone]:
@@ -153,19 +173,28 @@ class InterFuser(nn.Module):
     def token_layout(self, shapes: Mapping[str, tuple[int, ...]]) -> TokenLayout:
         """The token layout for inputs of `shapes` (Sample field -> (C, H, W)), without running the model."""
         bb = self.backbones()
-        grids = {s: bb[modality(s)].grid(tuple(shapes[s][-2:])) for s in self.cfg.sources}
+        size = {s: (self.view_size[s],) * 2 if s in self.view_size else tuple(shapes[s][-2:]) for s in self.cfg.sources}
+        grids = {s: bb[modality(s)].grid(size[s]) for s in self.cfg.sources}
         return TokenLayout.from_grids(grids)
+
+    def source_input(self, batch: Sample, source: str) -> torch.Tensor:
+        """The tensor `source`'s backbone sees: the batch field, mapped to its view square if configured."""
+        x = getattr(batch, source)
+        return square_view(x, self.view_size[source]) if source in self.view_size else x
 
     def feature_maps(self, batch: Sample) -> dict[str, torch.Tensor]:
         """Source -> backbone feature map (B, C_m, h, w); same-size views of one backbone run as one batch."""
         out: dict[str, torch.Tensor] = {}
         for m, backbone in self.backbones().items():
-            groups: dict[tuple[int, ...], list[str]] = {}
+            groups: dict[tuple[int, ...], list[torch.Tensor]] = {}
+            names_of: dict[tuple[int, ...], list[str]] = {}
             for s in self.cfg.sources:
                 if modality(s) == m:
-                    groups.setdefault(tuple(getattr(batch, s).shape[1:]), []).append(s)
-            for names in groups.values():
-                xs = [getattr(batch, s) for s in names]
+                    x = self.source_input(batch, s)
+                    groups.setdefault(tuple(x.shape[1:]), []).append(x)
+                    names_of.setdefault(tuple(x.shape[1:]), []).append(s)
+            for shape, xs in groups.items():
+                names = names_of[shape]
                 x = xs[0] if len(xs) == 1 else torch.cat(xs, dim=0)  # (G B, C, H, W)
                 f = backbone(x.float())  # (G B, C_m, h, w)
                 out.update(zip(names, f.split(xs[0].shape[0], dim=0), strict=True))

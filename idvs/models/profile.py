@@ -13,7 +13,7 @@ import statistics
 import time
 from collections.abc import Callable
 from contextlib import contextmanager
-from typing import Any, Literal
+from typing import Any
 
 import torch
 from torch.utils.flop_counter import FlopCounterMode
@@ -126,11 +126,11 @@ def train_step_ms(model: InterFuser, batch: Sample, loss_cfg: LossConfig, repeat
 
 
 def profile_model(cfg: ModelConfig, batch_size: int = 1, threads: int = 2, repeats: int = 20, warmup: int = 3,
-                  dvs: Literal["sensor", "view"] = "sensor", train_batch_size: int = 0, train_repeats: int = 5,
+                  train_batch_size: int = 0, train_repeats: int = 5,
                   loss_cfg: LossConfig | None = None, fused: bool = True, seed: int = 0) -> dict[str, Any]:
-    """Parameters, MACs and CPU latency of the model `cfg` on random inputs at its rig's sizes.
+    """Parameters, MACs and CPU latency of the model `cfg` on random inputs at its rig's sizes (as the dataset
+    stores them; ``cfg.dvs_geometry`` decides what the DVS backbone sees).
 
-    `dvs`: event frames at sensor resolution or at the RGB view sizes (``inputs.input_shapes``).
     `train_batch_size` > 0 also times training steps (forward + loss + backward + AdamW) on such a batch;
     `fused` also times the Conv-BN-folded inference copy (``fuse_for_inference``).
     Returns a plain dict (``format_profile`` prints it): ``params`` / ``macs`` / ``fwd_component_ms`` per
@@ -139,14 +139,15 @@ def profile_model(cfg: ModelConfig, batch_size: int = 1, threads: int = 2, repea
     ``train_cpu_ms_per_sample``.
     """
     torch.manual_seed(seed)
-    shapes = input_shapes(cfg.rig, dvs)
+    shapes = input_shapes(cfg.rig)
     with num_threads(threads):
         model = build_model(cfg)
         batch = random_batch(shapes, batch_size, seed=seed)
         layout = model.token_layout(shapes)
         wall, cpu = forward_ms(model, batch, repeats, warmup)
         out: dict[str, Any] = {
-            "name": cfg.name, "rig": cfg.rig, "dvs_inputs": dvs if cfg.dvs_views else "-", "threads": threads,
+            "name": cfg.name, "rig": cfg.rig, "dvs_geometry": cfg.dvs_geometry if cfg.dvs_views else "-",
+            "threads": threads,
             "batch_size": batch_size, "tokens": layout.n_tokens, "layout": layout.describe(),
             "queries": model.decoder.n_queries, "params": component_params(model),
             "macs": component_macs(model, batch),
@@ -172,7 +173,7 @@ def _quantile(x: list[float], q: float) -> float:
 
 def format_profile(d: dict[str, Any]) -> str:
     """A ``profile_model`` result as a text table (one row per component)."""
-    lines = [f"model {d['name']}  rig {d['rig']}  dvs inputs {d['dvs_inputs']}  threads {d['threads']}  "
+    lines = [f"model {d['name']}  rig {d['rig']}  dvs geometry {d['dvs_geometry']}  threads {d['threads']}  "
              f"batch {d['batch_size']}", f"{d['layout']}; {d['queries']} decoder queries",
              f"{'component':<16}{'params':>12}{'MMACs':>12}{'fwd ms':>10}"]
     for c in (*COMPONENTS, "total"):

@@ -1,6 +1,6 @@
 """``idvs train`` and ``idvs val`` argument parsing and entry points (wired into ``idvs.cli``).
 
-    idvs train --model interfuser_dvs_tiny --config tiny --data data/train --out runs/dvs [--resume]
+    idvs train --model interfuser_dvs --config tiny --data data/train --out runs/dvs [--resume]
         [--max-steps N] [--init-from runs/rgb] [--device auto|cpu|cuda] [--quiet]
     torchrun --nproc-per-node 4 -m idvs.cli train ...          (DDP: same arguments)
     idvs val --checkpoint runs/dvs --data data/train [--split val|train|all] [--json] [--out results.json]
@@ -19,7 +19,8 @@ from idvs.configio import ConfigError
 
 
 def add_train_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--model", default="interfuser_dvs_tiny", help="model config name (configs/model/) or YAML path")
+    p.add_argument("--model", default="interfuser_dvs", help="model: interfuser | interfuser_dvs (sized by --config), "
+                   "a model config name (configs/model/, e.g. interfuser_dvs_tiny) or a YAML path")
     p.add_argument("--config", default="tiny", help="train config name (configs/train/: tiny | paper) or YAML path")
     p.add_argument("--data", required=True, help="dataset directory (with manifest.json)")
     p.add_argument("--out", required=True, help="run directory (checkpoints, metrics.csv, summary.json)")
@@ -57,9 +58,11 @@ def _errors() -> tuple[type[BaseException], ...]:
 def run_train(args: argparse.Namespace) -> int:
     """Train (``idvs.train.trainer.train``); 0 on success, 2 (one stderr line) on bad inputs."""
     try:
+        from idvs.models.config import resolve_model_name
         from idvs.train.trainer import train
 
-        s = train(args.model, args.config, args.data, args.out, resume=args.resume, max_steps=args.max_steps,
+        s = train(resolve_model_name(args.model, args.config), args.config, args.data, args.out, resume=args.resume,
+                  max_steps=args.max_steps,
                   init_from=args.init_from, device=args.device, progress=not args.quiet)
     except ModuleNotFoundError as e:
         return _fail("train", ConfigError(f"model package not available ({e})"))

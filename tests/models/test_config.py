@@ -36,7 +36,8 @@ def test_paper_sizes():
 def test_tiny_pairs_differ_only_in_dvs():
     a, b = load_model_config("interfuser_tiny").model, load_model_config("interfuser_dvs_tiny").model
     diff = {k for k in vars(a) if getattr(a, k) != getattr(b, k)}
-    assert diff == {"name", "dvs_views"}  # so interfuser_tiny checkpoints initialise interfuser_dvs_tiny
+    # so interfuser_tiny checkpoints initialise interfuser_dvs_tiny (dvs_geometry only concerns DVS views)
+    assert diff == {"name", "dvs_views", "dvs_geometry"}
 
 
 def test_loader_ignores_other_sections(tmp_path):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 import torch
 
@@ -9,7 +11,7 @@ from idvs.data.density import DENSITY_R
 from idvs.data.labels import N_WAYPOINTS
 from idvs.models.config import load_model_config
 from idvs.models.inputs import input_shapes, random_batch, shapes_of
-from idvs.models.interfuser import build_model, fuse_for_inference
+from idvs.models.interfuser import build_model, fuse_for_inference, square_view
 from idvs.models.outputs import ModelOutput
 from tests.models.conftest import MICRO_SHAPES, micro_config
 
@@ -34,8 +36,29 @@ def test_tiny_models_forward(name):
     _check_output(out, 2)
     assert out.attention is None  # off by default
     assert model.token_layout(shapes_of(batch)) == model.nominal_layout
-    n = 125 if name == "interfuser_tiny" else 236  # 6x6 / 4x4 grids at stride 16 + one global token per view
+    # 6x6 / 4x4 grids at stride 16 + one global token per view; the DVS frames mapped onto the view squares
+    n = 125 if name == "interfuser_tiny" else 125 + 37 + 17 + 17
     assert model.nominal_layout.n_tokens == n
+
+
+def test_dvs_geometry_sensor_vs_view():
+    cfg = load_model_config("interfuser_dvs_tiny").model
+    assert cfg.dvs_geometry == "view"
+    grids = {s.name: s.grid for s in build_model(replace(cfg, dvs_geometry="sensor")).nominal_layout.sources}
+    assert (grids["dvs_front"], grids["dvs_left"]) == ((6, 8), (5, 6))  # 96 x 128 and 72 x 96 frames
+    grids = {s.name: s.grid for s in build_model(cfg).nominal_layout.sources}
+    assert (grids["dvs_front"], grids["dvs_left"], grids["dvs_right"]) == ((6, 6), (4, 4), (4, 4))
+
+
+def test_square_view_matches_hand_computed_maps():
+    x = torch.arange(2 * 96 * 128, dtype=torch.float32).reshape(1, 2, 96, 128)
+    assert torch.equal(square_view(x, 96), x[..., :, 16:112])  # 1:1: the centre square, exactly
+    y = torch.arange(2 * 8 * 12, dtype=torch.float32).reshape(1, 2, 8, 12)
+    half = square_view(y, 4)  # 8 x 12 -> 4 x 6 by 2 x 2 means, then columns 1..4
+    blocks = y.reshape(1, 2, 4, 2, 6, 2).mean(dim=(3, 5))
+    assert torch.allclose(half, blocks[..., 1:5])
+    assert square_view(torch.ones(1, 2, 72, 96), 64).shape == (1, 2, 64, 64)
+    assert torch.allclose(square_view(torch.ones(1, 2, 72, 96), 64), torch.ones(1, 2, 64, 64))  # density kept
 
 
 @pytest.mark.parametrize("over", [

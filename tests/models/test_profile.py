@@ -28,7 +28,7 @@ def test_absent_branch_is_zero():
 
 
 def test_profile_model_and_table(monkeypatch):
-    monkeypatch.setattr(prof, "input_shapes", lambda rig, dvs="sensor": dict(MICRO_SHAPES))
+    monkeypatch.setattr(prof, "input_shapes", lambda rig: dict(MICRO_SHAPES))
     cfg = dataclasses.replace(micro_config(), name="micro")
     d = prof.profile_model(cfg, batch_size=1, threads=1, repeats=2, warmup=1, train_batch_size=2, train_repeats=1)
     assert d["tokens"] == build_model(cfg).token_layout(MICRO_SHAPES).n_tokens

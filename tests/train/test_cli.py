@@ -47,7 +47,12 @@ def test_train_bad_inputs(routes_data, tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
     bad.write_text("train:\n  batch_size: 2\n  bogus_key: 1\n")
     rc = run_train(_train_args("--config", str(bad), "--data", str(routes_data), "--out", str(tmp_path / "r")))
+    _one_error_line(capsys, rc, "name the model config in full")
+    rc = run_train(_train_args("--model", "interfuser_dvs_tiny", "--config", str(bad), "--data", str(routes_data),
+                               "--out", str(tmp_path / "r")))
     _one_error_line(capsys, rc, "bogus_key")
+    rc = run_train(_train_args("--model", "interfuser_xl", "--data", str(routes_data), "--out", str(tmp_path / "r")))
+    _one_error_line(capsys, rc, "unknown model 'interfuser_xl' at size 'tiny'")
     other = tmp_path / "other"
     shutil.copytree(routes_data, other)
     m = json.loads((other / "manifest.json").read_text())
@@ -63,10 +68,11 @@ def test_train_and_val_with_stand_ins(standin_models, routes_data, tmp_path, cap
     run = tmp_path / "run"
     cfg = tmp_path / "train.yaml"  # 8 training frames: one batch of 8 per epoch
     cfg.write_text("train:\n  batch_size: 8\n  epochs: 10\n  num_workers: 0\n")
-    assert run_train(_train_args("--config", str(cfg), "--data", str(routes_data), "--out", str(run),
-                                 "--max-steps", "2")) == 0
+    assert run_train(_train_args("--model", "interfuser_dvs_tiny", "--config", str(cfg), "--data", str(routes_data),
+                                 "--out", str(run), "--max-steps", "2")) == 0
     assert "stopped at max_steps at step 2/10" in capsys.readouterr().err
-    rc = run_train(_train_args("--config", str(cfg), "--data", str(routes_data), "--out", str(run)))
+    rc = run_train(_train_args("--model", "interfuser_dvs_tiny", "--config", str(cfg), "--data", str(routes_data),
+                               "--out", str(run)))
     _one_error_line(capsys, rc, "pass --resume")
     assert run_val(_val_args("--checkpoint", str(run), "--data", str(routes_data))) == 0
     assert "| **overall** |" in capsys.readouterr().out
