@@ -29,7 +29,7 @@ import numpy as np
 
 from idvs.configio import CONFIG_DIR, ConfigError, load, read_yaml, require, to_dict
 from idvs.data import shards as sh
-from idvs.data.features import RGB_VIEWS, FrameFeatures
+from idvs.data.features import FrameFeatures
 from idvs.data.labels import Labels
 from idvs.sensors.provenance import git_commit, resolved_sensor_configs, sensor_hash
 from idvs.sensors.rig import DVS, RGB, RigConfig
@@ -185,12 +185,10 @@ class FrameBuffer:
         (`idvs.data.features.frame_features`, the DVS over the event window), `t` [s] and `step` the world's,
         `lighting` the preset name."""
         r = self.rows
-        for role in RGB_VIEWS:
-            r[f"rgb_{role}"].append(feats.rgb[role])
-        r["lidar_bev"].append(feats.lidar_bev)
+        for key, a in feats.arrays().items():
+            r[key].append(a)
         for role in self.dvs:
             self.events[role].append(feats.events[role])
-            r[f"evframe_{role}"].append(feats.dvs[role])
         gps = np.asarray(data["gps"][1], np.float64)
         compass = float(data["imu"][1][6])
         lab = expert.labels

@@ -20,8 +20,10 @@ section ``dataset``); an agent feeding a model at run time uses the same ``Norma
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -30,6 +32,8 @@ from tqdm import tqdm
 
 from idvs.configio import CONFIG_DIR, load, require
 from idvs.data import shards as sh
+from idvs.data.density import DENSITY_CHANNELS, DENSITY_R
+from idvs.data.labels import LIGHT_STATES, N_WAYPOINTS
 from idvs.sensors.provenance import check_sensor_hash
 from idvs.sensors.rig import RigConfig
 
@@ -201,24 +205,58 @@ class DrivingDataset(Dataset):
     def __getitem__(self, index: int) -> Sample:
         k, j = self.locate(int(index))
         a = self.shard(k)
-        n = self.norm
-
-        def f32(key: str) -> torch.Tensor:
-            return torch.from_numpy(np.array(a[key][j], dtype=np.float32))
-
         events = None
         if self.with_events:
             events = {}
             for v in sh.VIEWS:
                 off = a[f"events_{v}_offsets"]
                 events[v] = events_tensor(a[f"events_{v}"][off[j]:off[j + 1]])
-        return Sample(
-            rgb_front=n.rgb(a["rgb_front"][j]), rgb_left=n.rgb(a["rgb_left"][j]), rgb_right=n.rgb(a["rgb_right"][j]),
-            rgb_focus=n.rgb(a["rgb_focus"][j]), dvs_front=n.dvs(a["evframe_front"][j]),
-            dvs_left=n.dvs(a["evframe_left"][j]), dvs_right=n.dvs(a["evframe_right"][j]),
-            lidar=n.lidar(a["lidar_bev"][j]), speed=f32("speed"),
-            command=torch.tensor(int(a["command"][j]), dtype=torch.int64), target_point=f32("target_point"),
-            lighting=torch.tensor(int(a["lighting"][j]), dtype=torch.int64),
-            noise_active=torch.tensor(bool(a["noise_active"][j])), waypoints=f32("waypoints"),
-            traffic_light=f32("traffic_light"), stop_sign=f32("stop_sign"), junction=f32("junction"),
-            density=f32("density"), index=torch.tensor(int(index), dtype=torch.int64), events=events)
+        return frame_sample(_FrameView(a, j), self.norm, index=int(index), events=events)
+
+
+class _FrameView(Mapping):
+    """Frame `j` of a shard's arrays, read lazily key by key (a memory-mapped item reads only its bytes)."""
+
+    def __init__(self, arrays: dict[str, np.ndarray], j: int) -> None:
+        self.arrays, self.j = arrays, j
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.arrays[key][self.j]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.arrays)
+
+    def __len__(self) -> int:
+        return len(self.arrays)
+
+
+# label fields a frame may lack (a driving agent has no labels): zeros of the Sample's shape
+_NO_LABEL = {"lighting": (), "noise_active": (), "waypoints": (N_WAYPOINTS, 2), "traffic_light": (len(LIGHT_STATES),),
+             "stop_sign": (), "junction": (), "density": (DENSITY_R, DENSITY_R, DENSITY_CHANNELS)}
+
+
+def frame_sample(a: Mapping[str, Any], norm: Normalizer, index: int = 0,
+                 events: dict[str, torch.Tensor] | None = None) -> Sample:
+    """One frame's arrays under their shard keys (``rgb_<view>``, ``evframe_<view>``, ``lidar_bev``, ``speed``,
+    ``command``, ``target_point`` and, for training, the labels) -> the model's `Sample`. The Dataset and a
+    driving agent (``FrameFeatures.arrays()`` plus its measurements) both build samples here, so both apply
+    the same normalisation; absent labels are zeros."""
+
+    def f32(key: str) -> torch.Tensor:
+        if key not in a:
+            return torch.zeros(_NO_LABEL[key], dtype=torch.float32)
+        return torch.from_numpy(np.array(a[key], dtype=np.float32))
+
+    def i64(key: str) -> torch.Tensor:
+        return torch.tensor(int(a[key]) if key in a else 0, dtype=torch.int64)
+
+    return Sample(
+        rgb_front=norm.rgb(a["rgb_front"]), rgb_left=norm.rgb(a["rgb_left"]), rgb_right=norm.rgb(a["rgb_right"]),
+        rgb_focus=norm.rgb(a["rgb_focus"]), dvs_front=norm.dvs(a["evframe_front"]),
+        dvs_left=norm.dvs(a["evframe_left"]), dvs_right=norm.dvs(a["evframe_right"]),
+        lidar=norm.lidar(a["lidar_bev"]), speed=f32("speed"), command=i64("command"),
+        target_point=f32("target_point"), lighting=i64("lighting"),
+        noise_active=torch.tensor(bool(a["noise_active"]) if "noise_active" in a else False),
+        waypoints=f32("waypoints"), traffic_light=f32("traffic_light"), stop_sign=f32("stop_sign"),
+        junction=f32("junction"), density=f32("density"), index=torch.tensor(index, dtype=torch.int64),
+        events=events)

@@ -45,6 +45,14 @@ class FrameFeatures:
     dvs: dict[str, np.ndarray]  # VIEWS -> (2, H, W) uint8 (OFF, ON) counts over the event window, <= 255
     events: dict[str, np.ndarray]  # VIEWS -> (N,) EVENT_DTYPE, the window's raw events in time order
 
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The image-like arrays under their shard keys (``rgb_<view>``, ``evframe_<view>``, ``lidar_bev``): what
+        the collector stores of them and what ``idvs.data.dataset.frame_sample`` reads."""
+        out = {f"rgb_{v}": self.rgb[v] for v in RGB_VIEWS}
+        out.update({f"evframe_{v}": self.dvs[v] for v in self.dvs})
+        out["lidar_bev"] = self.lidar_bev
+        return out
+
 
 class EventWindow:
     """The DVS reads of the last `steps` control steps, per camera role (see the module docstring)."""

@@ -23,6 +23,8 @@ from idvs.sim.routes import Route
 from idvs.sim.town import Town
 from idvs.sim.types import LightCol, PedestrianCol, VehicleCol
 
+LIGHT_STATES = ("red", "yellow", "green", "none")  # the one-hot order of `traffic_light` (Perception's too)
+
 N_WAYPOINTS = 10  # L (InterFuser)
 WAYPOINT_DT = 0.5  # [s] between waypoints (2 Hz, InterFuser)
 LIGHT_RANGE_M = 6.0  # [m] ego centre to the stop line: the light "affects" the ego (CARLA trigger volume analogue)

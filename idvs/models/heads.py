@@ -29,11 +29,12 @@ import torch.nn.functional as F
 from torch import nn
 
 from idvs.data.density import DENSITY_CHANNELS, DENSITY_R
+from idvs.data.labels import LIGHT_STATES
 from idvs.models.outputs import ModelOutput
 from idvs.sim.types import RoadOption
 
 N_COMMANDS = RoadOption.CHANGELANERIGHT - RoadOption.LEFT + 1  # RoadOption 1..6 (CARLA numbering)
-N_LIGHT_CLASSES = 4  # red, yellow, green, none (idvs.control.perception.TrafficLight)
+N_LIGHT_CLASSES = len(LIGHT_STATES)  # red, yellow, green, none (idvs.control.perception.TrafficLight)
 
 
 def command_one_hot(command: torch.Tensor) -> torch.Tensor:

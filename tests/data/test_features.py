@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import torch
 
 from idvs.data.features import RGB_VIEWS, EventWindow, frame_features
 from idvs.data.shards import EVENT_DTYPE, VIEWS
@@ -60,7 +61,7 @@ def test_window_keeps_the_last_steps_and_checks_input(suites):
 def test_stored_frames_equal_the_agent_path(tmp_path, monkeypatch):
     """A real collection's stored arrays equal what an agent computes from the same input_data."""
     from idvs.data.collect import load_collect_config
-    from idvs.data.dataset import DrivingDataset
+    from idvs.data.dataset import DrivingDataset, frame_sample
     from idvs.eval import collect_runner
 
     reads = []
@@ -88,5 +89,13 @@ def test_stored_frames_equal_the_agent_path(tmp_path, monkeypatch):
         assert np.array_equal(raw["lidar_bev"], f.lidar_bev)
         for r in VIEWS:
             assert np.array_equal(raw[f"evframe_{r}"], f.dvs[r]) and np.array_equal(raw[f"events_{r}"], f.events[r])
+        # and the model's tensors: the agent's Sample (features + its measurements, no labels) = the Dataset's
+        live = frame_sample({**f.arrays(), "speed": raw["speed"], "command": raw["command"],
+                             "target_point": raw["target_point"]}, ds.norm, index=saved)
+        stored = ds[saved]
+        for k in ("rgb_front", "rgb_left", "rgb_right", "rgb_focus", "dvs_front", "dvs_left", "dvs_right", "lidar",
+                  "speed", "command", "target_point", "index"):
+            assert torch.equal(getattr(live, k), getattr(stored, k)), k
+        assert live.density.shape == stored.density.shape and not live.density.any()  # no labels: zeros
         saved += 1
     assert saved == len(ds) == 4
