@@ -69,6 +69,8 @@ class AutonomousAgent(ABC):
 AGENTS: dict[str, str] = {
     "expert": "idvs.control.expert:ExpertAgent",
     "lane_follow": "idvs.control.fixtures:LaneFollowAgent",
+    "interfuser": "idvs.models.agent:InterFuserAgent",  # learned agents: a checkpoint behind the same controller
+    "interfuser_dvs": "idvs.models.agent:InterFuserDVSAgent",
 }
 
 

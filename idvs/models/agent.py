@@ -1,0 +1,196 @@
+"""The learned driving agents (registered as ``interfuser`` and ``interfuser_dvs``): a trained model behind the
+same hybrid safety controller the expert uses.
+
+    run_step(input_data, t):
+        EventWindow.push + frame_features          (idvs.data.features: the collector's preprocessing)
+        GNSS + compass + speedometer -> ego state  (never the world: the agent is not privileged)
+        RoutePlanner.target(gps) -> target point and command (ego frame by GNSS + compass, as collected)
+        frame_sample -> the model (Conv-BN folded) -> decode.to_perception -> HybridController.step -> Control
+
+The checkpoint is ``checkpoint_path`` when the evaluator set it before ``setup`` (``idvs eval --checkpoint``),
+else the agent config's ``checkpoint:`` key, else the checkpoint shipped for the agent in ``checkpoints/``.
+A checkpoint is a weights ``.safetensors`` file (fp32 or fp16) whose metadata holds its model config (the
+trainer writes it), or a training run directory. Its recorded sensor hash must equal this code's sensors
+(``idvs.sensors.provenance``): a model never drives with sensors it was not trained on.
+
+Each step records wall ms per component (``preprocess``, each backbone, ``tokenizer``, ``encoder``,
+``decoder``, ``heads``, ``decode``, ``controller``, ``step``); ``latency_summary()`` gives p50 / p95.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from idvs.configio import REPO_ROOT, ConfigError, read_yaml
+from idvs.control.agent import AutonomousAgent, GlobalPlan, SensorSpec
+from idvs.control.config import load_controller_config
+from idvs.control.controller import ControllerDebug, HybridController
+from idvs.control.perception import Perception
+from idvs.control.planner import RoutePlanner, world_to_ego
+from idvs.data.collect import load_collect_config
+from idvs.data.dataset import Normalizer, Sample, collate, frame_sample, load_norm_config
+from idvs.data.features import EventWindow, frame_features
+from idvs.models.config import ModelConfig, load_model_config
+from idvs.models.decode import to_perception
+from idvs.models.interfuser import InterFuser, build_model, fuse_for_inference
+from idvs.sensors.provenance import sensor_hash
+from idvs.sensors.rig import RigConfig, load_rig
+from idvs.sim.types import Control, EgoState
+
+CHECKPOINT_DIR = REPO_ROOT / "checkpoints"
+COMPONENTS = ("rgb_backbone", "lidar_backbone", "dvs_backbone", "tokenizer", "encoder", "decoder", "heads")
+
+
+def load_checkpoint(path: str | Path) -> tuple[InterFuser, dict[str, str]]:
+    """A trained model from a weights file (config in its metadata) or a run directory -> (model in eval
+    mode, the weights' metadata). Raises ConfigError in one line on a missing or unfitting checkpoint."""
+    from idvs.train.trainer import MODEL_CONFIG, WEIGHTS, load_weights, weights_metadata
+
+    p = Path(path)
+    weights = p / WEIGHTS if p.is_dir() else p
+    if not weights.is_file():
+        raise ConfigError(f"{weights}: checkpoint not found")
+    meta = weights_metadata(weights)
+    if (weights.parent / MODEL_CONFIG).is_file():
+        cfg = load_model_config(weights.parent / MODEL_CONFIG).model
+    elif "model_config" in meta:
+        try:
+            cfg = ModelConfig(**_tuples(json.loads(meta["model_config"])["model"]))
+        except (ValueError, KeyError, TypeError) as e:
+            raise ConfigError(f"{weights}: unreadable model config in its metadata ({e})") from None
+    else:
+        raise ConfigError(f"{weights}: no model config (neither {MODEL_CONFIG} beside it nor in its metadata)")
+    model = build_model(cfg)
+    state = {k: v.float() for k, v in load_weights(weights).items()}
+    try:
+        model.load_state_dict(state)
+    except RuntimeError as e:
+        first = str(e).strip().splitlines()[0]
+        raise ConfigError(f"{weights}: weights do not fit its model config ({first})") from None
+    return model.eval(), meta
+
+
+def _tuples(d: dict) -> dict:
+    """JSON lists back to the tuples the frozen dataclass holds."""
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+
+
+class ComponentTimer:
+    """Wall ms of each model component per forward, by forward pre / post hooks (batch-1 driving only)."""
+
+    def __init__(self, model: torch.nn.Module) -> None:
+        self.ms: dict[str, float] = {}
+        self._t0: dict[str, float] = {}
+        for name in COMPONENTS:
+            mod = getattr(model, name, None)
+            if mod is None:
+                continue
+            mod.register_forward_pre_hook(self._pre(name))
+            mod.register_forward_hook(self._post(name))
+
+    def _pre(self, name: str):
+        def hook(module, args):
+            self._t0[name] = time.perf_counter()
+        return hook
+
+    def _post(self, name: str):
+        def hook(module, args, out):
+            self.ms[name] = self.ms.get(name, 0.0) + (time.perf_counter() - self._t0[name]) * 1e3
+        return hook
+
+    def take(self) -> dict[str, float]:
+        out, self.ms = self.ms, {}
+        return out
+
+
+class InterFuserAgent(AutonomousAgent):
+    """InterFuser (RGB + LiDAR) behind the hybrid controller; `InterFuserDVSAgent` adds the DVS views."""
+
+    model_family = "interfuser"
+    default_checkpoint = CHECKPOINT_DIR / "interfuser_tiny.safetensors"
+    checkpoint_path: str | None = None  # set by the evaluator before setup (--checkpoint) to override
+
+    def setup(self, config: Any = None) -> None:
+        super().setup(config)
+        raw = read_yaml(config) if config is not None else {}
+        raw = raw or {}
+        unknown = sorted(set(raw) - {"checkpoint", "controller", "threads"})
+        if unknown:
+            raise ConfigError(f"{config}: unknown agent config key(s) {unknown}; known: checkpoint, controller, "
+                              "threads")
+        ckpt = self.checkpoint_path or raw.get("checkpoint") or str(self.default_checkpoint)
+        self.checkpoint_path = str(ckpt)
+        model, meta = load_checkpoint(ckpt)
+        mc = model.cfg
+        want = "interfuser_dvs" if self.model_family == "interfuser_dvs" else "interfuser"
+        if (want == "interfuser_dvs") != bool(mc.dvs_views):
+            raise ConfigError(f"{ckpt}: a '{mc.name}' model ({'with' if mc.dvs_views else 'without'} DVS views), "
+                              f"not an {want} checkpoint")
+        self.rig: RigConfig = load_rig(mc.rig)
+        have, recorded = sensor_hash(self.rig), meta.get("sensor_hash")
+        if recorded and recorded != have:
+            raise ConfigError(f"{ckpt}: trained on sensors with hash {recorded}, this code's '{mc.rig}' rig has "
+                              f"{have}; retrain on data collected with today's sensors")
+        self.threads = int(raw.get("threads", 1))
+        torch.set_num_threads(self.threads)
+        self.model = fuse_for_inference(model)
+        self.timer = ComponentTimer(self.model)
+        self.norm = Normalizer(load_norm_config(), int(self.rig.lidar.bev_max_per_cell))
+        self.window = EventWindow(self.rig, load_collect_config().event_window_steps)
+        self.cfg = load_controller_config(raw.get("controller"))  # a controller YAML path, or the default
+        self.controller = HybridController(self.cfg)
+        self.latency: dict[str, list[float]] = {}
+        self.last: tuple[Perception, ControllerDebug, Sample] | None = None
+
+    def sensors(self) -> list[SensorSpec]:
+        return list(self.rig.sensors)
+
+    def set_global_plan(self, plan: GlobalPlan) -> None:
+        super().set_global_plan(plan)
+        self.route_planner = RoutePlanner(plan.points, plan.commands, self.cfg.planner)
+        self.window = EventWindow(self.rig, self.window.steps)
+
+    def run_step(self, input_data: dict[str, tuple[int, Any]], timestamp: float) -> Control:
+        t0 = time.perf_counter()
+        self.window.push(input_data)
+        feats = frame_features(input_data, self.rig, self.window.reads())
+        gps = np.asarray(input_data["gps"][1], np.float64)
+        yaw = float(input_data["imu"][1][6])
+        speed = max(0.0, float(input_data["speed"][1]))
+        target, cmd = self.route_planner.target(gps)
+        target_ego = world_to_ego(target[None], gps[0], gps[1], yaw)[0]
+        sample = frame_sample({**feats.arrays(), "speed": speed, "command": int(cmd), "target_point": target_ego},
+                              self.norm)
+        batch = collate([sample])
+        t1 = time.perf_counter()
+        with torch.inference_mode():
+            out = self.model(batch)
+        t2 = time.perf_counter()
+        perception = to_perception(out, 0)
+        t3 = time.perf_counter()
+        ego = EgoState(x=float(gps[0]), y=float(gps[1]), yaw=yaw, speed=speed, steer_angle=0.0, t=float(timestamp))
+        control, debug = self.controller.step(perception, ego, target_ego, cmd)
+        t4 = time.perf_counter()
+        ms = {"preprocess": (t1 - t0) * 1e3, "model": (t2 - t1) * 1e3, **self.timer.take(),
+              "decode": (t3 - t2) * 1e3, "controller": (t4 - t3) * 1e3, "step": (t4 - t0) * 1e3}
+        for k, v in ms.items():
+            self.latency.setdefault(k, []).append(v)
+        self.last = (perception, debug, sample)
+        return control
+
+    def latency_summary(self) -> dict[str, dict[str, float]]:
+        """Per component: p50 / p95 wall ms over the steps so far."""
+        return {k: {"p50": float(np.percentile(v, 50)), "p95": float(np.percentile(v, 95)), "n": len(v)}
+                for k, v in self.latency.items()}
+
+
+class InterFuserDVSAgent(InterFuserAgent):
+    model_family = "interfuser_dvs"
+    default_checkpoint = CHECKPOINT_DIR / "interfuser_dvs_tiny.safetensors"
+

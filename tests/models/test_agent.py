@@ -1,0 +1,87 @@
+"""The learned agent: loads a checkpoint with its config, sees only sensors, times its components, refuses
+checkpoints of other sensors or of the other model."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from idvs.configio import ConfigError
+from idvs.control.agent import resolve_agent
+from idvs.eval.route_runner import global_plan
+from idvs.models.agent import InterFuserAgent, InterFuserDVSAgent, load_checkpoint
+from idvs.models.config import load_model_config
+from idvs.models.interfuser import build_model
+from idvs.sensors.provenance import sensor_hash
+from idvs.sensors.rig import SensorSuite
+from idvs.sim.world import World
+from idvs.train.trainer import model_config_dict, save_weights
+
+
+def _checkpoint(tmp_path, name: str, fp16: bool = False, hash_: str | None = None) -> str:
+    torch.manual_seed(0)
+    spec = load_model_config(name)
+    model = build_model(spec.model)
+    path = tmp_path / f"{name}.safetensors"
+    meta = {"format": "idvs-model", "model": name, "sensor_hash": hash_ or sensor_hash(spec.model.rig),
+            "model_config": json.dumps(model_config_dict(spec))}
+    save_weights(path, model.state_dict(), meta, fp16=fp16)
+    return str(path)
+
+
+def _agent(cls, ckpt: str):
+    a = cls()
+    a.checkpoint_path = ckpt
+    a.setup(None)
+    return a
+
+
+def test_registered_and_loads_fp16_weights_with_their_config(tmp_path):
+    assert resolve_agent("interfuser_dvs") is InterFuserDVSAgent and resolve_agent("interfuser") is InterFuserAgent
+    ckpt = _checkpoint(tmp_path, "interfuser_dvs_tiny", fp16=True)
+    model, meta = load_checkpoint(ckpt)
+    assert model.cfg == load_model_config("interfuser_dvs_tiny").model and not model.training
+    assert meta["sensor_hash"] == sensor_hash("tiny")
+
+
+def test_agent_drives_from_sensors_only(suites, tmp_path, monkeypatch):
+    agent = _agent(InterFuserDVSAgent, _checkpoint(tmp_path, "interfuser_dvs_tiny"))
+    assert {s.id for s in agent.sensors()} >= {"rgb", "dvs", "lidar", "gps", "imu", "speed"}
+    world = World(suites["town_short"][0])
+    agent.set_global_plan(global_plan(world.route))
+    suite = SensorSuite.from_rig(agent.rig, world, fault_seed=1)
+    reads = []
+    for _ in range(3):
+        reads.append(suite.read())
+        world.step(agent.run_step(reads[-1], world.t))
+    # the same readings through a fresh agent while the world's ground truth is garbage: same controls
+    first, twin = (_agent(InterFuserDVSAgent, agent.checkpoint_path) for _ in range(2))
+    for a in (first, twin):
+        a.set_global_plan(global_plan(world.route))
+    c1 = [first.run_step(r, 0.05 * k) for k, r in enumerate(reads)]
+    monkeypatch.setattr(World, "ground_truth", lambda self, *a, **k: (_ for _ in ()).throw(RuntimeError("privileged")))
+    c2 = [twin.run_step(r, 0.05 * k) for k, r in enumerate(reads)]
+    assert c1 == c2
+    lat = agent.latency_summary()
+    for k in ("preprocess", "rgb_backbone", "lidar_backbone", "dvs_backbone", "encoder", "decoder", "heads",
+              "controller", "step"):
+        assert lat[k]["n"] == 3 and lat[k]["p50"] > 0, k
+    assert lat["step"]["p50"] >= lat["model"]["p50"]
+    assert np.isfinite([c1[-1].steer, c1[-1].throttle, c1[-1].brake]).all()
+
+
+def test_refusals(tmp_path):
+    with pytest.raises(ConfigError, match="not found"):
+        _agent(InterFuserAgent, str(tmp_path / "none.safetensors"))
+    with pytest.raises(ConfigError, match="not an interfuser_dvs checkpoint"):
+        _agent(InterFuserDVSAgent, _checkpoint(tmp_path, "interfuser_tiny"))
+    with pytest.raises(ConfigError, match="sensors with hash"):
+        _agent(InterFuserAgent, _checkpoint(tmp_path, "interfuser_tiny", hash_="0" * 16))
+    bad = tmp_path / "agent.yaml"
+    bad.write_text("checkpont: x\n")
+    a = InterFuserAgent()
+    with pytest.raises(ConfigError, match="unknown agent config key"):
+        a.setup(str(bad))
