@@ -75,7 +75,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from idvs.eval.table import format_route_table, format_table2, load_paper_table2
     from idvs.sensors.faults import check_faults
 
-    agent = inspect_agent(args.agent, args.agent_config)  # name, config, checkpoint: before anything is written
+    agent = inspect_agent(args.agent, args.agent_config, args.checkpoint)  # before anything is written
     faults = _faults(args.fault)
     check_faults(faults, list(agent.sensors), f"agent '{args.agent}'")
     tag = Path(args.suite).stem + (f"_seeds{'-'.join(map(str, args.seeds))}" if args.seeds else "")
@@ -89,7 +89,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     for note in open_run(out, manifest):  # refuses an --out made by another agent / config / limit
         print(note)
     jobs = [RouteJob(s.route_id, s.seed, s, args.agent, args.suite, args.world_config, args.agent_config,
-                     args.max_steps, faults) for s in specs]
+                     args.max_steps, faults, agent.checkpoint_path) for s in specs]
     meta = {"agent": args.agent, "suite": args.suite, "seeds_arg": args.seeds, "run_manifest": "run_manifest.json",
             "config": {"world": to_dict(world), "agent": args.agent,
                        "agent_config": args.agent_config, "routes": [s.to_dict() for s in specs],
@@ -338,6 +338,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--world-config", type=nonempty, default=None,
                    help="town/traffic YAML (default configs/town/default.yaml)")
     e.add_argument("--agent-config", type=nonempty, default=None, help="passed to agent.setup()")
+    e.add_argument("--checkpoint", type=nonempty, default=None,
+                   help="learned agents: weights .safetensors or a training run (default: the shipped checkpoint)")
     e.add_argument("--max-routes", type=int_at_least(1), default=None, help="only the first K routes")
     e.add_argument("--max-steps", type=int_at_least(1), default=None,
                    help="stop each route after N steps (smoke tests)")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +13,7 @@ from idvs.eval.evaluator import RouteCrash
 from idvs.eval.infractions import RouteMonitor, load_criteria
 from idvs.eval.records import RouteRecord
 from idvs.sensors.faults import FaultSpec
-from idvs.sensors.rig import SensorSuite
+from idvs.sensors.rig import RigConfig, SensorSuite
 from idvs.sim.config import load_world_config
 from idvs.sim.routes import Route, RouteSpec
 from idvs.sim.types import RoadOption
@@ -35,6 +35,7 @@ class RouteJob:
     agent_config: str | None = None
     max_steps: int | None = None  # cut the run short (tests); the record says "Failed - step limit"
     faults: tuple[FaultSpec, ...] = ()  # sensor faults injected into the agent's readings (seeded by `seed`)
+    checkpoint: str | None = None  # a learned agent's weights (set as its checkpoint_path before setup)
 
 
 def global_plan(route: Route, spacing: float = PLAN_SPACING_M) -> GlobalPlan:
@@ -49,9 +50,13 @@ def global_plan(route: Route, spacing: float = PLAN_SPACING_M) -> GlobalPlan:
     return GlobalPlan(route.points[idx].copy(), route.command[idx].astype(np.int64))
 
 
-def start_agent(world: World, name: str, agent_config: str | None = None) -> AutonomousAgent:
-    """The registered agent `name`, set up and given the route's sparse plan (and the world if privileged)."""
+def start_agent(world: World, name: str, agent_config: str | None = None,
+                checkpoint: str | None = None) -> AutonomousAgent:
+    """The registered agent `name`, set up (with `checkpoint` as its ``checkpoint_path`` when given) and given
+    the route's sparse plan (and the world if privileged)."""
     agent = make_agent(name)
+    if checkpoint is not None:
+        agent.checkpoint_path = checkpoint
     agent.setup(agent_config)
     if agent.privileged:
         agent.set_privileged(world)
@@ -59,12 +64,22 @@ def start_agent(world: World, name: str, agent_config: str | None = None) -> Aut
     return agent
 
 
+def sensor_suite(agent: AutonomousAgent, world: World, faults: list[FaultSpec], seed: int) -> SensorSuite:
+    """The agent's sensors. An agent with a `rig` (a learned agent: the rig its training data came from) gets
+    that rig exactly -- LiDAR, camera and DVS presets, substeps, scene radius -- plus the run's faults; any other
+    agent the default sensor models for its `sensors()` list."""
+    rig = getattr(agent, "rig", None)
+    if isinstance(rig, RigConfig):
+        return SensorSuite.from_rig(replace(rig, faults=[*rig.faults, *faults]), world, fault_seed=seed)
+    return SensorSuite(agent.sensors(), world, faults=faults, fault_seed=seed)
+
+
 def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
     wall0 = time.perf_counter()
     cfg = load_world_config(job.world_config)
     world = World(job.spec, cfg, where=f"suite {job.suite}")
-    agent = start_agent(world, job.agent, job.agent_config)
-    suite = SensorSuite(agent.sensors(), world, faults=job.faults, fault_seed=job.seed)
+    agent = start_agent(world, job.agent, job.agent_config, job.checkpoint)
+    suite = sensor_suite(agent, world, job.faults, job.seed)
     monitor = RouteMonitor(world, load_criteria())
     status = ""
     try:

@@ -44,7 +44,7 @@ from idvs.configio import ConfigError, read_yaml, to_dict
 from idvs.control.agent import AGENTS, AgentError, resolve_agent
 from idvs.eval.preflight import make_out_dir
 from idvs.fsio import atomic_write_text
-from idvs.sensors.rig import SensorError, check_rig
+from idvs.sensors.rig import RigConfig, SensorError, check_rig
 from idvs.sensors.spec import DVS, LIDAR, RGB, SensorSpec
 
 RUN_MANIFEST = "run_manifest.json"
@@ -111,6 +111,7 @@ class AgentInfo:
     sensors: tuple[SensorSpec, ...]
     checkpoint_path: str | None
     checkpoint_sha256: str | None
+    rig: Any = None  # the agent's RigConfig when it drives with one (learned agents), else None
 
 
 def load_agent_class(name: str) -> type:
@@ -125,9 +126,10 @@ def load_agent_class(name: str) -> type:
         raise AgentError(f"agent '{name}' cannot be loaded: {type(e).__name__}: {first}") from None
 
 
-def inspect_agent(name: str, agent_config: str | None = None) -> AgentInfo:
-    """Resolve `name`, check `agent_config` (exists, valid YAML), set the agent up with it once and read its
-    sensors, resolved config and checkpoint. Raises AgentError / ConfigError (one line) on any problem."""
+def inspect_agent(name: str, agent_config: str | None = None, checkpoint: str | None = None) -> AgentInfo:
+    """Resolve `name`, check `agent_config` (exists, valid YAML), set the agent up with it (and `checkpoint` as
+    its ``checkpoint_path``) once and read its sensors, resolved config and checkpoint. Raises AgentError /
+    ConfigError (one line) on any problem."""
     cls = load_agent_class(name)
     raw = None
     if agent_config is not None:
@@ -136,11 +138,16 @@ def inspect_agent(name: str, agent_config: str | None = None) -> AgentInfo:
         raw = read_yaml(agent_config)  # ConfigError: missing file, invalid YAML
     try:
         agent = cls()
+        if checkpoint is not None:
+            if not hasattr(agent, "checkpoint_path"):
+                raise AgentError(f"agent '{name}' takes no checkpoint (--checkpoint is for learned agents)")
+            agent.checkpoint_path = checkpoint
         agent.setup(agent_config)
         sensors = tuple(agent.sensors())
         cfg = getattr(agent, "cfg", None)
         config = _plain(cfg) if dataclasses.is_dataclass(cfg) and not isinstance(cfg, type) else _plain(raw)
         ckpt = getattr(agent, "checkpoint_path", None)
+        rig = getattr(agent, "rig", None)
         agent.destroy()
     except (ConfigError, AgentError):
         raise
@@ -157,16 +164,21 @@ def inspect_agent(name: str, agent_config: str | None = None) -> AgentInfo:
             raise ConfigError(f"agent '{name}': checkpoint {ckpt}: file not found")
         ckpt_sha = file_sha256(ckpt)
     return AgentInfo(name, AGENTS.get(name, name), bool(cls.table_row), agent_config, config, sensors,
-                     None if ckpt is None else str(ckpt), ckpt_sha)
+                     None if ckpt is None else str(ckpt), ckpt_sha, rig if isinstance(rig, RigConfig) else None)
 
 
-def resolved_sensors(sensors: Sequence[SensorSpec]) -> dict:
-    """The sensor configs a route runs the agent's sensors with (the presets ``SensorSuite`` falls back to
-    when the evaluator gives it none), plain."""
+def resolved_sensors(sensors: Sequence[SensorSpec], rig: RigConfig | None = None) -> dict:
+    """The sensor configs a route runs the agent's sensors with, plain: the agent's rig resolved (``sensor_hash``'s
+    configs) when it has one, else the presets ``SensorSuite`` falls back to when the evaluator gives it none."""
     from idvs.sensors.camera import load_camera_config
     from idvs.sensors.dvs import load_dvs_config
     from idvs.sensors.lidar import LidarConfig
     from idvs.sim.lighting import load_lighting_config
+
+    if rig is not None:
+        from idvs.sensors.provenance import resolved_sensor_configs
+
+        return _plain(resolved_sensor_configs(rig))
 
     types = {s.type for s in sensors}
     return _plain({"specs": list(sensors),
@@ -191,7 +203,7 @@ def eval_manifest(agent: AgentInfo, world: Any, suite: str, specs: Sequence[Any]
                   max_steps: int | None, faults: Sequence[Any], criteria: Any, scoring: Any) -> dict:
     """The run manifest of an ``idvs eval`` run (see the module doc); `specs` are all the suite's routes on
     `seeds` (before ``--max-routes``), `faults` FaultSpecs."""
-    configs = {"agent": agent.config, "world": _plain(world), "sensors": resolved_sensors(agent.sensors),
+    configs = {"agent": agent.config, "world": _plain(world), "sensors": resolved_sensors(agent.sensors, agent.rig),
                "criteria": _plain(criteria), "scoring": _plain(scoring), "checkpoint_path": agent.checkpoint_path,
                "agent_config_path": agent.config_path}
     identity = {  # the flags first, so that a mismatch names the flag rather than a hash it changed

@@ -15,8 +15,7 @@ from tqdm import tqdm
 
 from idvs.control.agent import make_agent
 from idvs.eval.infractions import RouteMonitor
-from idvs.eval.route_runner import global_plan
-from idvs.sensors.rig import SensorSuite
+from idvs.eval.route_runner import global_plan, sensor_suite
 from idvs.sim.config import DT
 from idvs.sim.routes import RouteSpec
 from idvs.sim.topdown import TopDown
@@ -84,7 +83,7 @@ def view_route(spec: RouteSpec, agent_name: str, out: Path, every: int = 4, max_
     if agent.privileged:
         agent.set_privileged(world)
     agent.set_global_plan(global_plan(world.route))
-    suite = SensorSuite(agent.sensors(), world)
+    suite = sensor_suite(agent, world, [], 0)
     monitor = RouteMonitor(world)
     td = TopDown(world.town, px_per_m=PX_PER_M)
     frames = []

@@ -42,6 +42,7 @@ from idvs.models.interfuser import InterFuser, build_model, fuse_for_inference
 from idvs.sensors.provenance import sensor_hash
 from idvs.sensors.rig import RigConfig, load_rig
 from idvs.sim.types import Control, EgoState
+from idvs.train.trainer import WEIGHTS
 
 CHECKPOINT_DIR = REPO_ROOT / "checkpoints"
 COMPONENTS = ("rgb_backbone", "lidar_backbone", "dvs_backbone", "tokenizer", "encoder", "decoder", "heads")
@@ -50,7 +51,7 @@ COMPONENTS = ("rgb_backbone", "lidar_backbone", "dvs_backbone", "tokenizer", "en
 def load_checkpoint(path: str | Path) -> tuple[InterFuser, dict[str, str]]:
     """A trained model from a weights file (config in its metadata) or a run directory -> (model in eval
     mode, the weights' metadata). Raises ConfigError in one line on a missing or unfitting checkpoint."""
-    from idvs.train.trainer import MODEL_CONFIG, WEIGHTS, load_weights, weights_metadata
+    from idvs.train.trainer import MODEL_CONFIG, load_weights, weights_metadata
 
     p = Path(path)
     weights = p / WEIGHTS if p.is_dir() else p
@@ -124,9 +125,9 @@ class InterFuserAgent(AutonomousAgent):
         if unknown:
             raise ConfigError(f"{config}: unknown agent config key(s) {unknown}; known: checkpoint, controller, "
                               "threads")
-        ckpt = self.checkpoint_path or raw.get("checkpoint") or str(self.default_checkpoint)
-        self.checkpoint_path = str(ckpt)
+        ckpt = Path(self.checkpoint_path or raw.get("checkpoint") or self.default_checkpoint)
         model, meta = load_checkpoint(ckpt)
+        self.checkpoint_path = str(ckpt / WEIGHTS if ckpt.is_dir() else ckpt)  # the file the run manifest hashes
         mc = model.cfg
         want = "interfuser_dvs" if self.model_family == "interfuser_dvs" else "interfuser"
         if (want == "interfuser_dvs") != bool(mc.dvs_views):
