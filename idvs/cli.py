@@ -167,6 +167,15 @@ def cmd_profile(args: argparse.Namespace) -> int:
     raise SystemExit(f"unknown profile target {args.target}")
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    from idvs.train.export import CHECKPOINT_DIR, export_checkpoint
+
+    rec = export_checkpoint(args.run, args.name, args.out_dir or CHECKPOINT_DIR)
+    print(f"idvs export: {rec['file']} ({rec['bytes'] / 1e6:.2f} MB, step {rec['step']}, sha256 {rec['sha256'][:12]}) "
+          f"and {args.name}.json in {args.out_dir or CHECKPOINT_DIR}")
+    return 0
+
+
 def _profile_model(args: argparse.Namespace) -> int:
     """Parameters and MACs per component (torch.utils.flop_counter) and CPU ms per forward of a model config."""
     from idvs.models import load_model_config
@@ -396,6 +405,12 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train a model (interfuser | interfuser_dvs) on a collected dataset")
     add_train_args(t)
     t.set_defaults(fn=run_train)
+    ex = sub.add_parser("export", help="ship a finished training run as checkpoints/<name>.safetensors + <name>.json")
+    ex.add_argument("--run", required=True, help="training run directory (finished)")
+    ex.add_argument("--name", required=True, help="checkpoint name, e.g. interfuser_dvs_tiny")
+    ex.add_argument("--out-dir", default=None, help="default: the repository's checkpoints/")
+    ex.set_defaults(fn=cmd_export)
+
     va = sub.add_parser("val", help="open-loop evaluation of a checkpoint per lighting condition")
     add_val_args(va)
     va.set_defaults(fn=run_val)

@@ -33,7 +33,9 @@ def add_train_args(p: argparse.ArgumentParser) -> None:
 
 
 def add_val_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--checkpoint", required=True, help="run directory or model .safetensors (model_config.yaml beside)")
+    p.add_argument("--checkpoint", required=True, action="append",
+                   help="run directory or model .safetensors (model_config.yaml beside); repeat to compare models "
+                   "side by side on the same frames (the split of the first)")
     p.add_argument("--data", required=True, help="dataset directory (with manifest.json)")
     p.add_argument("--split", default="val", choices=["val", "train", "all"],
                    help="the run's held-out routes (val), its training routes, or every frame")
@@ -55,6 +57,18 @@ def _errors() -> tuple[type[BaseException], ...]:
     return ConfigError, ShardError, FileNotFoundError
 
 
+def train_command(args: argparse.Namespace) -> str:
+    """The ``idvs train`` command line of parsed `args` (recorded in summary.json)."""
+    cmd = f"idvs train --model {args.model} --config {args.config} --data {args.data} --out {args.out}"
+    if args.init_from:
+        cmd += f" --init-from {args.init_from}"
+    if args.max_steps is not None:
+        cmd += f" --max-steps {args.max_steps}"
+    if args.device != "auto":
+        cmd += f" --device {args.device}"
+    return cmd + (" --resume" if args.resume else "")
+
+
 def run_train(args: argparse.Namespace) -> int:
     """Train (``idvs.train.trainer.train``); 0 on success, 2 (one stderr line) on bad inputs."""
     try:
@@ -62,8 +76,8 @@ def run_train(args: argparse.Namespace) -> int:
         from idvs.train.trainer import train
 
         s = train(resolve_model_name(args.model, args.config), args.config, args.data, args.out, resume=args.resume,
-                  max_steps=args.max_steps,
-                  init_from=args.init_from, device=args.device, progress=not args.quiet)
+                  max_steps=args.max_steps, init_from=args.init_from, device=args.device, progress=not args.quiet,
+                  command=train_command(args))
     except ModuleNotFoundError as e:
         return _fail("train", ConfigError(f"model package not available ({e})"))
     except _errors() as e:
@@ -77,14 +91,23 @@ def run_train(args: argparse.Namespace) -> int:
 def run_val(args: argparse.Namespace) -> int:
     """Open-loop evaluation (``idvs.train.openloop.evaluate``); prints the table (or JSON)."""
     try:
-        from idvs.train.openloop import evaluate, format_table, to_json
+        import json
 
-        res = evaluate(args.checkpoint, args.data, split=args.split, batch_size=args.batch_size, device=args.device)
+        from idvs.train.openloop import evaluate, format_comparison, format_table, to_json
+
+        ckpts = list(args.checkpoint)
+        first = evaluate(ckpts[0], args.data, split=args.split, batch_size=args.batch_size, device=args.device)
+        runs = [first] + [evaluate(c, args.data, routes=first["routes"], batch_size=args.batch_size,
+                                   device=args.device) for c in ckpts[1:]]
+        text = to_json(first) if len(runs) == 1 else json.dumps({"runs": runs}, indent=1)
         if args.out:
-            fsio.atomic_write_text(args.out, to_json(res))
+            fsio.atomic_write_text(args.out, text)
     except ModuleNotFoundError as e:
         return _fail("val", ConfigError(f"model package not available ({e})"))
     except _errors() as e:
         return _fail("val", e)
-    print(to_json(res) if args.json else format_table(res))
+    if args.json:
+        print(text)
+    else:
+        print(format_table(first) if len(runs) == 1 else format_comparison(runs, ckpts))
     return 0

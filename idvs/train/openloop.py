@@ -300,5 +300,25 @@ def format_table(results: dict) -> str:
     return "\n".join([head, rule, *body]) + "\n" + note
 
 
+def format_comparison(results: list[dict], names: list[str]) -> str:
+    """Several models' results on the same frames side by side: per lighting preset (then overall) one row per
+    model, in the order given."""
+    require(len(results) == len(names) and len(results) >= 1, "open loop: one name per result")
+    head = "| lighting | model | " + " | ".join(c[0] for c in _COLUMNS) + " |"
+    rule = "|---|---|" + "|".join("---:" for _ in _COLUMNS) + "|"
+    presets = list(dict.fromkeys(n for r in results for n in r["per_lighting"]))
+    body = []
+    for preset in [*presets, None]:
+        for name, r in zip(names, results, strict=True):
+            row = r["overall"] if preset is None else r["per_lighting"].get(preset, {})
+            label = "**overall**" if preset is None else preset
+            body.append(f"| {label} | {name} | " + " | ".join(_cell(row.get(k), d) for _, k, d in _COLUMNS) + " |")
+    r0 = results[0]
+    note = (f"\nObjects within {r0['range_m']:g} m, matched within {r0['match_radius_m']:g} m, "
+            f"density threshold {r0['detect_threshold']:g}; pedestrian = box length "
+            f"< {r0['pedestrian_max_length_m']:g} m.")
+    return "\n".join([head, rule, *body]) + "\n" + note
+
+
 def to_json(results: dict) -> str:
     return json.dumps(results, indent=1)

@@ -474,7 +474,7 @@ def train(model_cfg_name_or_path: str | Path | Any, train_cfg: TrainConfig | str
           loss_fn: LossFn | None = None,
           config_loader: Callable[[Any], Any] | None = None,
           init_fn: Callable[[nn.Module, dict[str, torch.Tensor]], Any] | None = None,
-          device: str | torch.device | None = None, progress: bool = True) -> dict:
+          device: str | torch.device | None = None, progress: bool = True, command: str | None = None) -> dict:
     """Train a model on `data_dir`, writing the run directory `out_dir` (module docstring); returns the
     summary (also ``RUN/summary.json``).
 
@@ -485,6 +485,7 @@ def train(model_cfg_name_or_path: str | Path | Any, train_cfg: TrainConfig | str
     RGB ``interfuser`` -> ``interfuser_dvs``); ignored on resume. `model_factory`, `loss_fn`, `config_loader`,
     `init_fn`: None = the ``idvs.models`` API (``default_*`` of this module). `device`: ``auto`` (default) / ``cpu`` /
     ``cuda[:k]`` (under DDP each process takes ``cuda:LOCAL_RANK``).
+    `command`: the command line to record in the summary (the CLI passes its own).
     Errors in the inputs raise ConfigError (one line) or ShardError (damaged data).
     """
     t_start = time.perf_counter()
@@ -511,7 +512,7 @@ def train(model_cfg_name_or_path: str | Path | Any, train_cfg: TrainConfig | str
     ctx = init_distributed(device)
     try:
         return _train(tc, mcfg, mcfg_dict, model_name, ds, split, run, resume, max_steps, init_from, model_factory,
-                      loss_fn, init_fn, ctx, progress, t_start)
+                      loss_fn, init_fn, ctx, progress, t_start, command)
     finally:
         ctx.close()
 
@@ -520,7 +521,7 @@ def _train(tc: TrainConfig, mcfg: Any, mcfg_dict: dict, model_name: str, ds: Dri
            run: Path, resume: bool, max_steps: int | None, init_from: str | Path | None,
            model_factory: Callable[[Any], nn.Module], loss_fn: LossFn,
            init_fn: Callable[[nn.Module, dict[str, torch.Tensor]], Any], ctx: DistContext, progress: bool,
-           t_start: float) -> dict:
+           t_start: float, command: str | None = None) -> dict:
     world = ctx.world_size
     require(tc.batch_size % world == 0, f"train: batch_size {tc.batch_size} is not divisible by the {world} processes")
     per_rank = tc.batch_size // world
@@ -688,7 +689,7 @@ def _train(tc: TrainConfig, mcfg: Any, mcfg_dict: dict, model_name: str, ds: Dri
         "device": _device_name(ctx.device), "world_size": world, "bf16": bf16, "model": model_name,
         "model_config": mcfg_dict, "train_config": tc_dict, "routes": split.to_dict(),
         "init_from": None if init_from is None else {"path": str(init_from), "report": _plain(init_report)},
-        "resumed": resume, "torch": torch.__version__,
+        "resumed": resume, "torch": torch.__version__, "command": command,
     }
     if main:
         fsio.atomic_write_text(run / SUMMARY, json.dumps(summary, indent=1, default=str))

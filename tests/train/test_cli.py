@@ -79,6 +79,11 @@ def test_train_and_val_with_stand_ins(standin_models, routes_data, tmp_path, cap
     out = tmp_path / "res.json"
     assert run_val(_val_args("--checkpoint", str(run), "--data", str(routes_data), "--json", "--out", str(out))) == 0
     assert json.loads(capsys.readouterr().out) == json.loads(out.read_text())
+    # two checkpoints: one row per model under each preset, the second scored on the first's routes
+    assert run_val(_val_args("--checkpoint", str(run), "--checkpoint", str(run / "model.safetensors"),
+                             "--data", str(routes_data))) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| **overall** |")]
+    assert len(rows) == 2 and rows[0].split("|")[3:] == rows[1].split("|")[3:]  # same weights, same numbers
 
 
 def test_val_bad_inputs(routes_data, tmp_path, capsys):
