@@ -297,16 +297,15 @@ def cmd_view_sample(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from idvs.eval.run_manifest import load_agent_class
-
     missing = [f"--{n}" for n in ("agent", "route", "out") if getattr(args, n) is None]
     if missing:
         raise ConfigError(f"idvs view: the following arguments are required: {', '.join(missing)} "
                           "(or `idvs view sample DIR --index I --out FILE.png`)")
     from idvs.eval.preflight import check_output_file
+    from idvs.eval.run_manifest import inspect_agent
     from idvs.eval.view import view_route
 
-    load_agent_class(args.agent)
+    inspect_agent(args.agent, None, args.checkpoint)  # a bad agent or checkpoint fails before the drive
     if args.max_steps is not None and args.max_steps < args.every:
         raise ConfigError(f"--max-steps {args.max_steps} is below --every {args.every}: no frame would be drawn")
     _, _, specs = _load_routes(args.suite, args.seeds, args.world_config)
@@ -323,7 +322,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     else:
         spec = specs[ids.index(args.route)]
     check_output_file(args.out, "--out")
-    print(json.dumps(view_route(spec, args.agent, Path(args.out), every=args.every, max_steps=args.max_steps)))
+    print(json.dumps(view_route(spec, args.agent, Path(args.out), every=args.every, max_steps=args.max_steps,
+                                checkpoint=args.checkpoint)))
     return 0
 
 
@@ -373,6 +373,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", type=output_file((".mp4", ".gif", ".png")), default=None, help="output .mp4, .gif or .png")
     v.add_argument("--every", type=int_at_least(1), default=4, help="draw every k-th step")
     v.add_argument("--max-steps", type=int_at_least(1), default=None)
+    v.add_argument("--checkpoint", type=nonempty, default=None, help="learned agents: weights (default: shipped)")
     v.set_defaults(fn=cmd_view)
     vsub = v.add_subparsers(dest="view_what", required=False)
     vs = vsub.add_parser("sample", help="contact sheet of one dataset frame (views, DVS, LiDAR, labels)")

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +35,7 @@ from idvs.control.controller import ControllerDebug, HybridController
 from idvs.control.perception import Perception
 from idvs.control.planner import RoutePlanner, world_to_ego
 from idvs.data.collect import load_collect_config
-from idvs.data.dataset import Normalizer, Sample, collate, frame_sample, load_norm_config
+from idvs.data.dataset import Normalizer, collate, frame_sample, load_norm_config
 from idvs.data.features import EventWindow, frame_features
 from idvs.models.config import ModelConfig, load_model_config
 from idvs.models.decode import to_perception
@@ -110,6 +111,17 @@ class ComponentTimer:
         return out
 
 
+@dataclass(frozen=True)
+class LearnedStep:
+    """What `idvs view` draws of a learned agent's last step: what the model believes and what the
+    controller did with it."""
+
+    perception: Perception
+    debug: ControllerDebug
+    target_world: np.ndarray  # (2,) [m] the route planner's target, world frame
+    command: int  # its RoadOption
+
+
 class InterFuserAgent(AutonomousAgent):
     """InterFuser (RGB + LiDAR) behind the hybrid controller; `InterFuserDVSAgent` adds the DVS views."""
 
@@ -147,7 +159,7 @@ class InterFuserAgent(AutonomousAgent):
         self.cfg = load_controller_config(raw.get("controller"))  # a controller YAML path, or the default
         self.controller = HybridController(self.cfg)
         self.latency: dict[str, list[float]] = {}
-        self.last: tuple[Perception, ControllerDebug, Sample] | None = None
+        self.last: LearnedStep | None = None
 
     def sensors(self) -> list[SensorSpec]:
         return list(self.rig.sensors)
@@ -182,7 +194,7 @@ class InterFuserAgent(AutonomousAgent):
               "decode": (t3 - t2) * 1e3, "controller": (t4 - t3) * 1e3, "step": (t4 - t0) * 1e3}
         for k, v in ms.items():
             self.latency.setdefault(k, []).append(v)
-        self.last = (perception, debug, sample)
+        self.last = LearnedStep(perception, debug, np.asarray(target, np.float64), int(cmd))
         return control
 
     def latency_summary(self) -> dict[str, dict[str, float]]:

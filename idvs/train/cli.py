@@ -40,6 +40,8 @@ def add_val_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--split", default="val", choices=["val", "train", "all"],
                    help="the run's held-out routes (val), its training routes, or every frame")
     p.add_argument("--batch-size", type=int, default=8)
+    p.add_argument("--detect-threshold", type=float, default=None,
+                   help="density existence prob for a detection (default: the controller's, configs/control)")
     p.add_argument("--device", default="auto")
     p.add_argument("--json", action="store_true", help="print JSON instead of the markdown table")
     p.add_argument("--out", default=None, help="also write the results JSON here")
@@ -96,9 +98,9 @@ def run_val(args: argparse.Namespace) -> int:
         from idvs.train.openloop import evaluate, format_comparison, format_table, to_json
 
         ckpts = list(args.checkpoint)
-        first = evaluate(ckpts[0], args.data, split=args.split, batch_size=args.batch_size, device=args.device)
-        runs = [first] + [evaluate(c, args.data, routes=first["routes"], batch_size=args.batch_size,
-                                   device=args.device) for c in ckpts[1:]]
+        kw = {"batch_size": args.batch_size, "device": args.device, "detect_threshold": args.detect_threshold}
+        first = evaluate(ckpts[0], args.data, split=args.split, **kw)
+        runs = [first] + [evaluate(c, args.data, routes=first["routes"], **kw) for c in ckpts[1:]]
         text = to_json(first) if len(runs) == 1 else json.dumps({"runs": runs}, indent=1)
         if args.out:
             fsio.atomic_write_text(args.out, text)
