@@ -19,7 +19,6 @@ Each step records wall ms per component (``preprocess``, each backbone, ``tokeni
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,7 +36,7 @@ from idvs.control.planner import RoutePlanner, world_to_ego
 from idvs.data.collect import load_collect_config
 from idvs.data.dataset import Normalizer, collate, frame_sample, load_norm_config
 from idvs.data.features import EventWindow, frame_features
-from idvs.models.config import ModelConfig, load_model_config
+from idvs.models.config import load_model_config, model_config_from_json
 from idvs.models.decode import to_perception
 from idvs.models.interfuser import InterFuser, build_model, fuse_for_inference
 from idvs.sensors.provenance import sensor_hash
@@ -62,10 +61,7 @@ def load_checkpoint(path: str | Path) -> tuple[InterFuser, dict[str, str]]:
     if (weights.parent / MODEL_CONFIG).is_file():
         cfg = load_model_config(weights.parent / MODEL_CONFIG).model
     elif "model_config" in meta:
-        try:
-            cfg = ModelConfig(**_tuples(json.loads(meta["model_config"])["model"]))
-        except (ValueError, KeyError, TypeError) as e:
-            raise ConfigError(f"{weights}: unreadable model config in its metadata ({e})") from None
+        cfg = model_config_from_json(meta["model_config"], str(weights))
     else:
         raise ConfigError(f"{weights}: no model config (neither {MODEL_CONFIG} beside it nor in its metadata)")
     model = build_model(cfg)
@@ -76,11 +72,6 @@ def load_checkpoint(path: str | Path) -> tuple[InterFuser, dict[str, str]]:
         first = str(e).strip().splitlines()[0]
         raise ConfigError(f"{weights}: weights do not fit its model config ({first})") from None
     return model.eval(), meta
-
-
-def _tuples(d: dict) -> dict:
-    """JSON lists back to the tuples the frozen dataclass holds."""
-    return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
 
 
 class ComponentTimer:

@@ -14,6 +14,7 @@ choices of this reimplementation where both are silent.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -79,6 +80,8 @@ class ModelConfig:
     density_grid: int = DENSITY_R  # Q: Q x Q density queries, each owning an (R/Q) x (R/Q) patch of cells
     density_hidden: int = 64  # hidden width of the per-cell density MLP (InterFuser: 64)
     density_cell_dim: int = 0  # learned per-cell embedding fed to that MLP (0 = none, InterFuser)
+    density_decoder: Literal["cell_mlp", "patch_linear"] = "cell_mlp"  # heads.py: shared per-cell MLP | per-query
+    # linear layer emitting its whole patch (ours)
     gru_hidden: int = 64  # waypoint GRU hidden size (InterFuser: 64)
     channels_last: bool = True  # feed backbones NHWC tensors (ours: ~25 % faster CPU convolutions)
 
@@ -127,6 +130,8 @@ class ModelConfig:
                 f"density_grid: must divide R = {DENSITY_R}, got {self.density_grid}")
         require(self.density_hidden >= 1 and self.gru_hidden >= 1, "density_hidden / gru_hidden: need >= 1")
         require(self.density_cell_dim >= 0, "density_cell_dim: need >= 0")
+        require(self.density_decoder in ("cell_mlp", "patch_linear"),
+                f"density_decoder: 'cell_mlp' or 'patch_linear', got {self.density_decoder!r}")
 
     @property
     def sources(self) -> tuple[str, ...]:
@@ -158,17 +163,31 @@ class LossConfig:
     density_form: Literal["paper", "interfuser"] = "paper"  # App. A per map | InterFuser's MVTL1Loss
     density_pos_threshold: float = 0.5  # label prob > this = positive cell (App. A: labels 0/1; InterFuser 0.01)
     speed_weight: float = 0.05  # density_form "interfuser" only: its separate speed-channel L1 (InterFuser)
+    # the per-cell existence error inside the balanced L_prob: App. A's |M - M^| ("l1"), or binary cross-entropy
+    # on the logit ("bce", ours: L1 drives cells to 0 / 1, so a balanced L1 map saturates wide areas at 1)
+    density_prob: Literal["l1", "bce"] = "l1"
 
     def __post_init__(self) -> None:
         for name in ("lambda_wp", "lambda_traffic", "lambda_cls", "light_weight", "stop_weight", "junction_weight",
                      "speed_weight"):
             require(getattr(self, name) >= 0.0, f"{name}: must be >= 0")
         require(0.0 <= self.density_pos_threshold < 1.0, "density_pos_threshold: must lie in [0, 1)")
+        require(self.density_prob in ("l1", "bce"), f"density_prob: 'l1' or 'bce', got {self.density_prob!r}")
 
 
 def model_config_path(name_or_path: str | Path) -> Path:
     """``interfuser_dvs_tiny`` -> ``configs/model/interfuser_dvs_tiny.yaml``; a ``.yaml`` path is used as is."""
     return named_config(name_or_path, MODEL_CONFIG_DIR, "model config")
+
+
+def model_config_from_json(text: str, where: str) -> ModelConfig:
+    """The ``model`` section of a checkpoint's ``model_config`` metadata (JSON of the resolved config, as the
+    trainer writes it) -> ModelConfig; ConfigError naming `where` when it is unreadable."""
+    try:
+        d = json.loads(text)["model"]
+        return ModelConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+    except (ValueError, KeyError, TypeError) as e:
+        raise ConfigError(f"{where}: unreadable model config in its metadata ({type(e).__name__}: {e})") from None
 
 
 def resolve_model_name(model: str, size: str | None) -> str:

@@ -18,6 +18,11 @@
   map from Q^2 queries (the CPU budget). A shared per-cell MLP (not a linear layer emitting a whole patch)
   keeps App. A's balanced loss balanced on every output unit: a patch decoder's per-position units see far
   more positive than negative weight and saturate whole patch positions.
+  ``density_decoder: patch_linear`` (ours, the A/B of issue 12) instead maps each query's feature and v by ONE
+  linear layer to its whole P x P x 7 patch, so every cell position of a patch has its own weights:
+
+      M[qP + a, q'P + b, :] = W_ab [h_(q, q'), v] + c_ab,    a, b = 0 .. P - 1
+
   Channel 0 is the probability logit; channels 1..6 are meta values in label units, unbounded (offsets may
   be negative), so no output activation.
 """
@@ -63,9 +68,12 @@ class WaypointGRU(nn.Module):
 class DensityHead(nn.Module):
     """Q^2 density-query features + ego speed -> (logit (B, R, R), meta (B, R, R, 6)) (module docstring)."""
 
-    def __init__(self, dim: int, grid: int, hidden: int, cell_dim: int) -> None:
+    def __init__(self, dim: int, grid: int, hidden: int, cell_dim: int, decoder: str = "cell_mlp") -> None:
         super().__init__()
-        self.grid, self.patch = grid, DENSITY_R // grid
+        self.grid, self.patch, self.decoder = grid, DENSITY_R // grid, decoder
+        if decoder == "patch_linear":
+            self.patch_out = nn.Linear(dim + 1, self.patch * self.patch * DENSITY_CHANNELS)
+            return
         self.cell_embed = nn.Parameter(torch.zeros(DENSITY_R, DENSITY_R, cell_dim))  # e_ij
         nn.init.normal_(self.cell_embed, std=1.0)
         self.mlp = nn.Sequential(nn.Linear(dim + cell_dim + 1, hidden), nn.ReLU(inplace=True),
@@ -73,6 +81,12 @@ class DensityHead(nn.Module):
 
     def forward(self, queries: torch.Tensor, speed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         b, q, p = queries.shape[0], self.grid, self.patch
+        if self.decoder == "patch_linear":
+            v = speed.float().reshape(b, 1, 1).expand(b, q * q, 1)
+            m = self.patch_out(torch.cat([queries, v], dim=-1))  # (B, Q^2, P P 7)
+            m = m.reshape(b, q, q, p, p, DENSITY_CHANNELS).permute(0, 1, 3, 2, 4, 5)  # (B, Q, P, Q, P, 7)
+            m = m.reshape(b, DENSITY_R, DENSITY_R, DENSITY_CHANNELS)
+            return m[..., 0], m[..., 1:]
         h = queries.reshape(b, q, q, -1)  # (B, Q, Q, D), query (qi, qj) owns rows qi P .. qi P + P - 1
         h = h.repeat_interleave(p, dim=1).repeat_interleave(p, dim=2)  # (B, R, R, D): h_q(i, j)
         e = self.cell_embed.expand(b, -1, -1, -1)  # (B, R, R, E)
@@ -85,10 +99,10 @@ class Heads(nn.Module):
     """All heads; the decoder hands them its query features by group."""
 
     def __init__(self, dim: int, density_grid: int, density_hidden: int, density_cell_dim: int,
-                 gru_hidden: int) -> None:
+                 gru_hidden: int, density_decoder: str = "cell_mlp") -> None:
         super().__init__()
         self.waypoints = WaypointGRU(dim, gru_hidden)
-        self.density = DensityHead(dim, density_grid, density_hidden, density_cell_dim)
+        self.density = DensityHead(dim, density_grid, density_hidden, density_cell_dim, density_decoder)
         self.light = nn.Linear(dim, N_LIGHT_CLASSES)
         self.stop_sign = nn.Linear(dim, 1)
         self.junction = nn.Linear(dim, 1)

@@ -158,7 +158,8 @@ class InterFuser(nn.Module):
         self.encoder = TokenEncoder(cfg.embed_dim, cfg.heads, cfg.enc_layers, cfg.ffn_mult, cfg.dropout)
         self.decoder = QueryDecoder(cfg.embed_dim, cfg.heads, cfg.dec_layers, cfg.ffn_mult, cfg.dropout,
                                     cfg.density_grid)
-        self.heads = Heads(cfg.embed_dim, cfg.density_grid, cfg.density_hidden, cfg.density_cell_dim, cfg.gru_hidden)
+        self.heads = Heads(cfg.embed_dim, cfg.density_grid, cfg.density_hidden, cfg.density_cell_dim, cfg.gru_hidden,
+                           cfg.density_decoder)
         self.view_size: dict[str, int] = {}  # source -> square size its input is mapped to (dvs_geometry "view")
         if cfg.dvs_views and cfg.dvs_geometry == "view":
             v = load_rig(cfg.rig).views

@@ -45,8 +45,15 @@ def _masked_mean(x: torch.Tensor, mask: torch.Tensor, dims: tuple[int, ...]) -> 
     return (x * m).sum(dim=dims) / m.sum(dim=dims).clamp(min=1.0)
 
 
+def _cell_error(logit: torch.Tensor, y: torch.Tensor, prob: str) -> torch.Tensor:
+    """Per-cell existence error: |y - sigmoid(logit)| (App. A, "l1") or BCE(sigmoid(logit), y) ("bce")."""
+    if prob == "bce":
+        return F.binary_cross_entropy_with_logits(logit, y, reduction="none")
+    return (y - torch.sigmoid(logit)).abs()
+
+
 def density_loss(logit: torch.Tensor, meta: torch.Tensor, target: torch.Tensor, pos_threshold: float = 0.5,
-                 ) -> dict[str, torch.Tensor]:
+                 prob: str = "l1") -> dict[str, torch.Tensor]:
     """Object density loss L_map = L_prob + L_meta (App. A "Object density loss function"), per map.
 
     logit (B, R, R), meta (B, R, R, 6) [label units], target (B, R, R, 7) (idvs.data.density layout);
@@ -59,11 +66,11 @@ def density_loss(logit: torch.Tensor, meta: torch.Tensor, target: torch.Tensor, 
 
     C_1 = 0 (no object in the map): L^1_prob = L_meta = 0 for that map (empty sums; L_prob = L^0_prob / 2,
     as InterFuser's 0.5 / 0.5 weights stay fixed); likewise L^0_prob = 0 when C_0 = 0. Averaged over the batch.
+    `prob` "bce" puts -[y log M + (1 - y) log(1 - M)] in place of |M - M^| in both L^0 and L^1 (ours).
     """
-    p = torch.sigmoid(logit)  # (B, R, R)
     y = target[..., DensityChannel.PROB]
     pos = y > pos_threshold
-    err = (y - p).abs()
+    err = _cell_error(logit, y, prob)  # (B, R, R)
     prob0 = _masked_mean(err, ~pos, (1, 2))  # (B,)
     prob1 = _masked_mean(err, pos, (1, 2))
     prob = 0.5 * (prob0 + prob1)
@@ -115,7 +122,8 @@ def compute_losses(out: ModelOutput, batch: Sample, cfg: LossConfig) -> tuple[to
     """
     wp = waypoint_loss(out.waypoints, batch.waypoints, cfg.waypoint_form)
     if cfg.density_form == "paper":
-        dens = density_loss(out.density_logit, out.density_meta, batch.density, cfg.density_pos_threshold)
+        dens = density_loss(out.density_logit, out.density_meta, batch.density, cfg.density_pos_threshold,
+                            cfg.density_prob)
     else:
         dens = density_loss_interfuser(out.density_logit, out.density_meta, batch.density, cfg.density_pos_threshold)
     tf = traffic_loss(out, batch)

@@ -233,12 +233,18 @@ def evaluate(checkpoint_or_model: str | Path | nn.Module, data_dir: str | Path, 
             raise ConfigError(f"{weights}: trained on data with sensor hash {recorded}, but {data_dir} has {have}; "
                               "evaluate on data from the same sensors")
         cfg_path = run_dir / MODEL_CONFIG
-        if not cfg_path.is_file():
-            raise ConfigError(f"{cfg_path}: model config missing beside the weights")
-        mcfg = (config_loader or default_config_loader)(cfg_path)
+        meta = weights_metadata(weights)
+        if cfg_path.is_file():
+            mcfg = (config_loader or default_config_loader)(cfg_path)
+        elif "model_config" in meta:  # a shipped checkpoint: the config travels in the file
+            from idvs.models.config import model_config_from_json
+
+            mcfg = model_config_from_json(meta["model_config"], str(weights))
+        else:
+            raise ConfigError(f"{cfg_path}: model config missing beside the weights (and none in their metadata)")
         model = (model_factory or default_model_factory)(mcfg.model if hasattr(mcfg, "model") else mcfg)
         try:
-            model.load_state_dict(load_weights(weights))
+            model.load_state_dict({k: v.float() for k, v in load_weights(weights).items()})
         except RuntimeError as e:
             first = str(e).strip().splitlines()[0]
             raise ConfigError(f"{weights}: weights do not fit the model of {cfg_path} ({first})") from None

@@ -85,3 +85,12 @@ def test_refusals(tmp_path):
     a = InterFuserAgent()
     with pytest.raises(ConfigError, match="unknown agent config key"):
         a.setup(str(bad))
+
+
+def test_view_draws_a_learned_agents_beliefs(suites, tmp_path):
+    from idvs.eval.view import view_route
+
+    out = tmp_path / "v.png"
+    res = view_route(suites["town_short"][0], "interfuser_dvs", out, every=4, max_steps=8,
+                     checkpoint=_checkpoint(tmp_path, "interfuser_dvs_tiny"))
+    assert res["frames"] == 2 and out.stat().st_size > 0

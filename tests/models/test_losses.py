@@ -80,6 +80,17 @@ def test_balanced_density_loss():
     assert d["map"].item() == pytest.approx(((0.225 + 7.3) + (0.1 + 0.0)) / 2)
 
 
+def test_balanced_density_loss_bce_form():
+    out, batch = _example()
+    d = density_loss(out.density_logit, out.density_meta, batch.density, prob="bce")
+    # negatives at M = 0.2: -log(0.8); the two positives at M = 0.6 and 0.9: -log 0.6, -log 0.9
+    neg, pos = -math.log(0.8), (-math.log(0.6) - math.log(0.9)) / 2
+    assert d["prob0"].item() == pytest.approx(neg, rel=1e-5)
+    assert d["prob1"].item() == pytest.approx(pos / 2, rel=1e-5)  # map 1 has no positives: 0
+    assert d["prob"].item() == pytest.approx((0.5 * (neg + pos) + 0.5 * neg) / 2, rel=1e-5)
+    assert d["meta"].item() == pytest.approx(7.3 / 2)  # meta term unchanged
+
+
 def test_density_loss_without_any_object_is_finite():
     out, batch = _example()
     batch.density.zero_()
@@ -123,3 +134,25 @@ def test_gradient_flows_to_logits():
     g = out.density_meta.grad
     assert g[1].abs().sum() == 0 and g[0, A[0], A[1]].abs().sum() > 0  # meta gradient only on positives
     assert out.density_logit.grad[0, A[0], A[1]] < 0  # push the positive's probability up
+
+
+def test_patch_linear_density_decoder_places_each_patch_under_its_query():
+    from idvs.models.heads import DensityHead
+
+    q, dim = 5, 8
+    head = DensityHead(dim, q, hidden=4, cell_dim=0, decoder="patch_linear")
+    p = DENSITY_R // q
+    with torch.no_grad():
+        head.patch_out.weight.zero_()
+        head.patch_out.bias.zero_()
+        w = head.patch_out.weight.view(p, p, 7, dim + 1)
+        b = head.patch_out.bias.view(p, p, 7)
+        w[:, :, 0, 0] = 100.0  # logit = 100 * (query index) + 10 * a + b for cell (a, b) of the patch
+        b[:, :, 0] = torch.arange(p)[:, None] * 10.0 + torch.arange(p)[None, :]
+    feats = torch.zeros(1, q * q, dim)
+    feats[0, :, 0] = torch.arange(q * q, dtype=torch.float32)
+    logit, meta = head(feats, torch.zeros(1))
+    assert logit.shape == (1, DENSITY_R, DENSITY_R) and meta.shape == (1, DENSITY_R, DENSITY_R, 6)
+    i, j = torch.meshgrid(torch.arange(DENSITY_R), torch.arange(DENSITY_R), indexing="ij")
+    expect = 100.0 * ((i // p) * q + (j // p)) + 10.0 * (i % p) + (j % p)
+    assert torch.equal(logit[0], expect.float())
