@@ -106,6 +106,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
     wall = sum(r.wall_s for r in records)
     print(f"\nsim steps/s (closed loop, agent included): {steps / max(wall, 1e-9):.1f} over {steps} steps; "
           f"results: {out / 'results.json'}")
+    if suite.latency_ms:  # a learned agent: per-component ms (median over routes of each route's p50 / p95)
+        print("agent latency [ms] p50 / p95: " + ", ".join(f"{k} {v['p50']:.1f} / {v['p95']:.1f}"
+                                                        for k, v in suite.latency_ms.items()))
     return 0
 
 

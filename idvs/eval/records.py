@@ -58,6 +58,9 @@ class RouteRecord:
     # included if it crashed); a resumed run retries a crashed route until it crashed the same way
     # ``EvaluatorConfig.max_identical_crashes`` times in a row
     crash_history: list[str] = field(default_factory=list)
+    # an agent's wall ms per component over the route's steps (agents with ``latency_summary()``, the learned
+    # ones): component -> {"p50", "p95", "n"}; empty for agents that do not time themselves
+    latency_ms: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def to_json(self) -> dict:
         return asdict(self)

@@ -91,11 +91,11 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
             world.step(control)
             monitor.update()
     except Exception as exc:
-        rec = _record(job, world, monitor, "Started", wall0)
+        rec = _record(job, world, monitor, "Started", wall0, _latency(agent))
         raise RouteCrash(f"{type(exc).__name__}: {exc}", partial=rec) from exc
     finally:
         agent.destroy()
-    rec = _record(job, world, monitor, status or monitor.end_reason, wall0)
+    rec = _record(job, world, monitor, status or monitor.end_reason, wall0, _latency(agent))
     with open(log_path, "a") as f:
         f.write(f"{job.route_id} seed {job.seed}: {rec.status}, {world.steps} steps, "
                 f"{rec.sim_steps / max(rec.wall_s, 1e-9):.1f} steps/s, completed {rec.completed_m:.1f}/"
@@ -103,14 +103,21 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
     return rec
 
 
-def _record(job: RouteJob, world: World, monitor: RouteMonitor, status: str, wall0: float) -> RouteRecord:
+def _latency(agent: AutonomousAgent) -> dict:
+    """The agent's per-component step latency (``latency_summary()``) if it times itself, else {}."""
+    f = getattr(agent, "latency_summary", None)
+    return f() if callable(f) else {}
+
+
+def _record(job: RouteJob, world: World, monitor: RouteMonitor, status: str, wall0: float,
+            latency: dict | None = None) -> RouteRecord:
     return RouteRecord(
         route_id=job.route_id, seed=job.seed, length_m=round(world.route.length, 3),
         completed_m=round(monitor.completed_m, 3), driven_km=round(world.ego.odometer / 1000.0, 5),
         outside_route_lanes_pct=round(monitor.outside_route_lanes_pct, 4), offroad_m=round(monitor.offroad_m, 3),
         infractions=list(monitor.infractions), reached_end=monitor.reached_end, status=status,
         wall_s=round(time.perf_counter() - wall0, 3), sim_steps=world.steps, sim_s=round(world.t, 3),
-        agent=job.agent, suite=job.suite, faults=list(job.faults))
+        agent=job.agent, suite=job.suite, faults=list(job.faults), latency_ms=latency or {})
 
 
 __all__ = ["RouteJob", "run_route", "global_plan", "RoadOption"]

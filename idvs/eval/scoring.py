@@ -28,9 +28,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from idvs.configio import ConfigError, from_dict, read_yaml, require
 from idvs.eval.records import INFRACTION_TYPES, RouteRecord
@@ -210,6 +212,8 @@ class SuiteScore:
     failed: tuple[FailedRoute, ...]  # every route whose status is not "Completed" (leaderboard 'exceptions')
     n_crashed: int  # routes whose status starts with "Crashed"
     faults: tuple[FaultSpec, ...] = ()  # the distinct sensor faults of its routes, in first-seen order
+    # per component: median over routes of each route's p50 / p95 [ms] and the routes timed (learned agents)
+    latency_ms: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)
@@ -279,4 +283,17 @@ def score_suite(records: Sequence[RouteRecord], config: ScoringConfig | None = N
         failed=tuple(FailedRoute(r.route_id, r.seed, r.status) for r in scored if r.status != "Completed"),
         n_crashed=sum(1 for r in scored if r.status.startswith("Crashed")),
         faults=tuple(dict.fromkeys(f for r in scored for f in r.faults)),
+        latency_ms=suite_latency(scored),
     )
+
+
+def suite_latency(records: Sequence[RouteRecord]) -> dict[str, dict[str, float]]:
+    """Per component, the median over the timed routes of their p50 and of their p95 [ms] (percentiles of
+    different routes do not pool exactly; the median over routes is robust to one slow route)."""
+    comps = list(dict.fromkeys(k for r in records for k in r.latency_ms))
+    out = {}
+    for c in comps:
+        rows = [r.latency_ms[c] for r in records if c in r.latency_ms]
+        out[c] = {"p50": float(np.median([x["p50"] for x in rows])), "p95": float(np.median([x["p95"] for x in rows])),
+                  "routes": len(rows)}
+    return out

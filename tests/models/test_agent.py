@@ -94,3 +94,22 @@ def test_view_draws_a_learned_agents_beliefs(suites, tmp_path):
     res = view_route(suites["town_short"][0], "interfuser_dvs", out, every=4, max_steps=8,
                      checkpoint=_checkpoint(tmp_path, "interfuser_dvs_tiny"))
     assert res["frames"] == 2 and out.stat().st_size > 0
+
+
+def test_route_record_and_suite_carry_the_agents_latency(suites, tmp_path):
+    from idvs.eval.records import RouteRecord
+    from idvs.eval.route_runner import RouteJob, run_route
+    from idvs.eval.scoring import score_suite
+
+    spec = suites["town_short"][0]
+    job = RouteJob(spec.route_id, spec.seed, spec, "interfuser_dvs", "town_short", max_steps=3,
+                   checkpoint=_checkpoint(tmp_path, "interfuser_dvs_tiny"))
+    rec = run_route(job, tmp_path / "log.txt")
+    assert rec.status == "Failed - step limit" and rec.latency_ms["step"]["n"] == 3
+    assert RouteRecord.from_json(rec.to_json()).latency_ms == rec.latency_ms
+    a = RouteRecord("a", 1, 100.0, latency_ms={"step": {"p50": 10.0, "p95": 20.0, "n": 5}})
+    b = RouteRecord("b", 1, 100.0, latency_ms={"step": {"p50": 30.0, "p95": 60.0, "n": 5}, "dvs": {"p50": 1.0,
+                                                                                                 "p95": 2.0, "n": 5}})
+    c = RouteRecord("c", 1, 100.0)  # an agent that does not time itself
+    lat = score_suite([a, b, c]).latency_ms
+    assert lat == {"step": {"p50": 20.0, "p95": 40.0, "routes": 2}, "dvs": {"p50": 1.0, "p95": 2.0, "routes": 1}}
