@@ -22,6 +22,7 @@ from idvs.data import shards as sh
 from idvs.eval import results as res
 from idvs.eval.evaluator import plan_resume
 from idvs.eval.run_manifest import RUN_MANIFEST
+from tests.procs import alive
 
 EVAL = ["eval", "--suite", "town_short", "--max-routes", "1", "--quiet"]
 REPO = Path(__file__).resolve().parent.parent
@@ -95,14 +96,6 @@ def _worker_pids(out: Path, n: int, proc: subprocess.Popen, timeout_s: float = 9
         time.sleep(0.1)
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
-
-
 @pytest.mark.parametrize("signum, to_group, code, rerun", [
     (signal.SIGTERM, False, 143, False), (signal.SIGINT, True, 130, False),
     pytest.param(signal.SIGTERM, False, 143, True, marks=pytest.mark.slow)],
@@ -130,7 +123,7 @@ def test_signal_stops_the_workers_in_one_line_and_resumes(tmp_path, capsys, monk
             proc.wait()
     assert proc.returncode == code
     assert _err_lines(err) == ["idvs: interrupted; rerun the same command to resume"]
-    assert not any(_alive(p) for p in pids)  # no orphan left to compete with the rerun
+    assert not any(alive(p) for p in pids)  # no orphan left to compete with the rerun
     assert not any("Traceback" in p.read_text() for p in (out / "logs").glob("*.log"))
     keys = [(r, s) for r, s in res.load_results(out)["meta"]["pending"]]
     plan = plan_resume(out, keys, res.scan_routes(out).records, 2)

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from idvs.configio import REPO_ROOT, ConfigError, read_yaml
+from idvs.configio import ConfigError, read_yaml
 from idvs.control.agent import AutonomousAgent, GlobalPlan, SensorSpec
 from idvs.control.config import load_controller_config
 from idvs.control.controller import ControllerDebug, HybridController
@@ -36,42 +36,15 @@ from idvs.control.planner import RoutePlanner, world_to_ego
 from idvs.data.collect import load_collect_config
 from idvs.data.dataset import Normalizer, collate, frame_sample, load_norm_config
 from idvs.data.features import EventWindow, frame_features
-from idvs.models.config import load_model_config, model_config_from_json
 from idvs.models.decode import to_perception
-from idvs.models.interfuser import InterFuser, build_model, fuse_for_inference
+from idvs.models.interfuser import fuse_for_inference
 from idvs.sensors.provenance import sensor_hash
 from idvs.sensors.rig import RigConfig, load_rig
 from idvs.sim.types import Control, EgoState
-from idvs.train.trainer import WEIGHTS
+from idvs.train.export import CHECKPOINT_DIR
+from idvs.train.trainer import load_checkpoint
 
-CHECKPOINT_DIR = REPO_ROOT / "checkpoints"
 COMPONENTS = ("rgb_backbone", "lidar_backbone", "dvs_backbone", "tokenizer", "encoder", "decoder", "heads")
-
-
-def load_checkpoint(path: str | Path) -> tuple[InterFuser, dict[str, str]]:
-    """A trained model from a weights file (config in its metadata) or a run directory -> (model in eval
-    mode, the weights' metadata). Raises ConfigError in one line on a missing or unfitting checkpoint."""
-    from idvs.train.trainer import MODEL_CONFIG, load_weights, weights_metadata
-
-    p = Path(path)
-    weights = p / WEIGHTS if p.is_dir() else p
-    if not weights.is_file():
-        raise ConfigError(f"{weights}: checkpoint not found")
-    meta = weights_metadata(weights)
-    if (weights.parent / MODEL_CONFIG).is_file():
-        cfg = load_model_config(weights.parent / MODEL_CONFIG).model
-    elif "model_config" in meta:
-        cfg = model_config_from_json(meta["model_config"], str(weights))
-    else:
-        raise ConfigError(f"{weights}: no model config (neither {MODEL_CONFIG} beside it nor in its metadata)")
-    model = build_model(cfg)
-    state = {k: v.float() for k, v in load_weights(weights).items()}
-    try:
-        model.load_state_dict(state)
-    except RuntimeError as e:
-        first = str(e).strip().splitlines()[0]
-        raise ConfigError(f"{weights}: weights do not fit its model config ({first})") from None
-    return model.eval(), meta
 
 
 class ComponentTimer:
@@ -129,8 +102,8 @@ class InterFuserAgent(AutonomousAgent):
             raise ConfigError(f"{config}: unknown agent config key(s) {unknown}; known: checkpoint, controller, "
                               "threads")
         ckpt = Path(self.checkpoint_path or raw.get("checkpoint") or self.default_checkpoint)
-        model, meta = load_checkpoint(ckpt)
-        self.checkpoint_path = str(ckpt / WEIGHTS if ckpt.is_dir() else ckpt)  # the file the run manifest hashes
+        model, meta, weights = load_checkpoint(ckpt)
+        self.checkpoint_path = str(weights)  # the file the run manifest hashes
         mc = model.cfg
         want = "interfuser_dvs" if self.model_family == "interfuser_dvs" else "interfuser"
         if (want == "interfuser_dvs") != bool(mc.dvs_views):

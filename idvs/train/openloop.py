@@ -42,14 +42,11 @@ from idvs.models.outputs import ModelOutput
 from idvs.train.config import SplitConfig
 from idvs.train.split import episode_frame_ranges, episode_routes, split_dataset
 from idvs.train.trainer import (
-    MODEL_CONFIG,
     SPLIT,
-    WEIGHTS,
     default_config_loader,
     default_model_factory,
-    load_weights,
+    load_checkpoint,
     resolve_device,
-    weights_metadata,
 )
 
 MATCH_RADIUS_M = 1.5  # [m] a detection matches a true object within this centre distance
@@ -179,15 +176,6 @@ class OpenLoopMetrics:
 
 
 # ------------------------------------------------------------------------------------------- evaluate
-def _checkpoint_files(ckpt: Path) -> tuple[Path, Path]:
-    """(weights file, run directory) of a run directory or a .safetensors file inside one."""
-    if ckpt.is_dir():
-        return ckpt / WEIGHTS, ckpt
-    if ckpt.suffix == ".safetensors":
-        return ckpt, ckpt.parent
-    raise ConfigError(f"{ckpt}: not a run directory or a .safetensors file")
-
-
 def _route_indices(ds: DrivingDataset, routes: set[str]) -> np.ndarray:
     ranges = episode_frame_ranges(ds.manifest, ds.starts)
     parts = [np.arange(*ranges[e], dtype=np.int64) for e, r in episode_routes(ds.manifest, str(ds.root)).items()
@@ -222,32 +210,13 @@ def evaluate(checkpoint_or_model: str | Path | nn.Module, data_dir: str | Path, 
         model = checkpoint_or_model
     else:
         ckpt = Path(checkpoint_or_model)
-        if not ckpt.exists():
-            raise ConfigError(f"{ckpt}: checkpoint not found")
-        weights, run_dir = _checkpoint_files(ckpt)
-        if not weights.is_file():
-            raise ConfigError(f"{weights}: no weights file")
-        recorded = weights_metadata(weights).get("sensor_hash")
-        have = ds.manifest.get("sensor_hash")
+        model, meta, weights = load_checkpoint(ckpt, model_factory or default_model_factory,
+                                               config_loader or default_config_loader)
+        run_dir = weights.parent
+        recorded, have = meta.get("sensor_hash"), ds.manifest.get("sensor_hash")
         if recorded and recorded != have:
             raise ConfigError(f"{weights}: trained on data with sensor hash {recorded}, but {data_dir} has {have}; "
                               "evaluate on data from the same sensors")
-        cfg_path = run_dir / MODEL_CONFIG
-        meta = weights_metadata(weights)
-        if cfg_path.is_file():
-            mcfg = (config_loader or default_config_loader)(cfg_path)
-        elif "model_config" in meta:  # a shipped checkpoint: the config travels in the file
-            from idvs.models.config import model_config_from_json
-
-            mcfg = model_config_from_json(meta["model_config"], str(weights))
-        else:
-            raise ConfigError(f"{cfg_path}: model config missing beside the weights (and none in their metadata)")
-        model = (model_factory or default_model_factory)(mcfg.model if hasattr(mcfg, "model") else mcfg)
-        try:
-            model.load_state_dict({k: v.float() for k, v in load_weights(weights).items()})
-        except RuntimeError as e:
-            first = str(e).strip().splitlines()[0]
-            raise ConfigError(f"{weights}: weights do not fit the model of {cfg_path} ({first})") from None
         name = str(ckpt)
     if routes is not None:
         chosen, indices = sorted(routes), _route_indices(ds, set(routes))

@@ -345,6 +345,39 @@ def load_weights(path: str | Path) -> dict[str, torch.Tensor]:
     return {k: v.float() if v.is_floating_point() else v for k, v in sd.items()}
 
 
+def load_checkpoint(path: str | Path, model_factory: Callable[[Any], nn.Module] | None = None,
+                    config_loader: Callable[[Any], Any] | None = None) -> tuple[nn.Module, dict[str, str], Path]:
+    """A trained model from a training run directory or a weights ``.safetensors`` file -> (model in eval mode,
+    the weights' metadata, the weights file). Its config is the ``model_config.yaml`` beside the weights, else
+    the one in their metadata (a shipped checkpoint). One-line ConfigError on a missing, unreadable or
+    unfitting checkpoint. `model_factory`, `config_loader`: None = the ``idvs.models`` API."""
+    p = Path(path)
+    if not p.exists():
+        raise ConfigError(f"{p}: checkpoint not found")
+    if not (p.is_dir() or p.suffix == ".safetensors"):
+        raise ConfigError(f"{p}: not a run directory or a .safetensors file")
+    weights = p / WEIGHTS if p.is_dir() else p
+    if not weights.is_file():
+        raise ConfigError(f"{weights}: no weights file")
+    meta = weights_metadata(weights)
+    cfg_path = weights.parent / MODEL_CONFIG
+    if cfg_path.is_file():
+        mcfg = (config_loader or default_config_loader)(cfg_path)
+    elif "model_config" in meta:
+        from idvs.models.config import model_config_from_json
+
+        mcfg = model_config_from_json(meta["model_config"], str(weights))
+    else:
+        raise ConfigError(f"{weights}: no model config (neither {MODEL_CONFIG} beside it nor in its metadata)")
+    model = (model_factory or default_model_factory)(mcfg.model if hasattr(mcfg, "model") else mcfg)
+    try:
+        model.load_state_dict(load_weights(weights))
+    except RuntimeError as e:
+        first = str(e).strip().splitlines()[0]
+        raise ConfigError(f"{weights}: weights do not fit their model config ({first})") from None
+    return model.eval(), meta, weights
+
+
 def weights_metadata(path: str | Path) -> dict[str, str]:
     """The string metadata of a ``.safetensors`` file (``{}`` when it has none)."""
     from safetensors import safe_open

@@ -14,6 +14,7 @@ import pytest
 from idvs.eval import results as res
 from idvs.eval.evaluator import EvaluatorConfig, evaluate, load_evaluator_config, plan_resume
 from idvs.eval.pool import Interrupted, run_isolated, stop_on_signals
+from tests.procs import alive
 
 from . import _fake_runner as fake
 from ._fake_runner import FakeJob
@@ -91,14 +92,6 @@ def _sleeper(log_dir: Path, name: str) -> int:
     return os.getpid()
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
-
-
 def test_interrupt_stops_every_worker_and_reports_none(tmp_path: Path):
     """The parent raising Interrupted (SIGTERM) mid-run: SIGTERM to the workers, joined, nothing reported."""
     reported: list[str] = []
@@ -115,7 +108,7 @@ def test_interrupt_stops_every_worker_and_reports_none(tmp_path: Path):
                      on_death=lambda j, d: reported.append(j), tick=tick, tick_s=0.05)
     assert e.value.exit_code == 143 and reported == []
     pids = [int(p.read_text()) for p in tmp_path.glob("*.pid")]
-    assert len(pids) == 2 and not any(_alive(p) for p in pids)  # stopped and reaped, job "c" never started
+    assert len(pids) == 2 and not any(alive(p) for p in pids)  # stopped and reaped, job "c" never started
     assert time.perf_counter() - t0 < 30.0
 
 

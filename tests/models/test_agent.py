@@ -12,13 +12,13 @@ import torch
 from idvs.configio import ConfigError
 from idvs.control.agent import resolve_agent
 from idvs.eval.route_runner import global_plan
-from idvs.models.agent import InterFuserAgent, InterFuserDVSAgent, load_checkpoint
+from idvs.models.agent import InterFuserAgent, InterFuserDVSAgent
 from idvs.models.config import load_model_config
 from idvs.models.interfuser import build_model
 from idvs.sensors.provenance import sensor_hash
 from idvs.sensors.rig import SensorSuite
 from idvs.sim.world import World
-from idvs.train.trainer import model_config_dict, save_weights
+from idvs.train.trainer import load_checkpoint, model_config_dict, save_weights
 
 
 def _checkpoint(tmp_path, name: str, fp16: bool = False, hash_: str | None = None) -> str:
@@ -42,9 +42,9 @@ def _agent(cls, ckpt: str):
 def test_registered_and_loads_fp16_weights_with_their_config(tmp_path):
     assert resolve_agent("interfuser_dvs") is InterFuserDVSAgent and resolve_agent("interfuser") is InterFuserAgent
     ckpt = _checkpoint(tmp_path, "interfuser_dvs_tiny", fp16=True)
-    model, meta = load_checkpoint(ckpt)
+    model, meta, weights = load_checkpoint(ckpt)
     assert model.cfg == load_model_config("interfuser_dvs_tiny").model and not model.training
-    assert meta["sensor_hash"] == sensor_hash("tiny")
+    assert meta["sensor_hash"] == sensor_hash("tiny") and str(weights) == ckpt
 
 
 def test_agent_drives_from_sensors_only(suites, tmp_path, monkeypatch):
