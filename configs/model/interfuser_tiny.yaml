@@ -31,6 +31,8 @@ model:
   density_grid: 5                      # 5 x 5 queries, each owning a 4 x 4 patch of the 20 x 20 x 7 map (ours)
   density_hidden: 64                   # InterFuser's traffic_pred_head width
   density_cell_dim: 16                 # ours: tells the 16 cells of one query's 4 x 4 patch apart
+  density_bev: 32                      # ours: LiDAR-BEV density path added to the query head (heads.py;
+                                       # issue 13 A/B: vehicle P / R 0.04 / 0.5 -> 0.65 / 0.95 at 600 steps)
   gru_hidden: 64                       # InterFuser
   channels_last: true
 loss:
@@ -44,3 +46,7 @@ loss:
   density_form: paper                  # App. A per-map balanced loss | interfuser (MVTL1Loss, batch-pooled)
   density_pos_threshold: 0.5           # labels are 0 / 1 (App. A indicator); InterFuser splits at 0.01
   speed_weight: 0.05                   # density_form interfuser only (InterFuser train.py)
+  density_prob: bce                    # ours (App. A: l1): with App. A's per-map balance L1 marks every cell
+  density_balance: pos_weight          # with P(object) > ~1 % an object; ours: one weighted BCE mean, p = 4P / (1 + 3P)
+  density_pos_weight: 4.0              # w (ours)
+  density_prob_weight: 20.0            # k (ours)

@@ -2,10 +2,10 @@
 # (configs/train/paper.yaml, §4.2), a small batch and a short run. Only the marked values differ from paper.yaml.
 train:
   batch_size: 16          # (paper 32) per-sample cost at 16 is ~85 % of that at 8 on this CPU
-  epochs: 4               # (paper 50) the two-stage recipe's <= 90 min wall on 2 cores (issue 12)
+  epochs: 6               # (paper 50) the two-stage recipe's <= 90 min wall on 2 cores (issue 12)
   lr: 5.0e-4              # §4.2
   min_lr: 0.0
-  warmup_epochs: 0.4      # (paper 5 of 50: the same 10 % of the run)
+  warmup_epochs: 0.6      # (paper 5 of 50: the same 10 % of the run)
   weight_decay: 0.01      # §4.2
   betas: [0.9, 0.999]
   eps: 1.0e-8
@@ -24,8 +24,9 @@ train:
   augment:
     enabled: true
     flip_p: 0.5
-    scale: [0.9, 1.1]
-    rotation_deg: 10.0
+    scale: [1.0, 1.0]       # (paper [0.9, 1.1]) no zoom / rotation: at 600 steps val ADE 4.99 m with them,
+                            # 4.04 without (docs/results/ab_loss_aug); flip and colour kept
+    rotation_deg: 0.0       # (paper 10)
     brightness: 0.4
     contrast: 0.4
     saturation: 0.4

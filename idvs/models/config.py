@@ -82,6 +82,9 @@ class ModelConfig:
     density_cell_dim: int = 0  # learned per-cell embedding fed to that MLP (0 = none, InterFuser)
     density_decoder: Literal["cell_mlp", "patch_linear"] = "cell_mlp"  # heads.py: shared per-cell MLP | per-query
     # linear layer emitting its whole patch (ours)
+    # channels of the LiDAR-BEV density path added to the query head's map (heads.BevDensityHead; 0 = none,
+    # InterFuser). Ours: the tiny models' 5 x 5 queries over 6 x 6 LiDAR tokens did not learn to localise
+    density_bev: int = 0
     gru_hidden: int = 64  # waypoint GRU hidden size (InterFuser: 64)
     channels_last: bool = True  # feed backbones NHWC tensors (ours: ~25 % faster CPU convolutions)
 
@@ -132,6 +135,8 @@ class ModelConfig:
         require(self.density_cell_dim >= 0, "density_cell_dim: need >= 0")
         require(self.density_decoder in ("cell_mlp", "patch_linear"),
                 f"density_decoder: 'cell_mlp' or 'patch_linear', got {self.density_decoder!r}")
+        require(self.density_bev >= 0, "density_bev: need >= 0 channels")
+        require(self.density_bev == 0 or self.lidar, "density_bev: needs the LiDAR (lidar: true)")
 
     @property
     def sources(self) -> tuple[str, ...]:
@@ -166,6 +171,14 @@ class LossConfig:
     # the per-cell existence error inside the balanced L_prob: App. A's |M - M^| ("l1"), or binary cross-entropy
     # on the logit ("bce", ours: L1 drives cells to 0 / 1, so a balanced L1 map saturates wide areas at 1)
     density_prob: Literal["l1", "bce"] = "l1"
+    # how positive and negative cells are weighed in L_prob. "per_map" (App. A): L^0 and L^1 are each a mean,
+    # so one positive cell weighs C_0 / C_1 (~130) negatives and the Bayes-optimal map says "object" wherever
+    # P(object) > C_1 / (C_0 + C_1) (< 1 %): a recall-only map. "pos_weight" (ours): one mean over all cells,
+    # a positive weighted density_pos_weight (w), times density_prob_weight (k), so the optimum is
+    # p = w P / (w P + 1 - P): calibrated up to w (idvs.models.losses.density_loss)
+    density_balance: Literal["per_map", "pos_weight"] = "per_map"
+    density_pos_weight: float = 4.0  # w, density_balance "pos_weight" only (ours)
+    density_prob_weight: float = 20.0  # k, density_balance "pos_weight" only (ours)
 
     def __post_init__(self) -> None:
         for name in ("lambda_wp", "lambda_traffic", "lambda_cls", "light_weight", "stop_weight", "junction_weight",
@@ -173,6 +186,10 @@ class LossConfig:
             require(getattr(self, name) >= 0.0, f"{name}: must be >= 0")
         require(0.0 <= self.density_pos_threshold < 1.0, "density_pos_threshold: must lie in [0, 1)")
         require(self.density_prob in ("l1", "bce"), f"density_prob: 'l1' or 'bce', got {self.density_prob!r}")
+        require(self.density_balance in ("per_map", "pos_weight"),
+                f"density_balance: 'per_map' or 'pos_weight', got {self.density_balance!r}")
+        require(self.density_pos_weight > 0.0 and self.density_prob_weight > 0.0,
+                "density_pos_weight, density_prob_weight: must be > 0")
 
 
 def model_config_path(name_or_path: str | Path) -> Path:

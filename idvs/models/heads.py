@@ -25,6 +25,18 @@
 
   Channel 0 is the probability logit; channels 1..6 are meta values in label units, unbounded (offsets may
   be negative), so no output activation.
+- LiDAR-BEV density path (``density_bev: C`` > 0, ours): a small fully convolutional net on the LiDAR BEV
+  histogram whose output grid is the density map's own 1 m grid, ADDED to the query head's map:
+
+      F = conv1x1(ReLU(conv3x3)^3(ReLU(conv_{k x k, stride k}(BEV)))),  k = px_per_m * CELL
+      M[i, j, :] += F[:, r(i), c(j)],     r(i) = x_far / CELL - 1 - i,
+                                          c(j) = (S / (2 px_per_m) - R CELL / 2) / CELL + R - 1 - j
+
+  (BEV row 0 is the farthest, column 0 the leftmost; density row 0 the nearest, column 0 the rightmost).
+  Its last conv starts at zero, so the model starts as the query head alone. Why: with 5 x 5 queries on
+  6 x 6 LiDAR tokens of 4 m the tiny models did not place objects in 1 m cells (issue 13); a convolution
+  that sees the points of each cell at that cell is translation-equivariant and learns it in a few hundred
+  steps. The transformer path still adds what the cameras see.
 """
 
 from __future__ import annotations
@@ -33,7 +45,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from idvs.data.density import DENSITY_CHANNELS, DENSITY_R
+from idvs.configio import ConfigError
+from idvs.data.density import CELL, DENSITY_CHANNELS, DENSITY_R
 from idvs.data.labels import LIGHT_STATES
 from idvs.models.outputs import ModelOutput
 from idvs.sim.types import RoadOption
@@ -95,23 +108,64 @@ class DensityHead(nn.Module):
         return m[..., 0], m[..., 1:]
 
 
+class BevDensityHead(nn.Module):
+    """LiDAR BEV (B, C_in, S, S) -> (logit (B, R, R), meta (B, R, R, 6)) on the density grid (module docstring)."""
+
+    def __init__(self, in_chans: int, channels: int, bev_size: int, px_per_m: float, back_m: float,
+                 cell: float = CELL) -> None:
+        super().__init__()
+        k = px_per_m * cell
+        if abs(k - round(k)) > 1e-6 or round(k) < 1:
+            raise ConfigError(f"density_bev: px_per_m x cell = {k:g} must be a whole number of BEV pixels")
+        k = round(k)
+        n = bev_size // k  # output grid (n x n cells of `cell` metres)
+        x_far = bev_size / px_per_m - back_m
+        rows = x_far / cell - 1 - torch.arange(DENSITY_R)  # r(i)
+        cols = (bev_size / (2 * px_per_m) - DENSITY_R * cell / 2) / cell + DENSITY_R - 1 - torch.arange(DENSITY_R)
+        if rows.min() < 0 or rows.max() >= n or cols.min() < 0 or cols.max() >= n \
+                or (rows - rows.round()).abs().max() > 1e-6 or (cols - cols.round()).abs().max() > 1e-6:
+            raise ConfigError(f"density_bev: the {DENSITY_R} x {DENSITY_R} density map ({cell:g} m cells, ahead of "
+                              f"the ego) is not a cell-aligned part of the {bev_size} px BEV at {px_per_m:g} px/m, "
+                              f"{back_m:g} m behind")
+        self.register_buffer("rows", rows.round().long(), persistent=False)
+        self.register_buffer("cols", cols.round().long(), persistent=False)
+        layers: list[nn.Module] = [nn.Conv2d(in_chans, channels, k, stride=k), nn.ReLU(inplace=True)]
+        for _ in range(3):
+            layers += [nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU(inplace=True)]
+        self.body = nn.Sequential(*layers)
+        self.out = nn.Conv2d(channels, DENSITY_CHANNELS, 1)
+        nn.init.zeros_(self.out.weight)
+        nn.init.zeros_(self.out.bias)
+
+    def forward(self, bev: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        f = self.out(self.body(bev.float()))  # (B, 7, n, n)
+        m = f[:, :, self.rows[:, None], self.cols[None, :]].permute(0, 2, 3, 1)  # (B, R, R, 7)
+        return m[..., 0], m[..., 1:]
+
+
 class Heads(nn.Module):
-    """All heads; the decoder hands them its query features by group."""
+    """All heads; the decoder hands them its query features by group (and the BEV, with a BEV density path)."""
 
     def __init__(self, dim: int, density_grid: int, density_hidden: int, density_cell_dim: int,
-                 gru_hidden: int, density_decoder: str = "cell_mlp") -> None:
+                 gru_hidden: int, density_decoder: str = "cell_mlp", bev: BevDensityHead | None = None) -> None:
         super().__init__()
         self.waypoints = WaypointGRU(dim, gru_hidden)
         self.density = DensityHead(dim, density_grid, density_hidden, density_cell_dim, density_decoder)
+        self.density_bev = bev
         self.light = nn.Linear(dim, N_LIGHT_CLASSES)
         self.stop_sign = nn.Linear(dim, 1)
         self.junction = nn.Linear(dim, 1)
 
     def forward(self, density_q: torch.Tensor, traffic_q: torch.Tensor, waypoint_q: torch.Tensor,
                 speed: torch.Tensor, target_point: torch.Tensor, command: torch.Tensor,
-                ) -> ModelOutput:
-        """density_q (B, Q^2, D), traffic_q (B, D), waypoint_q (B, L, D) -> raw outputs."""
+                lidar: torch.Tensor | None = None) -> ModelOutput:
+        """density_q (B, Q^2, D), traffic_q (B, D), waypoint_q (B, L, D) [, LiDAR BEV] -> raw outputs."""
         logit, meta = self.density(density_q, speed)
+        if self.density_bev is not None:
+            if lidar is None:
+                raise ValueError("heads: the BEV density path needs the LiDAR BEV")
+            bev_logit, bev_meta = self.density_bev(lidar)
+            logit, meta = logit + bev_logit, meta + bev_meta
         return ModelOutput(waypoints=self.waypoints(waypoint_q, target_point, command),
                            traffic_light=self.light(traffic_q), stop_sign=self.stop_sign(traffic_q)[:, 0],
                            junction=self.junction(traffic_q)[:, 0], density_logit=logit, density_meta=meta)

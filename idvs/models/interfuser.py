@@ -33,7 +33,7 @@ from idvs.models.backbones import (
     transfer_rgb_to_dvs,
 )
 from idvs.models.config import ModelConfig
-from idvs.models.heads import Heads
+from idvs.models.heads import BevDensityHead, Heads
 from idvs.models.inputs import input_shapes
 from idvs.models.outputs import ModelOutput
 from idvs.models.tokens import Tokenizer, TokenLayout, modality, sine_position_encoding
@@ -158,8 +158,12 @@ class InterFuser(nn.Module):
         self.encoder = TokenEncoder(cfg.embed_dim, cfg.heads, cfg.enc_layers, cfg.ffn_mult, cfg.dropout)
         self.decoder = QueryDecoder(cfg.embed_dim, cfg.heads, cfg.dec_layers, cfg.ffn_mult, cfg.dropout,
                                     cfg.density_grid)
+        bev = None
+        if cfg.density_bev:
+            lid = load_rig(cfg.rig).lidar
+            bev = BevDensityHead(LIDAR_CHANNELS, cfg.density_bev, lid.bev_size, lid.bev_px_per_m, lid.bev_back_m)
         self.heads = Heads(cfg.embed_dim, cfg.density_grid, cfg.density_hidden, cfg.density_cell_dim, cfg.gru_hidden,
-                           cfg.density_decoder)
+                           cfg.density_decoder, bev)
         self.view_size: dict[str, int] = {}  # source -> square size its input is mapped to (dvs_geometry "view")
         if cfg.dvs_views and cfg.dvs_geometry == "view":
             v = load_rig(cfg.rig).views
@@ -209,7 +213,7 @@ class InterFuser(nn.Module):
         hs, dec_attn = self.decoder(memory, return_attention)  # (B, Nq, D)
         g = self.decoder.groups
         out = self.heads(hs[:, g["density"]], hs[:, g["traffic"].start], hs[:, g["waypoints"]], batch.speed,
-                         batch.target_point, batch.command)
+                         batch.target_point, batch.command, batch.lidar if self.cfg.density_bev else None)
         if return_attention:
             out.attention = attention_summary(layout, enc_attn, dec_attn, g)
         return out

@@ -53,7 +53,8 @@ def _cell_error(logit: torch.Tensor, y: torch.Tensor, prob: str) -> torch.Tensor
 
 
 def density_loss(logit: torch.Tensor, meta: torch.Tensor, target: torch.Tensor, pos_threshold: float = 0.5,
-                 prob: str = "l1") -> dict[str, torch.Tensor]:
+                 prob: str = "l1", balance: str = "per_map", pos_weight: float = 4.0,
+                 prob_weight: float = 20.0) -> dict[str, torch.Tensor]:
     """Object density loss L_map = L_prob + L_meta (App. A "Object density loss function"), per map.
 
     logit (B, R, R), meta (B, R, R, 6) [label units], target (B, R, R, 7) (idvs.data.density layout);
@@ -67,13 +68,26 @@ def density_loss(logit: torch.Tensor, meta: torch.Tensor, target: torch.Tensor, 
     C_1 = 0 (no object in the map): L^1_prob = L_meta = 0 for that map (empty sums; L_prob = L^0_prob / 2,
     as InterFuser's 0.5 / 0.5 weights stay fixed); likewise L^0_prob = 0 when C_0 = 0. Averaged over the batch.
     `prob` "bce" puts -[y log M + (1 - y) log(1 - M)] in place of |M - M^| in both L^0 and L^1 (ours).
+
+    `balance` "pos_weight" (ours) replaces L_prob by one weighted mean over the R x R cells (w = pos_weight,
+    k = prob_weight):
+
+        L_prob = k (1 / R^2) sum_ij (w 1[pos] + 1[neg]) e_ij,      e = |M - M^| ("l1") or BCE ("bce")
+
+    With "bce" the minimiser is M = w P / (w P + 1 - P) for a cell whose object posterior is P (calibrated up
+    to w), where the per-map balance's is M = 1 for any P > C_1 / (C_0 + C_1) with "l1". The logged
+    prob0 / prob1 stay the per-map means of e.
     """
     y = target[..., DensityChannel.PROB]
     pos = y > pos_threshold
     err = _cell_error(logit, y, prob)  # (B, R, R)
     prob0 = _masked_mean(err, ~pos, (1, 2))  # (B,)
     prob1 = _masked_mean(err, pos, (1, 2))
-    prob = 0.5 * (prob0 + prob1)
+    if balance == "pos_weight":
+        w = torch.where(pos, torch.full_like(err, pos_weight), torch.ones_like(err))
+        prob = prob_weight * (w * err).mean(dim=(1, 2))
+    else:
+        prob = 0.5 * (prob0 + prob1)
     meta_err = (target[..., DensityChannel.OFFSET_X:] - meta).abs().sum(-1)  # (B, R, R) summed over 6 channels
     meta_l = _masked_mean(meta_err, pos, (1, 2))
     return {"map": (prob + meta_l).mean(), "prob": prob.mean(), "prob0": prob0.mean(), "prob1": prob1.mean(),
@@ -123,7 +137,7 @@ def compute_losses(out: ModelOutput, batch: Sample, cfg: LossConfig) -> tuple[to
     wp = waypoint_loss(out.waypoints, batch.waypoints, cfg.waypoint_form)
     if cfg.density_form == "paper":
         dens = density_loss(out.density_logit, out.density_meta, batch.density, cfg.density_pos_threshold,
-                            cfg.density_prob)
+                            cfg.density_prob, cfg.density_balance, cfg.density_pos_weight, cfg.density_prob_weight)
     else:
         dens = density_loss_interfuser(out.density_logit, out.density_meta, batch.density, cfg.density_pos_threshold)
     tf = traffic_loss(out, batch)

@@ -21,7 +21,10 @@ NAMES = ("interfuser_tiny", "interfuser_dvs_tiny", "interfuser_paper", "interfus
 def test_shipped_configs_load(name):
     spec = load_model_config(name)
     cfg = spec.model
-    assert spec.loss == LossConfig()  # the YAML repeats the documented defaults (§4.2, App. A)
+    if "tiny" in name:  # App. A's weights, and ours for the density existence term (models/config.py)
+        assert spec.loss == LossConfig(density_prob="bce", density_balance="pos_weight")
+    else:
+        assert spec.loss == LossConfig()  # the YAML repeats the documented defaults (§4.2, App. A)
     assert ("dvs_front" in cfg.sources) == ("dvs" in name)
     assert cfg.sources[:5] == ("rgb_front", "rgb_left", "rgb_right", "rgb_focus", "lidar")
 

@@ -79,3 +79,39 @@ def test_saturated_logits_reproduce_the_oracle():
     assert p.stop_sign == pytest.approx(o.stop_sign, abs=1e-6) and p.junction == pytest.approx(o.junction, abs=1e-6)
     np.testing.assert_allclose(density_to_objects(p.density, 0.5), density_to_objects(o.density, 0.5), atol=1e-5)
     assert len(density_to_objects(p.density, 0.5)) == 2
+
+
+def test_bev_density_path_reads_each_cell_at_its_own_bev_pixels():
+    """A LiDAR point at a density cell's centre, rasterised by the sensor's own BEV code, lands in the BEV
+    block that the BEV density path maps to that cell (and in no other cell's block)."""
+    import torch
+
+    from idvs.data.density import DENSITY_R, cell_center
+    from idvs.models.heads import BevDensityHead
+    from idvs.sensors.lidar import bev_histogram
+
+    size, ppm, back = 96, 4.0, 0.0
+    head = BevDensityHead(2, 4, size, ppm, back)
+    k = 4
+    for i, j in [(0, 0), (0, 19), (7, 3), (19, 19), (12, 10)]:
+        x, y = cell_center(i, j)
+        bev = bev_histogram(np.array([[x, y, 1.0]]), size, ppm, back_m=back)
+        blocks = torch.from_numpy(bev).sum(0).reshape(size // k, k, size // k, k).sum((1, 3))  # (24, 24)
+        cells = blocks[head.rows[:, None], head.cols[None, :]]  # (R, R): what each density cell reads
+        assert cells.shape == (DENSITY_R, DENSITY_R)
+        assert cells[i, j] > 0 and cells.sum() == cells[i, j], (i, j)
+    # starts at zero: the model begins as the query head alone
+    with torch.no_grad():
+        logit, meta = head(torch.rand(2, 2, size, size))
+    assert logit.shape == (2, DENSITY_R, DENSITY_R) and meta.shape == (2, DENSITY_R, DENSITY_R, 6)
+    assert float(logit.abs().max()) == 0.0 and float(meta.abs().max()) == 0.0
+
+
+def test_bev_density_path_refuses_a_misaligned_bev():
+    from idvs.configio import ConfigError
+    from idvs.models.heads import BevDensityHead
+
+    with pytest.raises(ConfigError, match="whole number"):
+        BevDensityHead(2, 4, 96, 3.5, 0.0)
+    with pytest.raises(ConfigError, match="cell-aligned"):
+        BevDensityHead(2, 4, 64, 4.0, 0.0)  # 16 m BEV: the 20 m map does not fit

@@ -156,3 +156,42 @@ def test_patch_linear_density_decoder_places_each_patch_under_its_query():
     i, j = torch.meshgrid(torch.arange(DENSITY_R), torch.arange(DENSITY_R), indexing="ij")
     expect = 100.0 * ((i // p) * q + (j // p)) + 10.0 * (i % p) + (j % p)
     assert torch.equal(logit[0], expect.float())
+
+
+def test_pos_weight_density_loss_by_hand():
+    out, batch = _example()
+    d = density_loss(out.density_logit, out.density_meta, batch.density, prob="bce", balance="pos_weight",
+                     pos_weight=4.0, prob_weight=20.0)
+    # map 0: 398 negatives at M = 0.2, positives at 0.6 and 0.9 weighted 4; map 1: 400 negatives at 0.2
+    map0 = 20.0 * (398 * -math.log(0.8) + 4 * (-math.log(0.6) - math.log(0.9))) / 400
+    map1 = 20.0 * -math.log(0.8)
+    assert d["prob"].item() == pytest.approx((map0 + map1) / 2, rel=1e-5)
+    assert d["meta"].item() == pytest.approx(7.3 / 2)  # meta term unchanged
+    assert d["prob0"].item() == pytest.approx(-math.log(0.8), rel=1e-5)  # logged per-map means as before
+
+
+@pytest.mark.parametrize("balance,expected", [("pos_weight", 4 * 0.05 / (4 * 0.05 + 0.95)), ("per_map", None)])
+def test_density_existence_minimiser(balance, expected):
+    """One cell seen in 40 maps, an object in 2 of them (P = 0.05), the rest of each map empty and predicted
+    empty: with pos_weight the BCE minimiser is w P / (w P + 1 - P); with the per-map balance and L1 it is 1."""
+    maps, r = 40, 20
+    target = torch.zeros(maps, r, r, 7)
+    target[:2, 3, 4, 0] = 1.0
+    logit = torch.full((maps, r, r), -12.0)
+    z = torch.zeros(1, requires_grad=True)
+    opt = torch.optim.Adam([z], lr=0.05)
+    for _ in range(1500):
+        lg = logit.clone()
+        lg[:, 3, 4] = z
+        if balance == "pos_weight":
+            loss = density_loss(lg, torch.zeros(maps, r, r, 6), target, prob="bce", balance=balance)["prob"]
+        else:
+            loss = density_loss(lg, torch.zeros(maps, r, r, 6), target, prob="l1")["prob"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    m = torch.sigmoid(z).item()
+    if expected is None:
+        assert m > 0.99  # the per-map L1 balance calls a 5 % cell an object
+    else:
+        assert m == pytest.approx(expected, abs=0.01)

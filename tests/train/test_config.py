@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -19,7 +20,9 @@ def test_paper_yaml_equals_defaults_and_paper_values():
     a = c.augment
     assert (a.flip_p, a.scale, a.rotation_deg) == (0.5, (0.9, 1.1), 10.0)
     t = load_train_config("tiny")
-    assert (t.lr, t.weight_decay, t.grad_clip) == (c.lr, c.weight_decay, c.grad_clip) and t.augment == c.augment
+    assert (t.lr, t.weight_decay, t.grad_clip) == (c.lr, c.weight_decay, c.grad_clip)
+    # tiny drops only the geometric augmentations (the issue-13 A/B), keeps flip and the photometric ones
+    assert t.augment == replace(c.augment, scale=(1.0, 1.0), rotation_deg=0.0)
 
 
 def test_unknown_key_and_bad_values_name_file_and_field(tmp_path):
