@@ -52,6 +52,20 @@ def _cell_error(logit: torch.Tensor, y: torch.Tensor, prob: str) -> torch.Tensor
     return (y - torch.sigmoid(logit)).abs()
 
 
+def heading_error(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """|wrap(pred - target)| [rad], wrap into [-pi, pi): the angle between two headings, in [0, pi]."""
+    return torch.remainder(pred - target + torch.pi, 2 * torch.pi).sub(torch.pi).abs()
+
+
+def meta_error(meta: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """(B, R, R, 6) per-channel |M_k - M^_k| of the meta channels, the heading's as ``heading_error``."""
+    err = (target[..., DensityChannel.OFFSET_X:] - meta).abs()
+    h = DensityChannel.HEADING - DensityChannel.OFFSET_X
+    return torch.cat([err[..., :h], heading_error(meta[..., h:h + 1], target[..., DensityChannel.HEADING:
+                                                                            DensityChannel.HEADING + 1]),
+                      err[..., h + 1:]], dim=-1)
+
+
 def density_loss(logit: torch.Tensor, meta: torch.Tensor, target: torch.Tensor, pos_threshold: float = 0.5,
                  prob: str = "l1", balance: str = "per_map", pos_weight: float = 4.0,
                  prob_weight: float = 20.0) -> dict[str, torch.Tensor]:
@@ -64,6 +78,10 @@ def density_loss(logit: torch.Tensor, meta: torch.Tensor, target: torch.Tensor, 
         L^0_prob = (1/C_0) sum_ij 1[neg] |M_ij0 - M^_ij0|,      L^1_prob = (1/C_1) sum_ij 1[pos] |M_ij0 - M^_ij0|
         L_prob   = (L^0_prob + L^1_prob) / 2
         L_meta   = (1/C_1) sum_ij 1[pos] sum_{k=1..6} |M_ijk - M^_ijk|     (summed over the 6 channels, / C_1)
+
+    The heading channel's |.| is the angle between the two headings, |wrap(M - M^)| with wrap into
+    [-pi, pi) (``heading_error``): an oncoming car is labelled +pi or -pi alike, and a plain L1 regresses it
+    to their median, a car turned ~40 deg into the ego's lane (measured closed loop, issue 13).
 
     C_1 = 0 (no object in the map): L^1_prob = L_meta = 0 for that map (empty sums; L_prob = L^0_prob / 2,
     as InterFuser's 0.5 / 0.5 weights stay fixed); likewise L^0_prob = 0 when C_0 = 0. Averaged over the batch.
@@ -88,7 +106,7 @@ def density_loss(logit: torch.Tensor, meta: torch.Tensor, target: torch.Tensor, 
         prob = prob_weight * (w * err).mean(dim=(1, 2))
     else:
         prob = 0.5 * (prob0 + prob1)
-    meta_err = (target[..., DensityChannel.OFFSET_X:] - meta).abs().sum(-1)  # (B, R, R) summed over 6 channels
+    meta_err = meta_error(meta, target).sum(-1)  # (B, R, R) summed over 6 channels
     meta_l = _masked_mean(meta_err, pos, (1, 2))
     return {"map": (prob + meta_l).mean(), "prob": prob.mean(), "prob0": prob0.mean(), "prob1": prob1.mean(),
             "meta": meta_l.mean()}

@@ -195,3 +195,30 @@ def test_density_existence_minimiser(balance, expected):
         assert m > 0.99  # the per-map L1 balance calls a 5 % cell an object
     else:
         assert m == pytest.approx(expected, abs=0.01)
+
+
+def test_heading_error_is_the_angle_between_headings():
+    from idvs.models.losses import heading_error
+
+    p = torch.tensor([3.0, -3.0, 0.1, -2.5, 7.0])
+    t = torch.tensor([-3.0, 3.0, -0.1, math.pi, 0.5])
+    expected = [2 * math.pi - 6.0, 2 * math.pi - 6.0, 0.2, 2 * math.pi - 2.5 - math.pi, abs(7.0 - 2 * math.pi - 0.5)]
+    assert heading_error(p, t).tolist() == pytest.approx(expected, abs=1e-5)
+
+
+def test_oncoming_heading_is_not_regressed_to_the_median_of_pi_and_minus_pi():
+    """Labels +pi and -pi (the same oncoming car): the wrapped L_meta is minimised near +-pi, not at 0."""
+    r = 20
+    target = torch.zeros(2, r, r, 7)
+    target[:, 5, 5, 0] = 1.0
+    target[0, 5, 5, 3], target[1, 5, 5, 3] = math.pi - 1e-3, -math.pi
+    h = torch.full((1,), -2.0, requires_grad=True)
+    opt = torch.optim.Adam([h], lr=0.05)
+    for _ in range(400):
+        meta = torch.zeros(2, r, r, 6)
+        meta[:, 5, 5, 2] = h
+        loss = density_loss(torch.zeros(2, r, r), meta, target)["meta"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert abs(abs(h.item()) - math.pi) < 0.1
