@@ -9,7 +9,9 @@ tracker:
   alpha_scale: 0.4               # alpha = 0.4 * confidence, §3.4
   match_gate: 3.0                # [m] nearest-neighbour gate (ours)
   max_misses: 5                  # unmatched frames before deletion, 0.25 s at 20 Hz (ours)
-  velocity_source: detection     # detection (speed + heading) | finite_difference
+  velocity_source: detection     # detection (speed + heading) | finite_difference | window
+  velocity_window_s: 0.5         # [s] velocity_source window only (ours)
+  heading_from_velocity_above: null  # [m/s] moving tracks take the box heading from their velocity (ours)
   nominal_dt: 0.05               # [s] 20 Hz control loop, §3.7
 turn_pid:    # InterFuser: turn_KP/KI/KD, turn_n
   kp: 1.25

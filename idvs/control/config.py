@@ -18,6 +18,7 @@ from idvs.sim.config import JunctionRules
 V_MAX = 6.5  # [m/s] global speed limit (23 km/h), App. B: the controller's and the expert's
 
 DEFAULT_CONFIG_PATH = CONFIG_DIR / "control" / "default.yaml"
+LEARNED_CONFIG_PATH = CONFIG_DIR / "control" / "learned.yaml"  # the learned agents' overrides of the defaults
 
 
 @dataclass(frozen=True)
@@ -41,10 +42,21 @@ class TrackerConfig:
     alpha_scale: float = 0.4  # alpha = 0.4 * confidence in v_smooth = a v_meas + (1 - a) v_prev, §3.4
     match_gate: float = 3.0  # [m] max distance predicted track -> detection for a match (ours)
     max_misses: int = 5  # consecutive unmatched frames before a track is deleted, 0.25 s at 20 Hz (ours)
-    velocity_source: Literal["detection", "finite_difference"] = "detection"  # v_meas from speed+heading
+    # v_meas from the detection's speed + heading | the last step's displacement | the displacement over the
+    # last velocity_window_s (tracker.py)
+    velocity_source: Literal["detection", "finite_difference", "window"] = "detection"
+    velocity_window_s: float = 0.5  # [s] "window" only (ours)
+    # a track faster than this [m/s] takes its box heading from its velocity, not the detection (None: never;
+    # ours, for learned maps whose heading channel is off by 0.5-1.4 rad on oncoming cars, issue 13)
+    heading_from_velocity_above: float | None = None
     nominal_dt: float = 0.05  # [s] step used when the clock gives none (20 Hz control loop, §3.7)
 
     def __post_init__(self) -> None:
+        require(self.velocity_source in ("detection", "finite_difference", "window"),
+                f"tracker: velocity_source must be detection, finite_difference or window, got {self.velocity_source!r}")
+        require(self.velocity_window_s > 0, "tracker: velocity_window_s must be > 0")
+        require(self.heading_from_velocity_above is None or self.heading_from_velocity_above > 0,
+                "tracker: heading_from_velocity_above must be > 0 or null")
         require(0.0 <= self.alpha_scale <= 1.0, "tracker: alpha_scale must lie in [0, 1]")
         require(self.match_gate > 0 and self.max_misses >= 0 and self.nominal_dt > 0,
                 "tracker: need match_gate > 0, max_misses >= 0, nominal_dt > 0")

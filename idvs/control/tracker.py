@@ -7,6 +7,7 @@ prob] and are moved to the world frame with the ego pose at once, so tracks do n
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,7 +108,11 @@ class Tracker:
     v = v_meas ("detection") or 0 ("finite_difference", no history yet).
 
     v_meas is speed * (cos h, sin h) with h the detection's world heading ("detection"), or
-    (p_det - p_track_prev) / dt ("finite_difference").
+    (p_det - p_track_prev) / dt ("finite_difference"), or (p_det(t) - p_det(t0)) / (t - t0) over the track's
+    matched detections of the last ``velocity_window_s`` ("window", ours: a learned map's speed channel is
+    a guess from one frame and the one-step difference of 0.3 m position noise is ~6 m/s; over 0.5 s it is
+    ~1 m/s before the smoothing), 0 until the track's history spans half the window. With
+    ``heading_from_velocity_above`` = v_h set, (7) a track with ||v|| > v_h takes heading atan2(vy, vx).
     """
 
     def __init__(self, config: TrackerConfig) -> None:
@@ -120,6 +125,21 @@ class Tracker:
         self._tracks = TrackSet.empty()
         self._next_id = 0
         self._last_t: float | None = None
+        self._hist: dict[int, deque[tuple[float, float, float]]] = {}  # "window": id -> (t, x, y) matched
+
+    def _window_velocity(self, ids: np.ndarray, xy: np.ndarray, t: float) -> np.ndarray:
+        """(N, 2) v_meas of matched tracks `ids` now at `xy` ("window"); appends to their histories."""
+        w = self.config.velocity_window_s
+        v = np.zeros((len(ids), 2))
+        for n, k in enumerate(ids.astype(np.int64).tolist()):
+            h = self._hist.setdefault(k, deque())
+            h.append((t, float(xy[n, 0]), float(xy[n, 1])))
+            while len(h) > 1 and t - h[0][0] > w + 1e-9:
+                h.popleft()
+            t0, x0, y0 = h[0]
+            if t - t0 >= 0.5 * w - 1e-9:
+                v[n] = ((xy[n, 0] - x0) / (t - t0), (xy[n, 1] - y0) / (t - t0))
+        return v
 
     @property
     def tracks(self) -> TrackSet:
@@ -163,6 +183,8 @@ class Tracker:
         if len(ti):
             if cfg.velocity_source == "detection":
                 v_meas = new[di, _VX : _VY + 1]
+            elif cfg.velocity_source == "window":
+                v_meas = self._window_velocity(tab[ti, _ID], new[di, _X : _Y + 1], t)
             else:
                 v_meas = (new[di, _X : _Y + 1] - old[ti, _X : _Y + 1]) / dt
             alpha = smoothing_alpha(det[di, OBJ_PROB], cfg.alpha_scale)[:, None]
@@ -178,8 +200,17 @@ class Tracker:
         new[:, _ID] = np.arange(self._next_id, self._next_id + len(new))
         self._next_id += len(new)
         alive = tab[:, _MISS] <= cfg.max_misses
+        if cfg.velocity_source == "window":
+            for k in tab[~alive, _ID].astype(np.int64).tolist():
+                self._hist.pop(k, None)
+            for k, x, y in zip(new[:, _ID].astype(np.int64).tolist(), new[:, _X].tolist(), new[:, _Y].tolist(),
+                               strict=True):
+                self._hist[k] = deque([(t, x, y)])
         if not alive.all():
             tab = tab[alive]
+        if cfg.heading_from_velocity_above is not None and len(tab):
+            fast = np.hypot(tab[:, _VX], tab[:, _VY]) > cfg.heading_from_velocity_above
+            tab[fast, _HEAD] = np.arctan2(tab[fast, _VY], tab[fast, _VX])
         self._table = tab = np.concatenate([tab, new]) if len(new) else tab
         self._tracks = TrackSet(
             ids=tab[:, _ID].astype(np.int64),

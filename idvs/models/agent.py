@@ -29,7 +29,7 @@ import torch
 
 from idvs.configio import ConfigError, read_yaml
 from idvs.control.agent import AutonomousAgent, GlobalPlan, SensorSpec
-from idvs.control.config import load_controller_config
+from idvs.control.config import LEARNED_CONFIG_PATH, load_controller_config
 from idvs.control.controller import ControllerDebug, HybridController
 from idvs.control.perception import Perception
 from idvs.control.planner import RoutePlanner, world_to_ego
@@ -120,7 +120,9 @@ class InterFuserAgent(AutonomousAgent):
         self.timer = ComponentTimer(self.model)
         self.norm = Normalizer(load_norm_config(), int(self.rig.lidar.bev_max_per_cell))
         self.window = EventWindow(self.rig, load_collect_config().event_window_steps)
-        self.cfg = load_controller_config(raw.get("controller"))  # a controller YAML path, or the default
+        # a controller YAML path, or configs/control/learned.yaml (the defaults + the tracker settings a learned
+        # density map needs)
+        self.cfg = load_controller_config(raw.get("controller") or LEARNED_CONFIG_PATH)
         self.controller = HybridController(self.cfg)
         self.latency: dict[str, list[float]] = {}
         self.last: LearnedStep | None = None

@@ -71,3 +71,14 @@ def test_invariants_hold_without_asserts():
             "except Exception as e:\n    print(type(e).__name__)\n")
     out = subprocess.run([sys.executable, "-O", "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "ConfigError"
+
+
+def test_learned_agents_config_overrides_only_the_tracker_velocity():
+    from dataclasses import replace
+
+    from idvs.control.config import LEARNED_CONFIG_PATH, ControllerConfig, load_controller_config
+
+    learned = load_controller_config(LEARNED_CONFIG_PATH)
+    base = ControllerConfig()
+    assert learned == replace(base, tracker=replace(base.tracker, velocity_source="window", velocity_window_s=0.5,
+                                                     heading_from_velocity_above=2.0))

@@ -1,5 +1,7 @@
 """Tracker (§3.4): alpha from confidence, matching, smoothing, ageing."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -67,3 +69,41 @@ def test_finite_difference_velocity():
     np.testing.assert_allclose(tr.v, [[0.0, 0.0]])
     tr = tk.update(np.array([_det(5.1, 0.0, speed=9.0, prob=1.0)]), 0.0, 0.0, 0.0, 0.05)
     np.testing.assert_allclose(tr.v, [[0.4 * 2.0, 0.0]], atol=1e-9)  # v_meas = 0.1 / 0.05 = 2 m/s
+
+
+def test_window_velocity_follows_motion_and_damps_position_noise():
+    # noise-free 4 m/s along x at 20 Hz: 0 until the history spans half the 0.5 s window, then -> 4 m/s
+    tk = Tracker(TrackerConfig(velocity_source="window", velocity_window_s=0.5))
+    for k in range(21):
+        tr = tk.update(np.array([_det(5.0 + 0.2 * k, 0.0, speed=0.0, prob=1.0)]), 0.0, 0.0, 0.0, 0.05 * k)
+        if k == 4:
+            np.testing.assert_allclose(tr.v, [[0.0, 0.0]])  # 0.2 s of history < 0.25 s
+    np.testing.assert_allclose(tr.v, [[4.0, 0.0]], atol=0.01)
+    # a parked car whose detected centre jitters by 0.2 m: the window's speed is far below the one-step one
+    rng = np.random.default_rng(0)
+    noise = rng.normal(0.0, 0.2, (60, 2))
+    speeds = {}
+    for src in ("window", "finite_difference"):
+        tk = Tracker(TrackerConfig(velocity_source=src, velocity_window_s=0.5))
+        s = []
+        for k in range(60):
+            tr = tk.update(np.array([_det(8.0 + noise[k, 0], noise[k, 1], prob=1.0)]), 0.0, 0.0, 0.0, 0.05 * k)
+            s.append(float(np.hypot(*tr.v[0])))
+        speeds[src] = np.mean(s[20:])
+    assert speeds["window"] < 0.25 * speeds["finite_difference"]
+    assert speeds["window"] < 1.0
+
+
+def test_heading_from_velocity_for_moving_tracks():
+    # an oncoming car driving -x at 6 m/s whose detected heading is 1 rad off: its box turns to pi once fast
+    cfg = TrackerConfig(velocity_source="window", velocity_window_s=0.5, heading_from_velocity_above=2.0)
+    tk = Tracker(cfg)
+    for k in range(30):
+        tr = tk.update(np.array([_det(20.0 - 0.3 * k, 3.0, heading=math.pi - 1.0, prob=1.0)]), 0.0, 0.0, 0.0,
+                       0.05 * k)
+    assert abs(abs(tr.heading[0]) - math.pi) < 1e-6
+    # a parked one (no motion) keeps the detection's heading
+    tk = Tracker(cfg)
+    for k in range(30):
+        tr = tk.update(np.array([_det(10.0, 3.0, heading=2.5, prob=1.0)]), 0.0, 0.0, 0.0, 0.05 * k)
+    assert tr.heading[0] == pytest.approx(2.5)
