@@ -53,7 +53,7 @@ class TrackerConfig:
 
     def __post_init__(self) -> None:
         require(self.velocity_source in ("detection", "finite_difference", "window"),
-                f"tracker: velocity_source must be detection, finite_difference or window, got {self.velocity_source!r}")
+                f"tracker: velocity_source: detection, finite_difference or window, got {self.velocity_source!r}")
         require(self.velocity_window_s > 0, "tracker: velocity_window_s must be > 0")
         require(self.heading_from_velocity_above is None or self.heading_from_velocity_above > 0,
                 "tracker: heading_from_velocity_above must be > 0 or null")
