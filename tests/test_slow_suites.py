@@ -21,8 +21,8 @@ def test_expert_on_town_short(tmp_path):
 
 # What the shipped checkpoints scored on town_short when they were shipped (docs/results/town_short_shipped.json,
 # written from the results.json of `idvs eval --agent A --suite town_short --workers 2`).
-SHIPPED = json.loads((Path(__file__).resolve().parents[1] / "docs" / "results" / "town_short_shipped.json")
-                     .read_text())
+SHIPPED_PATH = Path(__file__).resolve().parents[1] / "docs" / "results" / "town_short_shipped.json"
+SHIPPED = json.loads(SHIPPED_PATH.read_text())
 
 
 @pytest.mark.slow
