@@ -158,15 +158,16 @@ class InterFuser(nn.Module):
         self.encoder = TokenEncoder(cfg.embed_dim, cfg.heads, cfg.enc_layers, cfg.ffn_mult, cfg.dropout)
         self.decoder = QueryDecoder(cfg.embed_dim, cfg.heads, cfg.dec_layers, cfg.ffn_mult, cfg.dropout,
                                     cfg.density_grid)
+        rig = load_rig(cfg.rig) if cfg.density_bev or cfg.dvs_views else None
         bev = None
         if cfg.density_bev:
-            lid = load_rig(cfg.rig).lidar
+            lid = rig.lidar
             bev = BevDensityHead(LIDAR_CHANNELS, cfg.density_bev, lid.bev_size, lid.bev_px_per_m, lid.bev_back_m)
         self.heads = Heads(cfg.embed_dim, cfg.density_grid, cfg.density_hidden, cfg.density_cell_dim, cfg.gru_hidden,
                            cfg.density_decoder, bev)
         self.view_size: dict[str, int] = {}  # source -> square size its input is mapped to (dvs_geometry "view")
         if cfg.dvs_views and cfg.dvs_geometry == "view":
-            v = load_rig(cfg.rig).views
+            v = rig.views
             self.view_size = {f"dvs_{d}": v.front if d == "front" else v.side for d in cfg.dvs_views}
         self.nominal_layout = self.token_layout(input_shapes(cfg.rig))  # at the config rig's input sizes
 

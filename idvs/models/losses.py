@@ -18,6 +18,7 @@ from idvs.data.dataset import Sample
 from idvs.data.density import DensityChannel
 from idvs.models.config import LossConfig
 from idvs.models.outputs import ModelOutput
+from idvs.sim.geometry import wrap_angle
 
 # InterFuser's WaypointL1Loss per-step weights (decaying, sum 1), used by waypoint_form "interfuser"
 INTERFUSER_WAYPOINT_WEIGHTS = (0.1407, 0.1335, 0.1259, 0.1178, 0.1090, 0.0995, 0.0890, 0.0771, 0.0629, 0.0445)
@@ -54,7 +55,7 @@ def _cell_error(logit: torch.Tensor, y: torch.Tensor, prob: str) -> torch.Tensor
 
 def heading_error(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     """|wrap(pred - target)| [rad], wrap into [-pi, pi): the angle between two headings, in [0, pi]."""
-    return torch.remainder(pred - target + torch.pi, 2 * torch.pi).sub(torch.pi).abs()
+    return wrap_angle(pred - target).abs()
 
 
 def meta_error(meta: torch.Tensor, target: torch.Tensor) -> torch.Tensor:

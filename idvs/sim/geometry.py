@@ -10,9 +10,9 @@ DIRS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
 DIR_NAMES = "ENWS"
 
 
-def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
-    """Wrap to [-pi, pi)."""
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+def wrap_angle(a):
+    """Wrap to [-pi, pi): a float, a numpy array or a torch tensor (floor modulo in each, autograd-safe)."""
+    return (a + np.pi) % (2 * np.pi) - np.pi
 
 
 def right_normal(t: np.ndarray) -> np.ndarray:

@@ -70,6 +70,7 @@ from idvs.configio import ConfigError, require
 from idvs.data.dataset import NormConfig, Sample
 from idvs.data.density import CELL, DENSITY_R, DensityChannel
 from idvs.sensors.spec import DVS, RGB
+from idvs.sim.geometry import wrap_angle
 from idvs.sim.types import RoadOption
 from idvs.train.config import AugmentConfig
 
@@ -277,7 +278,7 @@ def rotate_density(d: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
     v[:, DensityChannel.OFFSET_X] = x2 - (i2.to(d.dtype) + 0.5) * CELL
     v[:, DensityChannel.OFFSET_Y] = y2 - ((j2.to(d.dtype) + 0.5) * CELL - r * CELL / 2)
     h = v[:, DensityChannel.HEADING] + yaw_b
-    v[:, DensityChannel.HEADING] = torch.remainder(h + math.pi, 2 * math.pi) - math.pi
+    v[:, DensityChannel.HEADING] = wrap_angle(h)
     out[b, i2, j2] = v
     return out
 
