@@ -5,8 +5,10 @@
     idvs profile sim --suite town_long [--steps N]
     idvs profile visibility --suite adverse [--seeds 1,2] [--every 5] [--workers 2] [--json F] [--figure F.png]
     idvs collect --recipe train --out DIR --workers 2 [--frames K] [--rig tiny] [--fault K:S:ON:DUR[:P]]
+                 [--agent interfuser_dvs [--checkpoint F] [--expert-share B]]   (DAgger: the agent drives)
                           (exit 1 if an episode failed in this run: rerun with the same --out to retry it)
     idvs data check DIR
+    idvs data union SRC SRC... --out DIR     (expert + DAgger data as one dataset, by links)
     idvs view sample DIR --index I --out FILE.png
     idvs train --model interfuser_dvs --config tiny --data DIR --out RUN [--resume] [--max-steps K]
     idvs val --checkpoint RUN --data DIR [--json]
@@ -109,6 +111,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if suite.latency_ms:  # a learned agent: per-component ms (median over routes of each route's p50 / p95)
         print("agent latency [ms] p50 / p95: " + ", ".join(f"{k} {v['p50']:.1f} / {v['p95']:.1f}"
                                                         for k, v in suite.latency_ms.items()))
+    if suite.stopped_s:  # where the car stood, and why (idvs.eval.stops)
+        print("stopped [s] by cause (summed over routes): "
+              + ", ".join(f"{k} {v:.1f}" for k, v in suite.stopped_s.items()))
     return 0
 
 
@@ -249,6 +254,16 @@ def cmd_collect(args: argparse.Namespace) -> int:
     check_out_path(args.out)
     cfg = load_collect_config(args.config)
     cfg = replace(cfg, recipe=args.recipe or cfg.recipe, rig=args.rig or cfg.rig)
+    if args.agent is not None or args.checkpoint is not None or args.agent_config is not None \
+            or args.expert_share is not None:
+        d = cfg.driver
+        if args.agent is None and not d.dagger:
+            raise ConfigError("collect: --checkpoint / --agent-config / --expert-share need --agent (a learned driver)")
+        cfg = replace(cfg, driver=replace(d, agent=args.agent or d.agent,
+                                          checkpoint=args.checkpoint if args.checkpoint is not None else d.checkpoint,
+                                          agent_config=args.agent_config or d.agent_config,
+                                          expert_share=d.expert_share if args.expert_share is None
+                                          else args.expert_share))
     try:  # failures recorded by an earlier run (not retried when the --frames cap is already reached)
         before = read_manifest(Path(args.out)).get("failed", {})
     except ShardError:
@@ -280,6 +295,16 @@ def cmd_data(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     print(f"idvs data check: {args.dir} OK, {frames} frames")
+    return 0
+
+
+def cmd_data_union(args: argparse.Namespace) -> int:
+    """Join datasets of one rig (expert + DAgger collections) into one by links."""
+    from idvs.data.shards import write_union
+
+    m = write_union(Path(args.out), [Path(s) for s in args.sources])
+    print(f"idvs data union: {args.out}: {len(m['episodes'])} episodes, {m['frames']} frames from "
+          + ", ".join(f"{u['root']} ({u['frames']})" for u in m["union_of"]))
     return 0
 
 
@@ -401,6 +426,14 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--world-config", type=nonempty, default=None)
     c.add_argument("--fault", action="append", default=[], metavar=FAULT_METAVAR,
                    help=FAULT_HELP + "; added to the rig's own faults")
+    c.add_argument("--agent", type=nonempty, default=None, help="DAgger: this learned agent drives (in segments, "
+                   "the expert driving a share of them) while the expert labels every frame (default: the config's "
+                   "driver, expert)")
+    c.add_argument("--checkpoint", type=nonempty, default=None,
+                   help="the driver's checkpoint (default: its shipped one)")
+    c.add_argument("--agent-config", type=nonempty, default=None, help="the driver's controller YAML")
+    c.add_argument("--expert-share", type=float, default=None, help="DAgger beta: probability that a segment is "
+                   "driven by the expert (default from the config)")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(fn=cmd_collect)
 
@@ -419,12 +452,16 @@ def build_parser() -> argparse.ArgumentParser:
     add_val_args(va)
     va.set_defaults(fn=run_val)
 
-    d = sub.add_parser("data", help="dataset tools: check")
+    d = sub.add_parser("data", help="dataset tools: check, union")
     dsub = d.add_subparsers(dest="data_cmd", required=True)
     dc = dsub.add_parser("check", help="validate every shard (checksum, keys, shapes); non-zero exit if damaged")
     dc.add_argument("dir")
     dc.add_argument("--no-checksum", action="store_true", help="skip sha256 (structure checks only)")
     dc.set_defaults(fn=cmd_data)
+    du = dsub.add_parser("union", help="join datasets of one rig (e.g. expert + DAgger collections) by links")
+    du.add_argument("sources", nargs="+", help="dataset directories (at least two)")
+    du.add_argument("--out", type=nonempty, required=True, help="new dataset directory (links to the sources' shards)")
+    du.set_defaults(fn=cmd_data_union)
 
     pr = sub.add_parser("profile", help="measure speed: sim (steps/s), controller (ms per step); visibility: "
                         "which objects RGB and DVS see per lighting condition (idvs.eval.visibility)")

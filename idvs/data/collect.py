@@ -38,6 +38,7 @@ from idvs.sim.routes import LIGHTING_PRESETS, LightingSegment, RouteSpec
 from idvs.sim.types import Control
 
 EVAL_SUITES = ("town_long", "town_short", "adverse")
+DAGGER_TAG = "__dagger-"  # episode id suffix (+ the driver's name) of an episode a learned agent drove
 COLLECT_YAML = CONFIG_DIR / "data" / "collect.yaml"
 
 
@@ -49,6 +50,30 @@ class NoiseConfig:
     steer_min: float = 0.15  # |a|, peak steer offset (Control.steer units, [-1, 1])
     steer_max: float = 0.35
     min_speed: float = 2.0  # [m/s] a disturbance only starts above this speed
+
+
+@dataclass(frozen=True)
+class DriverConfig:
+    """Who drives while the expert labels (DAgger, Ross et al. 2011): ``agent: expert`` is plain expert
+    collection. Any other registered agent drives in segments of ``segment_s``; each segment the expert drives
+    instead with probability ``expert_share`` (DAgger's beta), so a stalled learner is carried on and its later
+    states are still its own. Every frame's labels are the expert's, computed from the state the driver
+    reached; ``control_expert`` / ``control_executed`` tell the two apart (the manifest counts
+    ``agent_frames``)."""
+
+    agent: str = "expert"
+    checkpoint: str | None = None  # the driver's --checkpoint (None: its shipped one)
+    agent_config: str | None = None  # the driver's --agent-config
+    expert_share: float = 0.3  # beta: probability that a segment is driven by the expert
+    segment_s: float = 3.0  # [s]
+
+    def __post_init__(self) -> None:
+        require(0.0 <= self.expert_share <= 1.0, f"driver.expert_share must be in [0, 1], got {self.expert_share}")
+        require(self.segment_s > 0, f"driver.segment_s must be > 0, got {self.segment_s}")
+
+    @property
+    def dagger(self) -> bool:
+        return self.agent != "expert"
 
 
 @dataclass(frozen=True)
@@ -64,6 +89,7 @@ class CollectConfig:
     traffic_seed_stride: int = 1000
     compress: bool = False  # deflate shard arrays (smaller; the Dataset then cannot memory-map them)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
+    driver: DriverConfig = field(default_factory=DriverConfig)
 
     def __post_init__(self) -> None:
         require(self.save_every >= 1 and self.frames_per_part >= 1 and self.max_frames_per_route >= 1
@@ -99,6 +125,7 @@ class EpisodeResult:
     steps: int
     noise_frames: int
     wall_s: float  # [s]
+    agent_frames: int = 0  # frames whose executed control was the learned driver's (DAgger)
 
 
 @dataclass(frozen=True)
@@ -118,7 +145,8 @@ def make_episodes(specs: list[RouteSpec], cfg: CollectConfig) -> list[Episode]:
             preset = cfg.lighting_cycle[(k * E + e) % len(cfg.lighting_cycle)]
             ts = spec.seed * cfg.traffic_seed_stride + e
             ep_spec = replace(spec, lighting=(LightingSegment(0.0, preset),), seed=ts)
-            out.append(Episode(f"{spec.route_id}__{preset}__t{ts}", ep_spec, preset, ts, spec.seed))
+            tag = f"{DAGGER_TAG}{cfg.driver.agent}" if cfg.driver.dagger else ""  # never the id of an expert episode
+            out.append(Episode(f"{spec.route_id}__{preset}__t{ts}{tag}", ep_spec, preset, ts, spec.seed))
     return out
 
 
@@ -264,11 +292,15 @@ _LABELS = {"rig": "rig (--rig / --fault)", "keys": "shard keys", "save_hz": "sav
 def check_compatible(m: dict, fresh: dict, root: Path) -> None:
     """Resuming the dataset of manifest `m` with a run whose fresh manifest is `fresh`: same rig, keys, rate,
     sensors and collection config (ConfigError naming the first that differs). A manifest from before
-    faults existed has none. The ``run`` sections (expert, world, recipe routes, seeds) are compared by the
-    driver (``idvs.eval.run_manifest.check_identity``)."""
+    faults existed has none; one from before DAgger was driven by the expert. The ``run`` sections (expert,
+    world, recipe routes, seeds) are compared by the driver (``idvs.eval.run_manifest.check_identity``)."""
     where = root / sh.MANIFEST
     for key in MANIFEST_CHECKED:
-        old = {"faults": [], **m["rig"]} if key == "rig" and isinstance(m.get("rig"), dict) else m.get(key)
+        old = m.get(key)
+        if key == "rig" and isinstance(old, dict):
+            old = {"faults": [], **old}
+        if key == "config" and isinstance(old, dict):  # a manifest from before DAgger: the expert drove
+            old = {**old, "driver": old.get("driver", to_dict(DriverConfig()))}
         if old != fresh[key]:
             field = _first_field(old, fresh[key], key)
             raise ConfigError(f"{where}: collected with a different {_LABELS[key]} than this run asks for ({field}); "
@@ -289,7 +321,8 @@ def episode_entry(ep: Episode, res: EpisodeResult) -> dict:
     """The manifest's ``episodes[<id>]`` of a finished episode."""
     return {"status": res.status, "frames": res.frames, "steps": res.steps, "noise_frames": res.noise_frames,
             "wall_s": res.wall_s, "lighting": ep.preset, "traffic_seed": ep.traffic_seed,
-            "route_seed": ep.route_seed, "route": ep.spec.to_dict(), "shards": [s.to_dict() for s in res.shards]}
+            "route_seed": ep.route_seed, "route": ep.spec.to_dict(), "shards": [s.to_dict() for s in res.shards],
+            **({"agent_frames": res.agent_frames} if DAGGER_TAG in ep.episode_id else {})}
 
 
 def failure_entry(ep: Episode, fail: EpisodeFailure, log_file: str) -> dict:

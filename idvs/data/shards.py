@@ -275,6 +275,50 @@ def write_subset(src: Path, dst: Path, episodes: list[str]) -> dict:
     return sub
 
 
+UNION_CHECKED = ("schema_version", "format", "keys", "save_hz", "sensor_hash")  # what every part of a union shares
+
+
+def write_union(dst: Path, sources: list[Path]) -> dict:
+    """A dataset at `dst` made of every episode of the datasets `sources` (e.g. expert data + a DAgger
+    collection), by symbolic links per shard directory like ``write_subset``. The sources must agree on
+    format, shard keys, save rate and sensor hash, and no episode id may appear twice; the manifest is the
+    first source's with all episodes (in source order) and ``union_of`` listing each source (root, frames,
+    run identity). `dst` must not exist or be empty. Returns the new manifest."""
+    dst = Path(dst)
+    if len(sources) < 2:
+        raise ShardError(f"{dst}: a union needs at least two source datasets, got {len(sources)}")
+    if dst.exists() and any(dst.iterdir()):
+        raise ShardError(f"{dst}: exists and is not empty; choose a new directory for the union")
+    roots = [Path(r).resolve() for r in sources]
+    ms = [read_manifest(r) for r in roots]
+    first = ms[0]
+    for r, m in zip(roots[1:], ms[1:], strict=True):
+        for key in UNION_CHECKED:
+            if m.get(key) != first.get(key):
+                raise ShardError(f"{r / MANIFEST}: {key} differs from {roots[0] / MANIFEST}; only data of the same "
+                                 "rig and format can be joined")
+    episodes: dict[str, dict] = {}
+    owner: dict[str, Path] = {}
+    for r, m in zip(roots, ms, strict=True):
+        for eid, ep in m["episodes"].items():
+            if eid in episodes:
+                raise ShardError(f"{r / MANIFEST}: episode {eid} is also in {owner[eid]}; a union takes each once")
+            episodes[eid], owner[eid] = ep, r
+    dst.mkdir(parents=True, exist_ok=True)
+    for eid, ep in episodes.items():
+        for sh in ep["shards"]:
+            (dst / sh["file"]).symlink_to(owner[eid] / sh["file"], target_is_directory=True)
+    shards = [sh for ep in episodes.values() for sh in ep["shards"]]
+    union = {**first, "episodes": episodes, "failed": {}, "frames": sum(int(sh["frames"]) for sh in shards),
+             "bytes": sum(int(sh["bytes"]) for sh in shards),
+             "union_of": [{"root": str(r), "frames": int(m["frames"]), "episodes": len(m["episodes"]),
+                           "config": m.get("config"), "run": (m.get("run") or {}).get("identity")}
+                          for r, m in zip(roots, ms, strict=True)]}
+    union.pop("subset_of", None)
+    write_manifest(dst, union)
+    return union
+
+
 def manifest_schema(manifest: dict) -> dict[str, ArraySpec]:
     return {k: ArraySpec(tuple(v["shape"]), v["dtype"], v["kind"]) for k, v in manifest["keys"].items()}
 

@@ -12,6 +12,14 @@ and a random sign; the saved labels are always the expert's clean ones (``Expert
 computed from the disturbed state, so the data shows how to recover. ``control_expert`` /
 ``control_executed`` / ``noise_active`` are saved per frame.
 
+DAgger (Ross et al. 2011; ``collect.driver``, ``idvs collect --agent interfuser_dvs``): a learned agent
+drives instead, in segments of ``segment_s`` of which the expert drives a share ``expert_share`` (beta), so
+the data hold the states the learner reaches -- its drift, its stops behind phantom boxes -- each labelled
+by the expert from that state. Both agents run every step (each keeps its own temporal state); the
+learner reads the same sensor readings, so its rig must be the collection's (``check_driver_rig``). Its
+episodes are tagged ``__dagger-<agent>`` and count ``agent_frames``; ``idvs data union`` joins them
+with the expert data for training.
+
 Episodes run in worker processes (``idvs.eval.pool.run_isolated``, the evaluator's pool: one 'spawn'
 process per episode, its output in ``DIR/logs/<episode>.log``); the parent keeps the manifest and a
 progress bar. An episode that raises, or whose worker dies, fails alone: it is listed in the manifest's
@@ -39,12 +47,13 @@ import yaml
 from tqdm import tqdm
 
 from idvs.configio import ConfigError, to_dict
-from idvs.control.agent import make_agent
+from idvs.control.agent import AutonomousAgent, make_agent
 from idvs.control.expert import ExpertAgent
 from idvs.control.planner import world_to_ego
 from idvs.data import shards as sh
 from idvs.data.collect import (
     CollectConfig,
+    DriverConfig,
     Episode,
     EpisodeFailure,
     EpisodeResult,
@@ -65,10 +74,11 @@ from idvs.eval.evaluator import crash_status
 from idvs.eval.infractions import RouteMonitor, load_criteria
 from idvs.eval.pool import WorkerDeath, append_log, run_isolated
 from idvs.eval.preflight import check_out_path, load_world_checked, make_out_dir
-from idvs.eval.route_runner import global_plan
+from idvs.eval.route_runner import global_plan, start_agent
 from idvs.eval.run_manifest import check_identity, collect_run, inspect_agent
 from idvs.fsio import atomic_write_text
 from idvs.sensors.faults import FaultSpec, check_faults
+from idvs.sensors.provenance import sensor_hash
 from idvs.sensors.rig import RigConfig, SensorSuite, load_rig
 from idvs.sim.config import DT, load_world_config
 from idvs.sim.types import Control
@@ -77,6 +87,24 @@ from idvs.sim.world import World
 log = logging.getLogger(__name__)
 UNLIMITED = -1  # budget value: no --frames cap
 LOGS_DIR = "logs"
+
+
+class DriverSchedule:
+    """Which of the two drives each step of a DAgger episode: segments of ``segment_s``, each the expert's
+    with probability ``expert_share`` (drawn from the episode's own seed, so a rerun repeats it)."""
+
+    def __init__(self, cfg: DriverConfig, rng: np.random.Generator) -> None:
+        self.cfg, self.rng = cfg, rng
+        self.segment_end = -1.0
+        self.expert = True
+
+    def expert_drives(self, t: float) -> bool:
+        if not self.cfg.dagger:
+            return True
+        if t >= self.segment_end:
+            self.expert = bool(self.rng.random() < self.cfg.expert_share)
+            self.segment_end = t + self.cfg.segment_s
+        return self.expert
 
 
 class SteeringNoise:
@@ -162,18 +190,25 @@ def run_episode(ep: Episode, root: Path, cfg: CollectConfig, world_config: str |
     agent.setup()
     agent.set_privileged(world)
     agent.set_global_plan(global_plan(world.route))
+    dc = cfg.driver
+    driver = start_agent(world, dc.agent, dc.agent_config, dc.checkpoint) if dc.dagger else None
+    if driver is not None:
+        check_driver_rig(driver, rig)
+    schedule = DriverSchedule(dc, np.random.default_rng(np.random.SeedSequence([ep.traffic_seed, 0xDA6])))
     monitor = RouteMonitor(world, load_criteria())
     noise = SteeringNoise(cfg.noise, np.random.default_rng(np.random.SeedSequence([ep.traffic_seed, 0x401])))
     buf = FrameBuffer(root, ep, rig, cfg)
     window = EventWindow(rig, cfg.event_window_steps)  # the same ring of reads an agent keeps
-    frames = noise_frames = 0
+    frames = noise_frames = agent_frames = 0
     status = ""
     try:
         while not monitor.done:
             data = sensors.read()
             window.push(data)
             control = agent.run_step(data, world.t)
-            executed, noisy = noise.apply(control, world.t, float(data["speed"][1]))
+            learned = None if driver is None else driver.run_step(data, world.t)  # every step: its state runs on
+            by_agent = learned is not None and not schedule.expert_drives(world.t)
+            executed, noisy = noise.apply(learned if by_agent else control, world.t, float(data["speed"][1]))
             if world.steps % cfg.save_every == 0:
                 if frames >= cfg.max_frames_per_route:
                     status = "frame cap"
@@ -185,6 +220,7 @@ def run_episode(ep: Episode, root: Path, cfg: CollectConfig, world_config: str |
                         executed, noisy, world.t, world.steps, world.lighting().preset)
                 frames += 1
                 noise_frames += noisy
+                agent_frames += by_agent
                 if progress is not None:
                     progress(1)
             world.step(executed)
@@ -192,8 +228,22 @@ def run_episode(ep: Episode, root: Path, cfg: CollectConfig, world_config: str |
         buf.flush()
     finally:
         agent.destroy()
+        if driver is not None:
+            driver.destroy()
     return EpisodeResult(ep.episode_id, status or monitor.end_reason or "Completed", list(buf.shards), frames,
-                         world.steps, noise_frames, round(time.perf_counter() - wall0, 3))
+                         world.steps, noise_frames, round(time.perf_counter() - wall0, 3), agent_frames)
+
+
+def check_driver_rig(driver: AutonomousAgent, rig: RigConfig) -> None:
+    """A learned driver reads the collection's sensors: its rig (the one its training data came from) must
+    have the same sensors, or it would see inputs unlike those it was trained on."""
+    have = getattr(driver, "rig", None)
+    if not isinstance(have, RigConfig):
+        raise ConfigError(f"collect: driver '{type(driver).__name__}' has no sensor rig (only a learned agent "
+                          "can drive a DAgger collection)")
+    if sensor_hash(replace(have, faults=[])) != sensor_hash(replace(rig, faults=[])):
+        raise ConfigError(f"collect: the driver's rig '{have.name}' (sensor hash {sensor_hash(have)}) is not the "
+                          f"collection rig '{rig.name}' ({sensor_hash(rig)}); collect with --rig {have.name}")
 
 
 def log_path(root: Path, episode_id: str) -> Path:
@@ -252,7 +302,9 @@ def collect(root: Path, cfg: CollectConfig, workers: int = 1, frames: int | None
     root = check_out_path(root)
     world = load_world_checked(world_config)
     specs = load_recipe_routes(cfg.recipe, seeds, world_config)
-    run = collect_run(inspect_agent("expert"), world, cfg.recipe, specs, seeds, load_criteria())
+    dc = cfg.driver
+    driver = inspect_agent(dc.agent, dc.agent_config, dc.checkpoint) if dc.dagger else None
+    run = collect_run(inspect_agent("expert"), world, cfg.recipe, specs, seeds, load_criteria(), driver)
     if max_routes:
         specs = specs[:max_routes]
     episodes = make_episodes(specs, cfg)
@@ -270,6 +322,7 @@ def collect(root: Path, cfg: CollectConfig, workers: int = 1, frames: int | None
                   "criteria, recipe routes, seeds) from now on")
         manifest["episodes"] = old["episodes"]
         manifest["failed"] = {k: v for k, v in old.get("failed", {}).items() if k not in old["episodes"]}
+        update_totals(manifest)  # a resume with nothing left to do rewrites the manifest with these totals
     elif root.is_dir() and any(root.iterdir()):
         raise ConfigError(f"--out {root}: not empty and has no {sh.MANIFEST} (not a dataset directory), so nothing "
                           f"says what produced it; use another --out")

@@ -65,6 +65,10 @@ FIELD_LABELS = {
     "suite": "--suite (collect: --recipe)",
     "suite_routes": "suite routes (the route specs of --suite on --seeds, hash)",
     "recipe_routes": "recipe routes (the route specs of --recipe on --seeds, hash)",
+    "driver": "collect --agent (the DAgger driver)",
+    "driver_class": "DAgger driver class",
+    "driver_checkpoint": "DAgger driver checkpoint (sha256)",
+    "driver_config": "DAgger driver config (hash)",
     "seeds": "--seeds",
     "max_steps": "--max-steps",
     "faults": "--fault",
@@ -218,9 +222,10 @@ def eval_manifest(agent: AgentInfo, world: Any, suite: str, specs: Sequence[Any]
 
 
 def collect_run(agent: AgentInfo, world: Any, recipe: str, specs: Sequence[Any], seeds: Sequence[int] | None,
-                criteria: Any) -> dict:
+                criteria: Any, driver: AgentInfo | None = None) -> dict:
     """The ``run`` section of a dataset manifest: the expert (agent, checkpoint, config), world, criteria,
-    recipe routes and seeds (the rig, sensor hash and collection config are the manifest's own fields)."""
+    recipe routes and seeds (the rig, sensor hash and collection config are the manifest's own fields); for a
+    DAgger collection also the learned `driver` (name, class, checkpoint sha256, config)."""
     configs = {"agent": agent.config, "world": _plain(world), "criteria": _plain(criteria)}
     identity = {
         "agent": agent.name, "suite": recipe, "seeds": None if seeds is None else list(seeds),
@@ -228,6 +233,10 @@ def collect_run(agent: AgentInfo, world: Any, recipe: str, specs: Sequence[Any],
         "agent_config": config_hash(configs["agent"]), "world_config": config_hash(configs["world"]),
         "criteria": config_hash(configs["criteria"]), "recipe_routes": config_hash([s.to_dict() for s in specs]),
     }
+    if driver is not None:
+        configs["driver"] = driver.config
+        identity.update(driver=driver.name, driver_class=driver.spec, driver_checkpoint=driver.checkpoint_sha256,
+                        driver_config=config_hash(driver.config))
     return _manifest("collect", identity, configs)
 
 

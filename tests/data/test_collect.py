@@ -76,6 +76,7 @@ def test_resume_skips_finished_routes(tmp_path):
     stamps = {p.name: p.stat().st_mtime_ns for p in root.glob(f"*{sh.SHARD_SUFFIX}")}
     m2 = collect(root, cfg, frames=8, max_routes=2, progress=False)  # nothing left to do
     assert m2["episodes"] == m["episodes"]
+    assert m2["frames"] == sh.read_manifest(root)["frames"] == 8  # the totals survive a resume with nothing to do
     (root / ".tmp-999-train_99.p000.shard").mkdir()  # what a killed run leaves: a half shard directory
     (root / ".tmp-999-train_99.p000.shard" / "rgb_front.npy").write_bytes(b"half")
     (root / ".tmp-998-manifest.json").write_bytes(b"{")  # ... or a half manifest
