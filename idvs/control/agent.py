@@ -65,6 +65,11 @@ class AutonomousAgent(ABC):
     def destroy(self) -> None:  # noqa: B027 (optional hook, like the Leaderboard's)
         """Release resources at the end of a route (optional)."""
 
+    def controller_debug(self):
+        """The ``HybridController``'s ControllerDebug of the last step (None: no such controller, or no step
+        yet); the evaluator books stopped time by it (``idvs.eval.stops``)."""
+        return None
+
 
 AGENTS: dict[str, str] = {
     "expert": "idvs.control.expert:ExpertAgent",

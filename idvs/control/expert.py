@@ -78,6 +78,9 @@ class ExpertAgent(AutonomousAgent):
         self.last = ExpertStep(labels, plan, debug, target, int(cmd))
         return control
 
+    def controller_debug(self) -> ControllerDebug | None:
+        return None if self.last is None else self.last.debug
+
     def step_labels(self) -> StepLabels:
         """The labels, command and target of the last ``run_step``; AgentError before the first step."""
         if self.last is None:

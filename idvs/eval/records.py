@@ -61,6 +61,9 @@ class RouteRecord:
     # an agent's wall ms per component over the route's steps (agents with ``latency_summary()``, the learned
     # ones): component -> {"p50", "p95", "n"}; empty for agents that do not time themselves
     latency_ms: dict[str, dict[str, float]] = field(default_factory=dict)
+    # seconds below the stop speed per cause (idvs.eval.stops: obstacle_true / obstacle_false / red_light /
+    # stop_sign / waypoints / starting); empty for agents without a HybridController debug
+    stopped_s: dict[str, float] = field(default_factory=dict)
 
     def to_json(self) -> dict:
         return asdict(self)

@@ -12,6 +12,7 @@ from idvs.control.agent import AutonomousAgent, GlobalPlan, make_agent
 from idvs.eval.evaluator import RouteCrash
 from idvs.eval.infractions import RouteMonitor, load_criteria
 from idvs.eval.records import RouteRecord
+from idvs.eval.stops import StopLedger
 from idvs.sensors.faults import FaultSpec
 from idvs.sensors.rig import RigConfig, SensorSuite
 from idvs.sim.config import load_world_config
@@ -80,7 +81,9 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
     world = World(job.spec, cfg, where=f"suite {job.suite}")
     agent = start_agent(world, job.agent, job.agent_config, job.checkpoint)
     suite = sensor_suite(agent, world, job.faults, job.seed)
-    monitor = RouteMonitor(world, load_criteria())
+    criteria = load_criteria()
+    monitor = RouteMonitor(world, criteria)
+    stops = StopLedger(criteria.stop_speed_mps)
     status = ""
     try:
         while not monitor.done:
@@ -88,18 +91,20 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
                 status = "Failed - step limit"
                 break
             control = agent.run_step(suite.read(), world.t)
+            stops.update(agent, world)
             world.step(control)
             monitor.update()
     except Exception as exc:
-        rec = _record(job, world, monitor, "Started", wall0, _latency(agent))
+        rec = _record(job, world, monitor, "Started", wall0, _latency(agent), stops.summary())
         raise RouteCrash(f"{type(exc).__name__}: {exc}", partial=rec) from exc
     finally:
         agent.destroy()
-    rec = _record(job, world, monitor, status or monitor.end_reason, wall0, _latency(agent))
+    rec = _record(job, world, monitor, status or monitor.end_reason, wall0, _latency(agent), stops.summary())
     with open(log_path, "a") as f:
         f.write(f"{job.route_id} seed {job.seed}: {rec.status}, {world.steps} steps, "
                 f"{rec.sim_steps / max(rec.wall_s, 1e-9):.1f} steps/s, completed {rec.completed_m:.1f}/"
-                f"{rec.length_m:.1f} m, infractions {[i.type for i in rec.infractions]}\n")
+                f"{rec.length_m:.1f} m, infractions {[i.type for i in rec.infractions]}"
+                + (f", stopped {rec.stopped_s} s" if rec.stopped_s else "") + "\n")
     return rec
 
 
@@ -110,14 +115,15 @@ def _latency(agent: AutonomousAgent) -> dict:
 
 
 def _record(job: RouteJob, world: World, monitor: RouteMonitor, status: str, wall0: float,
-            latency: dict | None = None) -> RouteRecord:
+            latency: dict | None = None, stopped: dict | None = None) -> RouteRecord:
     return RouteRecord(
         route_id=job.route_id, seed=job.seed, length_m=round(world.route.length, 3),
         completed_m=round(monitor.completed_m, 3), driven_km=round(world.ego.odometer / 1000.0, 5),
         outside_route_lanes_pct=round(monitor.outside_route_lanes_pct, 4), offroad_m=round(monitor.offroad_m, 3),
         infractions=list(monitor.infractions), reached_end=monitor.reached_end, status=status,
         wall_s=round(time.perf_counter() - wall0, 3), sim_steps=world.steps, sim_s=round(world.t, 3),
-        agent=job.agent, suite=job.suite, faults=list(job.faults), latency_ms=latency or {})
+        agent=job.agent, suite=job.suite, faults=list(job.faults), latency_ms=latency or {},
+        stopped_s=stopped or {})
 
 
 __all__ = ["RouteJob", "run_route", "global_plan", "RoadOption"]

@@ -214,6 +214,8 @@ class SuiteScore:
     faults: tuple[FaultSpec, ...] = ()  # the distinct sensor faults of its routes, in first-seen order
     # per component: median over routes of each route's p50 / p95 [ms] and the routes timed (learned agents)
     latency_ms: dict[str, dict[str, float]] = field(default_factory=dict)
+    # seconds stopped per cause summed over the routes (idvs.eval.stops; agents with a HybridController)
+    stopped_s: dict[str, float] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)
@@ -284,7 +286,17 @@ def score_suite(records: Sequence[RouteRecord], config: ScoringConfig | None = N
         n_crashed=sum(1 for r in scored if r.status.startswith("Crashed")),
         faults=tuple(dict.fromkeys(f for r in scored for f in r.faults)),
         latency_ms=suite_latency(scored),
+        stopped_s=suite_stopped(scored),
     )
+
+
+def suite_stopped(records: Sequence[RouteRecord]) -> dict[str, float]:
+    """Seconds stopped per cause, summed over the routes, in the order causes first appear."""
+    out: dict[str, float] = {}
+    for r in records:
+        for k, v in r.stopped_s.items():
+            out[k] = round(out.get(k, 0.0) + v, 2)
+    return out
 
 
 def suite_latency(records: Sequence[RouteRecord]) -> dict[str, dict[str, float]]:

@@ -111,8 +111,10 @@ def format_table2(suite: SuiteScore, title: str, reference: Table2Reference | No
 
 
 def format_route_table(records: Sequence[RouteRecord]) -> str:
-    """One row per route: route_id, seed, length [m], RC [%], IS, DS, status, wall [s]."""
+    """One row per route: route_id, seed, length [m], RC [%], IS, DS, status, wall [s]; and, when any route
+    booked stopped time (``idvs.eval.stops``), the seconds stopped with the cause of most of them."""
     header = ["route_id", "seed", "length_m", "RC", "IS", "DS", "status", "wall_s"]
+    stops = any(r.stopped_s for r in records)
     rows = [
         [
             r.route_id,
@@ -123,7 +125,15 @@ def format_route_table(records: Sequence[RouteRecord]) -> str:
             f"{r.DS:.3f}",
             r.status,
             f"{r.wall_s:.1f}",
+            *([_stopped(r.stopped_s)] if stops else []),
         ]
         for r in records
     ]
-    return _render(header, rows, left=frozenset({0, 6}))
+    return _render(header + (["stopped_s (main cause)"] if stops else []), rows, left=frozenset({0, 6, 8}))
+
+
+def _stopped(stopped: dict[str, float]) -> str:
+    if not stopped:
+        return "0"
+    main = max(stopped, key=stopped.__getitem__)
+    return f"{sum(stopped.values()):.1f} ({main} {stopped[main]:.1f})"
