@@ -19,6 +19,7 @@ Each step records wall ms per component (``preprocess``, each backbone, ``tokeni
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -123,6 +124,11 @@ class InterFuserAgent(AutonomousAgent):
         # a controller YAML path, or configs/control/learned.yaml (the defaults + the tracker settings a learned
         # density map needs)
         self.cfg = load_controller_config(raw.get("controller") or LEARNED_CONFIG_PATH)
+        heading = (json.loads(meta.get("model_config") or "{}").get("loss") or {}).get("density_heading", "direction")
+        if heading == "axis" and self.cfg.tracker.velocity_source == "detection":
+            raise ConfigError(f"{ckpt}: its density map gives box axes, not directions of travel (loss "
+                              "density_heading: axis), so the tracker cannot take velocity from the detections; use a "
+                              "controller with tracker.velocity_source window (configs/control/learned.yaml)")
         self.controller = HybridController(self.cfg)
         self.latency: dict[str, list[float]] = {}
         self.last: LearnedStep | None = None

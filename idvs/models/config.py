@@ -21,7 +21,7 @@ from typing import Literal
 
 import timm
 
-from idvs.configio import CONFIG_DIR, REPO_ROOT, ConfigError, load, named_config, require
+from idvs.configio import CONFIG_DIR, REPO_ROOT, ConfigError, deep_merge, from_dict, named_config, read_yaml, require
 from idvs.data.density import DENSITY_R
 from idvs.sensors.rig import rig_path
 
@@ -179,6 +179,12 @@ class LossConfig:
     density_balance: Literal["per_map", "pos_weight"] = "per_map"
     density_pos_weight: float = 4.0  # w, density_balance "pos_weight" only (ours)
     density_prob_weight: float = 20.0  # k, density_balance "pos_weight" only (ours)
+    # what the heading channel learns. "direction" (App. A): the heading, error = the angle between two headings
+    # (period 2 pi). "axis" (ours): the box's axis, error = the angle between two axes (period pi): a car and an
+    # oncoming one (0 vs pi) are one target, where "direction" leaves the model a circular median between
+    # the two -- boxes turned ~90 deg across the lane for 13-23 % of vehicle detections (measured, issue 13).
+    # An axis model says nothing about the direction of travel: its agent takes velocity from the tracker.
+    density_heading: Literal["direction", "axis"] = "direction"
 
     def __post_init__(self) -> None:
         for name in ("lambda_wp", "lambda_traffic", "lambda_cls", "light_weight", "stop_weight", "junction_weight",
@@ -190,6 +196,8 @@ class LossConfig:
                 f"density_balance: 'per_map' or 'pos_weight', got {self.density_balance!r}")
         require(self.density_pos_weight > 0.0 and self.density_prob_weight > 0.0,
                 "density_pos_weight, density_prob_weight: must be > 0")
+        require(self.density_heading in ("direction", "axis"),
+                f"density_heading: 'direction' or 'axis', got {self.density_heading!r}")
 
 
 def model_config_path(name_or_path: str | Path) -> Path:
@@ -229,7 +237,28 @@ class ModelSpec:
     loss: LossConfig
 
 
-def load_model_config(name_or_path: str | Path) -> ModelSpec:
-    """A model YAML (by name or path) -> its ``model:`` (ModelConfig) and ``loss:`` (LossConfig) sections."""
+def read_model_yaml(name_or_path: str | Path, _seen: tuple[Path, ...] = ()) -> tuple[dict, str]:
+    """A model YAML as plain data with its ``extends: NAME`` resolved: the named config (itself possibly
+    extending another) with this file's keys laid over it (``configio.deep_merge``). Returns (data, where)."""
     path = model_config_path(name_or_path)
-    return ModelSpec(model=load(ModelConfig, path, section="model"), loss=load(LossConfig, path, section="loss"))
+    if path.resolve() in _seen:
+        raise ConfigError(f"{path}: 'extends' loops back to itself ({' -> '.join(str(q) for q in _seen)})")
+    data = read_yaml(path)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping with model: and loss: sections")
+    base = data.pop("extends", None)
+    if base is None:
+        return data, str(path)
+    base_data, where = read_model_yaml(base, (*_seen, path.resolve()))
+    return deep_merge(base_data, data), f"{where} + {path.name}"
+
+
+def load_model_config(name_or_path: str | Path) -> ModelSpec:
+    """A model YAML (by name or path, ``extends`` resolved) -> its ``model:`` (ModelConfig) and ``loss:``
+    (LossConfig) sections."""
+    data, where = read_model_yaml(name_or_path)
+    for section in ("model", "loss"):
+        if section not in data:
+            raise ConfigError(f"{where}: missing section '{section}'")
+    return ModelSpec(model=from_dict(ModelConfig, data["model"], where=f"{where}:model"),
+                     loss=from_dict(LossConfig, data["loss"], where=f"{where}:loss"))

@@ -53,23 +53,26 @@ def _cell_error(logit: torch.Tensor, y: torch.Tensor, prob: str) -> torch.Tensor
     return (y - torch.sigmoid(logit)).abs()
 
 
-def heading_error(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    """|wrap(pred - target)| [rad], wrap into [-pi, pi): the angle between two headings, in [0, pi]."""
+def heading_error(pred: torch.Tensor, target: torch.Tensor, heading: str = "direction") -> torch.Tensor:
+    """The angle between two headings, |wrap(pred - target)| in [0, pi] (wrap into [-pi, pi)); with
+    `heading` "axis" the angle between two box axes, |wrap(2 (pred - target))| / 2 in [0, pi / 2] [rad]."""
+    if heading == "axis":
+        return wrap_angle(2.0 * (pred - target)).abs() / 2.0
     return wrap_angle(pred - target).abs()
 
 
-def meta_error(meta: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+def meta_error(meta: torch.Tensor, target: torch.Tensor, heading: str = "direction") -> torch.Tensor:
     """(B, R, R, 6) per-channel |M_k - M^_k| of the meta channels, the heading's as ``heading_error``."""
     err = (target[..., DensityChannel.OFFSET_X:] - meta).abs()
     h = DensityChannel.HEADING - DensityChannel.OFFSET_X
     return torch.cat([err[..., :h], heading_error(meta[..., h:h + 1], target[..., DensityChannel.HEADING:
-                                                                            DensityChannel.HEADING + 1]),
+                                                                            DensityChannel.HEADING + 1], heading),
                       err[..., h + 1:]], dim=-1)
 
 
 def density_loss(logit: torch.Tensor, meta: torch.Tensor, target: torch.Tensor, pos_threshold: float = 0.5,
                  prob: str = "l1", balance: str = "per_map", pos_weight: float = 4.0,
-                 prob_weight: float = 20.0) -> dict[str, torch.Tensor]:
+                 prob_weight: float = 20.0, heading: str = "direction") -> dict[str, torch.Tensor]:
     """Object density loss L_map = L_prob + L_meta (App. A "Object density loss function"), per map.
 
     logit (B, R, R), meta (B, R, R, 6) [label units], target (B, R, R, 7) (idvs.data.density layout);
@@ -82,7 +85,9 @@ def density_loss(logit: torch.Tensor, meta: torch.Tensor, target: torch.Tensor, 
 
     The heading channel's |.| is the angle between the two headings, |wrap(M - M^)| with wrap into
     [-pi, pi) (``heading_error``): an oncoming car is labelled +pi or -pi alike, and a plain L1 regresses it
-    to their median, a car turned ~40 deg into the ego's lane (measured closed loop, issue 13).
+    to their median, a car turned ~40 deg into the ego's lane (measured closed loop, issue 13). `heading`
+    "axis" (ours) compares box axes instead (period pi): a car seen from behind or from the front is one
+    target, so no circular median between the two turns a box across the lane.
 
     C_1 = 0 (no object in the map): L^1_prob = L_meta = 0 for that map (empty sums; L_prob = L^0_prob / 2,
     as InterFuser's 0.5 / 0.5 weights stay fixed); likewise L^0_prob = 0 when C_0 = 0. Averaged over the batch.
@@ -107,7 +112,7 @@ def density_loss(logit: torch.Tensor, meta: torch.Tensor, target: torch.Tensor, 
         prob = prob_weight * (w * err).mean(dim=(1, 2))
     else:
         prob = 0.5 * (prob0 + prob1)
-    meta_err = meta_error(meta, target).sum(-1)  # (B, R, R) summed over 6 channels
+    meta_err = meta_error(meta, target, heading).sum(-1)  # (B, R, R) summed over 6 channels
     meta_l = _masked_mean(meta_err, pos, (1, 2))
     return {"map": (prob + meta_l).mean(), "prob": prob.mean(), "prob0": prob0.mean(), "prob1": prob1.mean(),
             "meta": meta_l.mean()}
@@ -156,7 +161,8 @@ def compute_losses(out: ModelOutput, batch: Sample, cfg: LossConfig) -> tuple[to
     wp = waypoint_loss(out.waypoints, batch.waypoints, cfg.waypoint_form)
     if cfg.density_form == "paper":
         dens = density_loss(out.density_logit, out.density_meta, batch.density, cfg.density_pos_threshold,
-                            cfg.density_prob, cfg.density_balance, cfg.density_pos_weight, cfg.density_prob_weight)
+                            cfg.density_prob, cfg.density_balance, cfg.density_pos_weight, cfg.density_prob_weight,
+                            cfg.density_heading)
     else:
         dens = density_loss_interfuser(out.density_logit, out.density_meta, batch.density, cfg.density_pos_threshold)
     tf = traffic_loss(out, batch)

@@ -19,6 +19,10 @@ over the frames of a preset, and "overall" over all frames):
   their predicted length. Per class, predictions are matched to true objects of the same class one-to-one,
   greedily by increasing centre distance, within ``match_radius_m`` = 1.5 m; precision = matches /
   predictions, recall = matches / true objects (pooled over frames; ``None`` when the denominator is 0).
+- box axes: for the matched vehicles, the angle between the predicted and the true box axis,
+  ``|wrap(2 (h - h^))| / 2`` in [0, pi/2] (a box's footprint does not tell 0 from pi; the safety check sees
+  only the footprint): ``vehicle_axis_err_median`` [rad] and ``vehicle_axis_off`` = the share more than
+  ``AXIS_OFF_RAD`` = 0.35 rad (20 deg) off -- boxes turned into the neighbouring lane.
 """
 
 from __future__ import annotations
@@ -36,7 +40,7 @@ from torch.utils.data import DataLoader, Subset
 
 from idvs.configio import ConfigError, require
 from idvs.data.dataset import DrivingDataset, Sample, collate
-from idvs.data.density import OBJ_LENGTH, OBJ_X, OBJ_Y
+from idvs.data.density import OBJ_HEADING, OBJ_LENGTH, OBJ_X, OBJ_Y
 from idvs.data.shards import LIGHTING_NAMES
 from idvs.models.outputs import ModelOutput
 from idvs.train.config import SplitConfig
@@ -51,6 +55,7 @@ from idvs.train.trainer import (
 
 MATCH_RADIUS_M = 1.5  # [m] a detection matches a true object within this centre distance
 RANGE_M = 20.0  # [m] objects farther than this from the ego centre are not scored
+AXIS_OFF_RAD = 0.35  # [rad] (20 deg) a matched vehicle box turned more than this is "off" (vehicle_axis_off)
 PEDESTRIAN_MAX_LENGTH_M = 1.2  # [m] box length below this = pedestrian (labels: 0.8 x 0.8 m)
 CLASSES = ("vehicle", "pedestrian")
 SPLITS = ("val", "train", "all")
@@ -103,6 +108,7 @@ class _Group:
         self.tl_correct = 0
         self.cls = {k: [0, 0, 0] for k in ("stop_sign", "junction")}  # tp, fp, fn
         self.det = {c: [0, 0, 0] for c in CLASSES}  # matches, predictions, true objects
+        self.axis_err: list[float] = []  # [rad] per matched vehicle
 
     def result(self) -> dict:
         r: dict[str, Any] = {"frames": self.frames, "ade_m": _ratio(self.ade, self.frames),
@@ -115,6 +121,9 @@ class _Group:
             r[f"{c}_precision"] = _ratio(m, npred)
             r[f"{c}_recall"] = _ratio(m, ntrue)
             r[f"{c}_counts"] = {"matched": m, "predicted": npred, "true": ntrue}
+        a = np.asarray(self.axis_err)
+        r["vehicle_axis_err_median"] = float(np.median(a)) if len(a) else None
+        r["vehicle_axis_off"] = float((a > AXIS_OFF_RAD).mean()) if len(a) else None
         return r
 
 
@@ -136,7 +145,7 @@ class OpenLoopMetrics:
         o = density_to_objects(density, self.thr)
         o = o[np.hypot(o[:, OBJ_X], o[:, OBJ_Y]) <= self.range_m]
         ped = o[:, OBJ_LENGTH] < self.ped_len
-        return {"vehicle": o[~ped][:, [OBJ_X, OBJ_Y]], "pedestrian": o[ped][:, [OBJ_X, OBJ_Y]]}
+        return {"vehicle": o[~ped], "pedestrian": o[ped]}
 
     def update(self, out: ModelOutput, batch: Sample) -> None:
         """Score one batch (prediction `out` against the labels of `batch`), CPU or GPU tensors."""
@@ -164,9 +173,14 @@ class OpenLoopMetrics:
                     c[2] += int(t[k] and not p[k])
                 for c in CLASSES:
                     d = g.det[c]
-                    d[0] += len(greedy_match(pobj[c], tobj[c], self.radius))
+                    pairs = greedy_match(pobj[c][:, [OBJ_X, OBJ_Y]], tobj[c][:, [OBJ_X, OBJ_Y]], self.radius)
+                    d[0] += len(pairs)
                     d[1] += len(pobj[c])
                     d[2] += len(tobj[c])
+                    if c == "vehicle" and pairs:
+                        i, j = np.asarray(pairs).T
+                        dh = 2.0 * (pobj[c][i, OBJ_HEADING] - tobj[c][j, OBJ_HEADING])
+                        g.axis_err.extend((np.abs(np.remainder(dh + np.pi, 2 * np.pi) - np.pi) / 2.0).tolist())
 
     def result(self) -> dict:
         order = [n for n in LIGHTING_NAMES if n in self.groups] + sorted(set(self.groups) - set(LIGHTING_NAMES))
@@ -254,7 +268,8 @@ def evaluate(checkpoint_or_model: str | Path | nn.Module, data_dir: str | Path, 
 _COLUMNS = (("frames", "frames", None), ("ADE [m]", "ade_m", 3), ("FDE [m]", "fde_m", 3),
             ("TL acc", "traffic_light_acc", 3), ("stop F1", "stop_sign_f1", 3), ("junction F1", "junction_f1", 3),
             ("veh P", "vehicle_precision", 3), ("veh R", "vehicle_recall", 3),
-            ("ped P", "pedestrian_precision", 3), ("ped R", "pedestrian_recall", 3))
+            ("ped P", "pedestrian_precision", 3), ("ped R", "pedestrian_recall", 3),
+            ("veh axis off", "vehicle_axis_off", 3))
 
 
 def _cell(v: Any, digits: int | None) -> str:

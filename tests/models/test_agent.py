@@ -3,6 +3,7 @@ checkpoints of other sensors or of the other model."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -113,3 +114,26 @@ def test_route_record_and_suite_carry_the_agents_latency(suites, tmp_path):
     c = RouteRecord("c", 1, 100.0)  # an agent that does not time itself
     lat = score_suite([a, b, c]).latency_ms
     assert lat == {"step": {"p50": 20.0, "p95": 40.0, "routes": 2}, "dvs": {"p50": 1.0, "p95": 2.0, "routes": 1}}
+
+
+def test_an_axis_heading_model_refuses_detection_velocity(tmp_path):
+    """A map trained with density_heading: axis gives no direction of travel: the agent refuses a tracker
+    that would take velocity from its detections, and runs with the learned default (window velocity)."""
+    from idvs.models.config import ModelSpec
+
+    torch.manual_seed(0)
+    spec = load_model_config("interfuser_tiny")
+    spec = ModelSpec(spec.model, dataclasses.replace(spec.loss, density_heading="axis"))
+    path = tmp_path / "axis.safetensors"
+    save_weights(path, build_model(spec.model).state_dict(),
+                 {"format": "idvs-model", "model": "interfuser_tiny", "sensor_hash": sensor_hash(spec.model.rig),
+                  "model_config": json.dumps(model_config_dict(spec))})
+    _agent(InterFuserAgent, str(path))  # configs/control/learned.yaml: window velocity
+    ctrl = tmp_path / "ctrl.yaml"
+    ctrl.write_text("tracker:\n  velocity_source: detection\n")
+    cfg = tmp_path / "agent.yaml"
+    cfg.write_text(f"controller: {ctrl}\n")
+    a = InterFuserAgent()
+    a.checkpoint_path = str(path)
+    with pytest.raises(ConfigError, match="box axes"):
+        a.setup(str(cfg))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 import yaml
 
@@ -115,3 +117,21 @@ def test_bad_loss_section(tmp_path):
 def test_every_shipped_yaml_is_a_model_config():
     for p in MODEL_CONFIG_DIR.glob("*.yaml"):
         load_model_config(p)
+
+
+def test_a_model_config_extends_another(tmp_path):
+    from idvs.models.config import load_model_config
+
+    over = tmp_path / "axis.yaml"
+    over.write_text("extends: interfuser_dvs_tiny\nloss:\n  density_heading: axis\n")
+    base, spec = load_model_config("interfuser_dvs_tiny"), load_model_config(over)
+    assert spec.model == base.model and spec.loss.density_heading == "axis"
+    assert dataclasses.replace(spec.loss, density_heading="direction") == base.loss
+    loop = tmp_path / "loop.yaml"
+    loop.write_text(f"extends: {loop}\nloss: {{}}\n")
+    with pytest.raises(ConfigError, match="loops back"):
+        load_model_config(loop)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("extends: interfuser_dvs_tiny\nloss:\n  density_heading: sideways\n")
+    with pytest.raises(ConfigError, match="density_heading"):
+        load_model_config(bad)

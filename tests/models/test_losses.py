@@ -222,3 +222,34 @@ def test_oncoming_heading_is_not_regressed_to_the_median_of_pi_and_minus_pi():
         loss.backward()
         opt.step()
     assert abs(abs(h.item()) - math.pi) < 0.1
+
+
+def test_axis_heading_error_by_hand():
+    from idvs.models.losses import heading_error
+
+    p = torch.tensor([0.0, 3.0, 0.1, 1.5, -1.5])
+    t = torch.tensor([math.pi, 0.0, -0.1, -1.5, 0.0])
+    expected = [0.0, math.pi - 3.0, 0.2, math.pi - 3.0, 1.5]  # axes: 0 and pi are one; at most pi / 2 apart
+    assert heading_error(p, t, "axis").tolist() == pytest.approx(expected, abs=1e-5)
+
+
+@pytest.mark.parametrize("heading", ["direction", "axis"])
+def test_a_car_and_its_oncoming_twin_turn_the_box_across_only_as_directions(heading):
+    """Two maps label one cell 0 and pi (the same-looking car, both ways round). As directions L_meta is flat
+    between the two (the circular median): a box started at 1.2 rad stays across the lane. As axes both
+    labels are one target and the box turns along the road (0 or pi)."""
+    r = 20
+    target = torch.zeros(2, r, r, 7)
+    target[:, 5, 5, 0] = 1.0
+    target[1, 5, 5, 3] = math.pi
+    h = torch.full((1,), 1.2, requires_grad=True)
+    opt = torch.optim.Adam([h], lr=0.05)
+    for _ in range(300):
+        meta = torch.zeros(2, r, r, 6)
+        meta[:, 5, 5, 2] = h
+        loss = density_loss(torch.zeros(2, r, r), meta, target, heading=heading)["meta"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    across = abs(math.remainder(h.item(), math.pi))  # the box axis' angle to the road
+    assert (across < 0.05) if heading == "axis" else (across > 1.0)

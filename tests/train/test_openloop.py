@@ -126,3 +126,20 @@ def test_evaluate_a_trained_run(trained_run, routes_data, tmp_path):
         evaluate(other, routes_data, **kw)
     with pytest.raises(ConfigError, match="checkpoint not found"):
         evaluate(tmp_path / "nope", routes_data, **kw)
+
+
+def test_vehicle_box_axis_error():
+    """The two matched cars: one turned pi (same footprint: 0 error), one turned 0.5 rad (off by 0.5)."""
+    b = _batch()
+    out = _prediction(b)
+    assert _score(out, b)["overall"]["vehicle_axis_err_median"] == pytest.approx(0.0, abs=1e-6)
+    meta = out.density_meta.clone()
+    h = 2  # density_meta channel of the heading (the map's channel 3)
+    car0 = (b.density[0, ..., 0] > 0) & (b.density[0, ..., 3] != 0) & (b.density[0, ..., 4] > 2)
+    car1 = (b.density[1, ..., 0] > 0) & (b.density[1, ..., 4] > 2)
+    meta[0][car0, h] += np.pi
+    meta[1][car1, h] += 0.5
+    out.density_meta = meta
+    o = _score(out, b)["overall"]
+    assert o["vehicle_axis_off"] == pytest.approx(0.5)  # 0.5 rad > 0.35: one of the two
+    assert o["vehicle_axis_err_median"] == pytest.approx(0.25, abs=1e-5)  # median of 0 and 0.5
