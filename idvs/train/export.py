@@ -41,7 +41,8 @@ def export_checkpoint(run: str | Path, name: str, out_dir: str | Path = CHECKPOI
     dst = out_dir / f"{name}.safetensors"
     fsio.atomic_write_bytes(dst, src.read_bytes())
     keys = ("command", "commit", "sensor_hash", "data", "device", "torch", "world_size", "bf16", "steps", "epochs",
-            "samples_per_s", "train_s", "wall_s", "val", "init_from", "model", "model_config", "train_config")
+            "samples_per_s", "train_s", "wall_s", "val", "init_from", "model", "model_config", "train_config",
+            "data_sources")
     record = {"name": name, "file": dst.name, "sha256": sha256_file(dst), "bytes": dst.stat().st_size,
               "dtype": "float16", "step": meta.get("step"), "run": str(run),
               "routes": {k: v for k, v in summary.get("routes", {}).items() if not k.endswith("episodes")},

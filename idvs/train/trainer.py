@@ -319,6 +319,15 @@ def _cpu_state_dict(model: nn.Module) -> dict[str, torch.Tensor]:
     return {k: v.detach().to("cpu", copy=True).contiguous() for k, v in unwrap(model).state_dict().items()}
 
 
+def data_sources(manifest: dict, root: Path) -> list[dict]:
+    """What the training data were collected by: per source dataset (one, or each part of an ``idvs data
+    union``) its root, frames, episodes and run identity (expert, DAgger driver and its checkpoint, seeds)."""
+    if manifest.get("union_of"):
+        return [{k: u.get(k) for k in ("root", "frames", "episodes", "run")} for u in manifest["union_of"]]
+    return [{"root": str(root), "frames": manifest.get("frames"), "episodes": len(manifest.get("episodes", {})),
+             "run": (manifest.get("run") or {}).get("identity")}]
+
+
 def save_weights(path: Path, state: dict[str, torch.Tensor], metadata: dict[str, str], fp16: bool = False) -> None:
     """Atomic ``.safetensors``; `fp16` casts floating tensors to float16 (integers kept)."""
     from safetensors.torch import save
@@ -723,6 +732,7 @@ def _train(tc: TrainConfig, mcfg: Any, mcfg_dict: dict, model_name: str, ds: Dri
         "model_config": mcfg_dict, "train_config": tc_dict, "routes": split.to_dict(),
         "init_from": None if init_from is None else {"path": str(init_from), "report": _plain(init_report)},
         "resumed": resume, "torch": torch.__version__, "command": command,
+        "data_sources": data_sources(ds.manifest, ds.root),
     }
     if main:
         fsio.atomic_write_text(run / SUMMARY, json.dumps(summary, indent=1, default=str))
