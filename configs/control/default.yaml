@@ -25,7 +25,18 @@ speed_pid:   # InterFuser: speed_KP/KI/KD, speed_n
   n: 40
 lateral:
   min_speed: 0.01         # [m/s] heading error zeroed below this (InterFuser)
-  aim_min_distance: 0.5   # [m] nearer aim points fall back to the route target (ours)
+  aim_min_distance: 0.5   # [m] nearer aim points fall back to aim_fallback (ours)
+  aim_fallback: target    # target | far_waypoint (ours)
+  route_keeping: false    # Stanley blend towards the sparse plan where it is straight (ours, LateralConfig)
+  route_deadband_m: 0.3
+  route_full_m: 0.8
+  route_deadband_rad: 0.05
+  route_full_rad: 0.15
+  route_gain: 1.0
+  route_soft_speed: 1.0
+  route_intent_m: 2.0
+  route_bend_max: 0.05
+  route_lane_change_m: 40.0
 longitudinal:
   waypoint_dt: 0.5            # [s] between predicted waypoints (2 Hz labels, TransFuser/InterFuser)
   max_lateral_accel: 2.5      # [m/s^2] v <= sqrt(a / kappa) (ours)
@@ -60,3 +71,16 @@ collision:
   ego_width: 2.0               # [m] highway-env Vehicle.WIDTH
   lateral_margin: 0.3          # [m] (ours)
   lateral_samples: 5           # (ours)
+lidar_check:                   # LiDAR evidence for the density map's boxes (idvs.control.lidar_check; ours)
+  enabled: false
+  range_m: 20.0
+  min_points: 3
+  margin_m: 0.3
+  z_min: 0.3
+  z_max: 2.5
+  refit_heading: true
+  vehicle_min_length: 2.5
+  refit_radius_m: 3.0
+  refit_min_points: 10
+  angle_step_deg: 5.0
+  elongation: 1.5

@@ -80,7 +80,36 @@ class LateralConfig:
     """Steering from the heading error to the aim point (wp0 + wp1) / 2 (InterFuser)."""
 
     min_speed: float = 0.01  # [m/s] below this the heading error is zeroed (InterFuser)
-    aim_min_distance: float = 0.5  # [m] nearer aim points are replaced by the route target (ours)
+    aim_min_distance: float = 0.5  # [m] nearer aim points are replaced by the fallback below (ours)
+    # what a too-near aim point is replaced by: the route target ("target"), or the furthest predicted
+    # waypoint beyond aim_min_distance and else straight ahead ("far_waypoint") -- a crawling learned agent's
+    # aim points hover at 0.5 m and a target 40 m away round the next corner pulls it off its lane (ours)
+    aim_fallback: Literal["target", "far_waypoint"] = "target"
+    # Route keeping (ours, off by default): blend the waypoint heading error with a Stanley law towards the
+    # sparse plan's polyline (GNSS + compass against the plan, idvs.control.planner.RouteLine) where the plan
+    # is straight and the command LANEFOLLOW / STRAIGHT, weight w = max of the ramps of |cross-track| and
+    # |heading error| between their dead band and full values: theta = (1 - w) theta_wp + w theta_route,
+    # theta_route = -psi - atan(k e / (v + v_soft)). Off while the model's own waypoints leave the line by
+    # more than route_intent_m (an overtake it means).
+    route_keeping: bool = False
+    route_deadband_m: float = 0.3      # [m] |cross-track| below which the waypoints steer alone
+    route_full_m: float = 0.8          # [m] |cross-track| where the route law has full weight
+    route_deadband_rad: float = 0.05   # [rad] (~3 deg) same for the heading error
+    route_full_rad: float = 0.15       # [rad] (~9 deg)
+    route_gain: float = 1.0            # Stanley k [1/s]
+    route_soft_speed: float = 1.0      # [m/s] Stanley softening speed
+    route_intent_m: float = 2.0        # [m] waypoint 2.5 s ahead this far off the line: the model's intent
+    route_bend_max: float = 0.05       # [rad] plan segments turning more than this are not a reference
+    route_lane_change_m: float = 40.0  # [m] no reference this close to a lane-change point of the plan
+
+    def __post_init__(self) -> None:
+        require(self.aim_fallback in ("target", "far_waypoint"), "lateral: aim_fallback must be target or "
+                "far_waypoint")
+        require(0 <= self.route_deadband_m < self.route_full_m and 0 <= self.route_deadband_rad < self.route_full_rad,
+                "lateral: route dead bands must lie below their full values")
+        require(self.route_gain > 0 and self.route_soft_speed > 0 and self.route_intent_m > 0
+                and self.route_bend_max > 0 and self.route_lane_change_m >= 0,
+                "lateral: route gain, soft speed, intent and bend must be > 0, lane-change distance >= 0")
 
 
 @dataclass(frozen=True)
@@ -157,6 +186,31 @@ class CollisionConfig:
 
 
 @dataclass(frozen=True)
+class LidarCheckConfig:
+    """LiDAR evidence for the density map's boxes (idvs.control.lidar_check; all ours, off by default)."""
+
+    enabled: bool = False
+    range_m: float = 20.0          # [m] detections nearer than this are checked (the density map's depth)
+    min_points: int = 3            # obstacle returns a box needs to be kept
+    margin_m: float = 0.3          # [m] box grown by this on each side for the evidence count
+    z_min: float = 0.3             # [m] returns above the ground from here ...
+    z_max: float = 2.5             # [m] ... to here are obstacle returns
+    refit_heading: bool = True     # L-shape heading refit of vehicle boxes
+    vehicle_min_length: float = 2.5  # [m] boxes at least this long are vehicles (a pedestrian box is 0.8 m)
+    refit_radius_m: float = 3.0    # [m] returns this close to the box centre are fitted
+    refit_min_points: int = 10
+    angle_step_deg: float = 5.0    # [deg]
+    elongation: float = 1.5        # the longer rectangle side is the length axis when this much longer
+
+    def __post_init__(self) -> None:
+        require(self.range_m > 0 and self.min_points >= 1 and self.margin_m >= 0 and self.z_min < self.z_max,
+                "lidar_check: need range_m > 0, min_points >= 1, margin_m >= 0, z_min < z_max")
+        require(self.refit_radius_m > 0 and self.refit_min_points >= 3 and 0 < self.angle_step_deg < 90
+                and self.elongation >= 1, "lidar_check: need refit_radius_m > 0, refit_min_points >= 3, "
+                "0 < angle_step_deg < 90, elongation >= 1")
+
+
+@dataclass(frozen=True)
 class ControllerConfig:
     """Everything ``HybridController`` needs."""
 
@@ -172,6 +226,7 @@ class ControllerConfig:
     longitudinal: LongitudinalConfig = field(default_factory=LongitudinalConfig)
     traffic: TrafficRuleConfig = field(default_factory=TrafficRuleConfig)
     collision: CollisionConfig = field(default_factory=CollisionConfig)
+    lidar_check: LidarCheckConfig = field(default_factory=LidarCheckConfig)
 
 
 def config_to_dict(cfg: Any) -> dict[str, Any]:

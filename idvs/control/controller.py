@@ -12,10 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from idvs.control.config import ControllerConfig
+from idvs.control.config import ControllerConfig, LateralConfig
+from idvs.control.lidar_check import LidarCheckReport, check_detections
 from idvs.control.perception import Perception, density_to_objects
 from idvs.control.pid import PIDController
-from idvs.control.planner import Command
+from idvs.control.planner import Command, RouteOffset
 from idvs.control.safety import (
     CollisionResult,
     PlannedPath,
@@ -27,6 +28,8 @@ from idvs.control.safety import (
 from idvs.control.tracker import Tracker, TrackSet
 from idvs.sim.types import Control, EgoState
 
+INTENT_WAYPOINT = 4  # waypoint index whose distance from the plan line is the model's intent (2.5 s at 2 Hz)
+
 
 def heading_error(aim_xy: np.ndarray) -> float:
     """theta_e = atan2(y, x) of the ego-frame aim point [rad], CCW positive (left)."""
@@ -37,6 +40,29 @@ def heading_error(aim_xy: np.ndarray) -> float:
 def steer_error(theta_e: float) -> float:
     """PID input in CARLA's steer sign (+ = right), InterFuser's normalisation: e = -deg(theta_e) / 90."""
     return -math.degrees(theta_e) / 90.0
+
+
+def stanley_heading(route: RouteOffset, speed: float, lat: LateralConfig) -> float:
+    """Heading to steer by towards the plan line (Stanley): theta = -psi - atan(k e / (v + v_soft)) [rad]."""
+    return -route.heading_error - math.atan(lat.route_gain * route.cross_track / (speed + lat.route_soft_speed))
+
+
+def _ramp(x: float, lo: float, hi: float) -> float:
+    return min(1.0, max(0.0, (x - lo) / (hi - lo)))
+
+
+def route_keeping_weight(lat: LateralConfig, route: RouteOffset | None, waypoints: np.ndarray) -> float:
+    """Weight in [0, 1] of the route law (``LateralConfig``): 0 without a usable reference or while the
+    waypoint 2.5 s ahead leaves the line by more than ``route_intent_m``, else the larger of the
+    cross-track and heading-error ramps."""
+    if route is None or not route.usable:
+        return 0.0
+    x, y = waypoints[min(INTENT_WAYPOINT, len(waypoints) - 1)].tolist()
+    he = route.heading_error
+    if abs(route.cross_track + x * math.sin(he) + y * math.cos(he)) > lat.route_intent_m:
+        return 0.0
+    return max(_ramp(abs(route.cross_track), lat.route_deadband_m, lat.route_full_m),
+               _ramp(abs(he), lat.route_deadband_rad, lat.route_full_rad))
 
 
 def waypoint_speed(waypoints: np.ndarray, dt: float) -> float:
@@ -72,6 +98,8 @@ class ControllerDebug:
     collision check itself is analytic (``idvs.control.safety.corridor_clearance``).
     """
 
+    route_weight: float  # weight of the route-keeping law in the steering heading (0: waypoints alone)
+    lidar_check: LidarCheckReport | None  # what the LiDAR check did to the detections (None: not run)
     target_ego: np.ndarray  # (2,) [m] route target given to step()
     command: Command
     aim_ego: np.ndarray  # (2,) [m] aim point the steering PID tracked
@@ -136,8 +164,12 @@ class HybridController:
         ego: EgoState,
         route_target_ego_xy: np.ndarray | tuple[float, float],
         command: Command | int,
+        route: RouteOffset | None = None,
+        lidar: np.ndarray | None = None,
     ) -> tuple[Control, ControllerDebug]:
-        """One 20 Hz control step."""
+        """One 20 Hz control step. ``route``: the ego against the sparse plan (``RouteLine.offset``), used
+        only with ``lateral.route_keeping``; ``lidar``: the sweep's (N, >=3) ego-frame points, used only with
+        ``lidar_check.enabled`` (idvs.control.lidar_check)."""
         cfg = self.config
         if not isinstance(perception, Perception):
             raise ValueError(f"perception must be a Perception, got {type(perception).__name__}")
@@ -162,15 +194,27 @@ class HybridController:
         speed = float(speed)
 
         detections = density_to_objects(perception.density, cfg.tracker.detect_threshold)
+        lidar_report = None
+        if cfg.lidar_check.enabled and lidar is not None:
+            detections, lidar_report = check_detections(detections, lidar, cfg.lidar_check)
         tracks = self.tracker.update(detections, ego.x, ego.y, ego.yaw, ego.t)
 
         # Lateral: InterFuser's aim point between the first two waypoints.
         wp = perception.waypoints.astype(np.float64)  # (L, 2)
         (x0, y0), (x1, y1) = wp[:2].tolist()
         ax, ay = (x0 + x1) / 2.0, (y0 + y1) / 2.0
-        if math.hypot(ax, ay) < cfg.lateral.aim_min_distance and math.hypot(tx, ty) > 0:
-            ax, ay = tx, ty
+        lat = cfg.lateral
+        if math.hypot(ax, ay) < lat.aim_min_distance:
+            if lat.aim_fallback == "target":
+                if math.hypot(tx, ty) > 0:
+                    ax, ay = tx, ty
+            else:
+                far = np.flatnonzero(np.hypot(wp[:, 0], wp[:, 1]) >= lat.aim_min_distance)
+                ax, ay = wp[far[-1]].tolist() if len(far) else (1.0, 0.0)
         theta = math.atan2(ay, ax)  # heading_error
+        route_w = route_keeping_weight(lat, route, wp) if lat.route_keeping else 0.0
+        if route_w > 0.0:
+            theta = (1.0 - route_w) * theta + route_w * stanley_heading(route, speed, lat)
         e_steer = steer_error(theta) if speed >= cfg.lateral.min_speed else 0.0
         steer = min(1.0, max(-1.0, self.turn_pid.step(e_steer)))
 
@@ -213,6 +257,8 @@ class HybridController:
 
         c = cfg.collision
         debug = ControllerDebug(
+            route_weight=route_w,
+            lidar_check=lidar_report,
             target_ego=target,
             command=command,
             aim_ego=np.array([ax, ay]),

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
 
 from idvs.control.config import PlannerConfig
+from idvs.sim.geometry import wrap_angle
 from idvs.sim.types import RoadOption
 
 # High-level navigation command, numbered as CARLA's ``RoadOption`` (the route's commands, idvs.sim.types).
@@ -101,3 +103,80 @@ class RoutePlanner:
             self._start += k
         idx = self._start
         return self._route[idx].copy(), self._commands[idx]
+
+
+@dataclass(frozen=True)
+class RouteOffset:
+    """Where the ego stands against the sparse plan's polyline (`RouteLine.offset`).
+
+    ``cross_track`` [m]: signed distance of the ego centre from the nearest plan segment, + = left of it;
+    ``heading_error`` [rad]: ego yaw minus that segment's direction, wrapped to [-pi, pi), + = pointing left of
+    it; ``usable``: the segment is a lane-keeping reference -- the plan is straight there (the segment and its
+    neighbours within ``bend_max``), its command is LANEFOLLOW or STRAIGHT and no lane-change point lies within
+    ``lane_change_m``; ``reason`` says why not otherwise.
+    """
+
+    cross_track: float
+    heading_error: float
+    usable: bool
+    reason: str = ""
+
+
+class RouteLine:
+    """The sparse global plan as a polyline the ego's GNSS + compass pose is measured against.
+
+    The segment the ego is on is tracked forward (a search over the next few segments from the last one), so
+    a route that passes near itself later is not matched early. Only sensors a car has are used: the plan
+    and the ego pose (GNSS x, y and the IMU compass).
+    """
+
+    LOOK_SEGMENTS = 4  # segments searched beyond the current one per call
+
+    def __init__(self, route_xy: np.ndarray, commands: np.ndarray | list[int], bend_max: float = 0.05,
+                 lane_change_m: float = 40.0) -> None:
+        route = np.asarray(route_xy, dtype=np.float64)
+        if route.ndim != 2 or route.shape[1] != 2 or len(route) < 2 or not np.all(np.isfinite(route)):
+            raise ValueError(f"route_xy must be a finite (N>=2, 2) array, got shape {route.shape}")
+        cmds = np.asarray(commands, dtype=np.int64)
+        if cmds.shape != (len(route),):
+            raise ValueError(f"commands must have shape ({len(route)},), got {cmds.shape}")
+        if not (bend_max > 0 and lane_change_m >= 0):
+            raise ValueError(f"need bend_max > 0 and lane_change_m >= 0, got {bend_max}, {lane_change_m}")
+        keep = np.concatenate([[True], np.linalg.norm(np.diff(route, axis=0), axis=1) > 1e-6])
+        self._p, self._cmd = route[keep], cmds[keep]  # repeated points dropped
+        d = np.diff(self._p, axis=0)
+        self._len = np.linalg.norm(d, axis=1)
+        self._u = d / self._len[:, None]  # (S, 2) unit directions
+        self._yaw = np.arctan2(self._u[:, 1], self._u[:, 0])
+        self._lane_change = self._p[np.isin(self._cmd, (RoadOption.CHANGELANELEFT, RoadOption.CHANGELANERIGHT))]
+        self.bend_max, self.lane_change_m = float(bend_max), float(lane_change_m)
+        self._seg = 0
+
+    @property
+    def segment(self) -> int:
+        """Index of the segment the ego was last matched to (plan point i -> i + 1)."""
+        return self._seg
+
+    def offset(self, x: float, y: float, yaw: float) -> RouteOffset:
+        p = np.array([x, y], dtype=np.float64)
+        hi = min(len(self._u), self._seg + 1 + self.LOOK_SEGMENTS)
+        idx = np.arange(self._seg, hi)
+        rel = p - self._p[idx]
+        along = np.clip(np.einsum("ij,ij->i", rel, self._u[idx]), 0.0, self._len[idx])
+        foot = self._p[idx] + along[:, None] * self._u[idx]
+        k = int(idx[int(np.argmin(np.linalg.norm(p - foot, axis=1)))])
+        self._seg = k
+        u = self._u[k]
+        r = p - self._p[k]
+        cte = float(u[0] * r[1] - u[1] * r[0])
+        he = float(wrap_angle(yaw - self._yaw[k]))
+        bends = [abs(float(wrap_angle(self._yaw[j] - self._yaw[k]))) for j in (k - 1, k + 1) if 0 <= j < len(self._u)]
+        reason = ""
+        if max(bends, default=0.0) > self.bend_max:
+            reason = "plan bends"
+        elif int(self._cmd[k]) not in (RoadOption.LANEFOLLOW, RoadOption.STRAIGHT):
+            reason = f"command {RoadOption.NAMES[int(self._cmd[k])]}"
+        elif len(self._lane_change) and float(np.min(np.linalg.norm(self._lane_change - p, axis=1))) \
+                <= self.lane_change_m:
+            reason = "lane change near"
+        return RouteOffset(cte, he, not reason, reason)

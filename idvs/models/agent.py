@@ -5,6 +5,7 @@ same hybrid safety controller the expert uses.
         EventWindow.push + frame_features          (idvs.data.features: the collector's preprocessing)
         GNSS + compass + speedometer -> ego state  (never the world: the agent is not privileged)
         RoutePlanner.target(gps) -> target point and command (ego frame by GNSS + compass, as collected)
+        RouteLine.offset(gps, compass) -> the ego against the plan polyline (only with lateral.route_keeping)
         frame_sample -> the model (Conv-BN folded) -> decode.to_perception -> HybridController.step -> Control
 
 The checkpoint is ``checkpoint_path`` when the evaluator set it before ``setup`` (``idvs eval --checkpoint``),
@@ -33,7 +34,7 @@ from idvs.control.agent import AutonomousAgent, GlobalPlan, SensorSpec
 from idvs.control.config import LEARNED_CONFIG_PATH, load_controller_config
 from idvs.control.controller import ControllerDebug, HybridController
 from idvs.control.perception import Perception
-from idvs.control.planner import RoutePlanner, world_to_ego
+from idvs.control.planner import RouteLine, RoutePlanner, world_to_ego
 from idvs.data.collect import load_collect_config
 from idvs.data.dataset import Normalizer, collate, frame_sample, load_norm_config
 from idvs.data.features import EventWindow, frame_features
@@ -130,6 +131,7 @@ class InterFuserAgent(AutonomousAgent):
                               "density_heading: axis), so the tracker cannot take velocity from the detections; use a "
                               "controller with tracker.velocity_source window (configs/control/learned.yaml)")
         self.controller = HybridController(self.cfg)
+        self.route_line: RouteLine | None = None  # set with the plan when lateral.route_keeping is on
         self.latency: dict[str, list[float]] = {}
         self.last: LearnedStep | None = None
 
@@ -139,6 +141,9 @@ class InterFuserAgent(AutonomousAgent):
     def set_global_plan(self, plan: GlobalPlan) -> None:
         super().set_global_plan(plan)
         self.route_planner = RoutePlanner(plan.points, plan.commands, self.cfg.planner)
+        lat = self.cfg.lateral
+        self.route_line = RouteLine(plan.points, plan.commands, lat.route_bend_max, lat.route_lane_change_m) \
+            if lat.route_keeping and len(plan.points) >= 2 else None
         self.window = EventWindow(self.rig, self.window.steps)
 
     def run_step(self, input_data: dict[str, tuple[int, Any]], timestamp: float) -> Control:
@@ -160,7 +165,9 @@ class InterFuserAgent(AutonomousAgent):
         perception = to_perception(out, 0)
         t3 = time.perf_counter()
         ego = EgoState(x=float(gps[0]), y=float(gps[1]), yaw=yaw, speed=speed, steer_angle=0.0, t=float(timestamp))
-        control, debug = self.controller.step(perception, ego, target_ego, cmd)
+        route = None if self.route_line is None else self.route_line.offset(ego.x, ego.y, yaw)
+        lidar = input_data["lidar"][1] if self.cfg.lidar_check.enabled else None
+        control, debug = self.controller.step(perception, ego, target_ego, cmd, route, lidar)
         t4 = time.perf_counter()
         ms = {"preprocess": (t1 - t0) * 1e3, "model": (t2 - t1) * 1e3, **self.timer.take(),
               "decode": (t3 - t2) * 1e3, "controller": (t4 - t3) * 1e3, "step": (t4 - t0) * 1e3}

@@ -1,0 +1,110 @@
+"""LiDAR evidence for the density map's boxes (ours): the hybrid controller's check of a learned map.
+
+A learned density map puts boxes where nothing stands (a phantom parked car at the kerb held a learned
+agent under an emergency brake for 100 s, issue 13) and turns real parked cars across the lane (a parked
+truck predicted at 2.35 rad). The LiDAR the model also reads sees both directly. For every detection whose
+centre lies within ``range_m`` of the ego (ego frame, ``idvs.control.perception`` OBJ_* columns):
+
+1. evidence: the obstacle returns (``z_min <= z <= z_max`` above the ground) inside the box footprint grown
+   by ``margin_m`` on each side; fewer than ``min_points`` -> the detection is dropped;
+2. heading refit (``refit_heading``, vehicles only: length >= ``vehicle_min_length``): the returns within
+   ``refit_radius_m`` of the box centre define the orientation of their minimum-area bounding rectangle
+   (the usual L-shape fit, searched over [0, pi/2) in ``angle_step_deg``); the box takes the rectangle axis
+   along the longer side when one side is ``elongation`` times the other, else the axis nearer its own
+   heading; of the two directions along that axis it keeps the one nearer its own heading.
+
+Detections beyond ``range_m`` (sparse returns) and every detection when no point cloud is given pass
+unchanged. Pedestrians (shorter boxes) are verified but never refitted.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from idvs.control.config import LidarCheckConfig
+from idvs.control.perception import OBJ_HEADING, OBJ_LENGTH, OBJ_WIDTH, OBJ_X, OBJ_Y
+from idvs.sim.geometry import wrap_angle
+
+
+@dataclass(frozen=True)
+class LidarCheckReport:
+    """What the check did to one step's detections."""
+
+    checked: int  # detections within range
+    dropped: int  # ... without LiDAR evidence
+    refitted: int  # ... whose heading the L-shape fit changed by more than 0.05 rad
+
+
+def obstacle_points(points: np.ndarray, cfg: LidarCheckConfig) -> np.ndarray:
+    """(K, 2) x, y of the returns between ``z_min`` and ``z_max`` within ``range_m`` + 5 m of the ego."""
+    p = np.asarray(points)
+    if p.ndim != 2 or p.shape[1] < 3:
+        raise ValueError(f"LiDAR points must be (N, >=3) x, y, z, got shape {p.shape}")
+    z = p[:, 2]
+    near = (z >= cfg.z_min) & (z <= cfg.z_max) & (np.hypot(p[:, 0], p[:, 1]) <= cfg.range_m + 5.0)
+    return p[near, :2].astype(np.float64)
+
+
+def points_in_box(xy: np.ndarray, box: np.ndarray, margin: float) -> np.ndarray:
+    """Mask of the points inside a box (x, y, heading, length, width) grown by ``margin`` on each side."""
+    c, s = math.cos(box[OBJ_HEADING]), math.sin(box[OBJ_HEADING])
+    d = xy - box[[OBJ_X, OBJ_Y]]
+    along, across = d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c
+    return (np.abs(along) <= box[OBJ_LENGTH] / 2 + margin) & (np.abs(across) <= box[OBJ_WIDTH] / 2 + margin)
+
+
+def min_area_axes(xy: np.ndarray, step_deg: float) -> tuple[float, float, float]:
+    """(angle in [0, pi/2), extent along it, extent across it) of the minimum-area rectangle around `xy`
+    over the angles k * step_deg."""
+    ang = np.deg2rad(np.arange(0.0, 90.0, step_deg))
+    c, s = np.cos(ang), np.sin(ang)
+    u = xy[:, 0:1] * c + xy[:, 1:2] * s  # (K, A) coordinate along each candidate axis
+    v = -xy[:, 0:1] * s + xy[:, 1:2] * c
+    ext_u, ext_v = u.max(0) - u.min(0), v.max(0) - v.min(0)
+    k = int(np.argmin(ext_u * ext_v))
+    return float(ang[k]), float(ext_u[k]), float(ext_v[k])
+
+
+def refit_heading(heading: float, xy: np.ndarray, cfg: LidarCheckConfig) -> float:
+    """The box heading after the L-shape fit of `xy` (module docstring, step 2)."""
+    a, eu, ev = min_area_axes(xy, cfg.angle_step_deg)
+    axes = (a, a + math.pi / 2)
+    if max(eu, ev) >= cfg.elongation * max(min(eu, ev), 1e-6):
+        axis = axes[0] if eu >= ev else axes[1]
+    else:
+        axis = min(axes, key=lambda t: abs(wrap_angle(2 * (t - heading))))
+    return min((axis, axis + math.pi), key=lambda t: abs(wrap_angle(t - heading)))
+
+
+def check_detections(objects: np.ndarray, points: np.ndarray | None,
+                     cfg: LidarCheckConfig) -> tuple[np.ndarray, LidarCheckReport]:
+    """The detections (N, 7) with LiDAR evidence (module docstring); returns (kept copy, report)."""
+    objects = np.asarray(objects, dtype=np.float64)
+    if points is None or len(objects) == 0:
+        return objects.copy(), LidarCheckReport(0, 0, 0)
+    xy = obstacle_points(points, cfg)
+    out = objects.copy()
+    keep = np.ones(len(out), dtype=bool)
+    checked = refitted = 0
+    for k, box in enumerate(out):
+        if math.hypot(box[OBJ_X], box[OBJ_Y]) > cfg.range_m:
+            continue
+        checked += 1
+        if int(points_in_box(xy, box, cfg.margin_m).sum()) < cfg.min_points:
+            keep[k] = False
+            continue
+        if cfg.refit_heading and box[OBJ_LENGTH] >= cfg.vehicle_min_length:
+            near = xy[np.hypot(xy[:, 0] - box[OBJ_X], xy[:, 1] - box[OBJ_Y]) <= cfg.refit_radius_m]
+            if len(near) >= cfg.refit_min_points:
+                h = refit_heading(float(box[OBJ_HEADING]), near - near.mean(0), cfg)
+                if abs(wrap_angle(h - box[OBJ_HEADING])) > 0.05:
+                    refitted += 1
+                out[k, OBJ_HEADING] = h
+    return out[keep], LidarCheckReport(checked, int((~keep).sum()), refitted)
+
+
+__all__ = ["LidarCheckReport", "check_detections", "min_area_axes", "obstacle_points", "points_in_box",
+           "refit_heading"]

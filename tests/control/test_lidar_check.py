@@ -1,0 +1,102 @@
+"""LiDAR check of the density map's boxes (idvs.control.lidar_check): against a real sweep of a parked car,
+a phantom box on empty road is dropped, the real box is kept, a box beyond range passes, a box turned
+across the car's axis is turned back; the L-shape fit by hand; bad input and bad config."""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from idvs.configio import ConfigError
+from idvs.control.config import ControllerConfig, LidarCheckConfig, controller_config_from_dict
+from idvs.control.controller import HybridController
+from idvs.control.lidar_check import check_detections, min_area_axes, obstacle_points, refit_heading
+from idvs.control.perception import OBJ_HEADING, Perception, objects_to_density
+from idvs.sensors.lidar import Lidar, LidarConfig
+from idvs.sensors.render import MAT, Scene, make_boxes
+from idvs.sensors.spec import SensorSpec
+from idvs.sim.lighting import LightingConfig, LightingState
+from idvs.sim.types import EgoState
+
+CAR = (10.0, 3.0)  # parked car centre, ego frame [m]: 10 m ahead, 3 m left, aligned with the road
+
+
+@pytest.fixture(scope="module")
+def sweep():
+    """A default-rig LiDAR sweep (CARLA dropoff on) of one 4.5 x 1.8 m car parked at CAR."""
+    tex = SimpleNamespace(tex=np.full((4, 4), MAT["asphalt"], np.uint8), x0=-1e4, y0=-1e4, res=5e3)
+    light = LightingState("noon", "noon", LightingConfig().presets["noon"], False, 0.008, np.inf, np.inf)
+    car = make_boxes(CAR[0], CAR[1], 0.0, 0.0, 4.5, 1.8, 1.5, 0.3)
+    scene = Scene(car, np.zeros((0, 8)), tex, light, (0.0, 0.0, 0.0), 4.5, 0.0)
+    return Lidar(SensorSpec("sensor.lidar.ray_cast", "lidar", 0.0, 0.0, 2.5), LidarConfig(seed=3)).sweep(scene)
+
+
+def _box(x, y, heading=0.0, length=4.5, width=1.8):
+    return np.array([x, y, heading, length, width, 0.0, 0.9])
+
+
+def test_phantom_dropped_real_kept_far_passes(sweep):
+    dets = np.stack([_box(*CAR), _box(8.0, -3.0), _box(30.0, 0.0)])  # real, phantom on empty road, beyond 20 m
+    kept, rep = check_detections(dets, sweep, LidarCheckConfig(enabled=True))
+    assert (rep.checked, rep.dropped) == (2, 1)
+    np.testing.assert_allclose(kept[:, :2], [CAR, (30.0, 0.0)])
+    assert kept[0, OBJ_HEADING] == pytest.approx(0.0, abs=0.06)  # an aligned box keeps its heading
+
+
+def test_misoriented_box_turned_back_to_the_car_axis(sweep):
+    # the learned map's parked truck at 2.35 rad: the nearer direction along the car's axis is pi
+    kept, rep = check_detections(_box(*CAR, heading=2.35)[None], sweep, LidarCheckConfig(enabled=True))
+    assert rep.refitted == 1 and len(kept) == 1
+    assert abs(math.remainder(kept[0, OBJ_HEADING] - math.pi, 2 * math.pi)) <= math.radians(5.0)
+    kept, _ = check_detections(_box(*CAR, heading=0.6)[None], sweep, LidarCheckConfig(enabled=True))
+    assert kept[0, OBJ_HEADING] == pytest.approx(0.0, abs=math.radians(5.0))
+    # pedestrian-sized boxes are verified, never refitted
+    ped, rep = check_detections(_box(*CAR, heading=1.0, length=0.8, width=0.8)[None], sweep,
+                                LidarCheckConfig(enabled=True))
+    assert rep.refitted == 0 and ped[0, OBJ_HEADING] == 1.0
+
+
+def test_ground_returns_are_not_evidence(sweep):
+    ground = sweep[sweep[:, 2] < 0.1]
+    kept, rep = check_detections(_box(*CAR)[None], ground, LidarCheckConfig(enabled=True))
+    assert rep.dropped == 1 and len(kept) == 0
+    assert len(obstacle_points(sweep, LidarCheckConfig())) > 50
+
+
+def test_l_shape_fit_by_hand():
+    # two visible sides of a 4 x 2 m rectangle turned by 30 deg
+    a = math.radians(30.0)
+    u, v = np.linspace(-2, 2, 41), np.linspace(-1, 1, 21)
+    pts = np.concatenate([np.stack([u, np.full_like(u, -1.0)], 1), np.stack([np.full_like(v, -2.0), v], 1)])
+    xy = pts @ np.array([[math.cos(a), math.sin(a)], [-math.sin(a), math.cos(a)]])
+    ang, eu, ev = min_area_axes(xy, 5.0)
+    assert ang == pytest.approx(a) and (eu, ev) == pytest.approx((4.0, 2.0))
+    cfg = LidarCheckConfig()
+    assert refit_heading(a + 0.4, xy, cfg) == pytest.approx(a)
+    assert refit_heading(a + math.pi - 0.3, xy, cfg) == pytest.approx(a + math.pi)
+
+
+def test_controller_drops_the_phantom_that_would_brake(sweep):
+    """The same step with and without the check: a phantom car 6 m ahead in the lane brakes (the waypoints
+    ask 4 m/s at 2 m/s), the check (which sees only the ground there) lets the controller drive on."""
+    ego = EgoState(x=0.0, y=0.0, yaw=0.0, speed=2.0, steer_angle=0.0, t=0.0)
+    wp = np.stack([np.arange(1, 11) * 2.0, np.zeros(10)], 1).astype(np.float32)
+    per = Perception(wp, np.array([0, 0, 0, 1], np.float32), 0.0, 0.0, objects_to_density(_box(6.0, 0.0)[None]))
+    base = ControllerConfig()
+    on = controller_config_from_dict({"lidar_check": {"enabled": True}})
+    c_off, d_off = HybridController(base).step(per, ego, (20.0, 0.0), 4, lidar=sweep)
+    c_on, d_on = HybridController(on).step(per, ego, (20.0, 0.0), 4, lidar=sweep)
+    assert d_off.lidar_check is None and c_off.brake > 0
+    assert d_on.lidar_check.dropped == 1 and c_on.brake == 0 and c_on.throttle > 0
+
+
+def test_bad_input_and_config():
+    with pytest.raises(ValueError, match="LiDAR points"):
+        check_detections(_box(5.0, 0.0)[None], np.zeros((10, 2)), LidarCheckConfig())
+    same, rep = check_detections(_box(5.0, 0.0)[None], None, LidarCheckConfig())
+    assert len(same) == 1 and rep.checked == 0
+    with pytest.raises(ConfigError):
+        controller_config_from_dict({"lidar_check": {"z_min": 3.0, "z_max": 2.0}})
+    with pytest.raises(ConfigError):
+        controller_config_from_dict({"lidar_check": {"min_points": 0}})

@@ -1,0 +1,146 @@
+"""Route keeping and the near-aim fallback (LateralConfig, ours): the ego measured against the sparse plan's
+polyline (RouteLine), the Stanley blend's weight and heading by hand, and a learned-style drift that the
+waypoints alone never correct but the blend does."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from idvs.configio import ConfigError
+from idvs.control.config import ControllerConfig, LateralConfig, controller_config_from_dict
+from idvs.control.controller import HybridController, route_keeping_weight, stanley_heading
+from idvs.control.perception import Perception, objects_to_density
+from idvs.control.planner import Command, RouteLine, RouteOffset
+from idvs.sim.types import EgoState, RoadOption
+
+LF, LCL = int(RoadOption.LANEFOLLOW), int(RoadOption.CHANGELANELEFT)
+
+
+def _straight_plan(n=8, spacing=10.0):
+    pts = np.stack([np.arange(n) * spacing, np.zeros(n)], 1)
+    return pts, np.full(n, LF)
+
+
+def _perception(wp):
+    return Perception(np.asarray(wp, np.float32), np.array([0, 0, 0, 1], np.float32), 0.0, 0.0,
+                      objects_to_density(np.zeros((0, 7))))
+
+
+def test_route_line_cross_track_and_heading_by_hand():
+    line = RouteLine(*_straight_plan())
+    off = line.offset(15.0, 1.2, math.radians(6.0))  # 1.2 m left of the x axis, pointing 6 deg left
+    assert off.cross_track == pytest.approx(1.2) and off.heading_error == pytest.approx(math.radians(6.0))
+    assert off.usable and line.segment == 1
+    right = line.offset(25.0, -0.5, -0.1)
+    assert right.cross_track == pytest.approx(-0.5) and right.heading_error == pytest.approx(-0.1)
+    assert line.segment == 2
+
+
+def test_route_line_rotated_plan():
+    yaw = math.radians(30.0)
+    u = np.array([math.cos(yaw), math.sin(yaw)])
+    pts = np.arange(5)[:, None] * 10.0 * u
+    line = RouteLine(pts, np.full(5, LF))
+    left = np.array([-u[1], u[0]])
+    p = 12.0 * u + 0.7 * left
+    off = line.offset(p[0], p[1], yaw - 0.05)
+    assert off.cross_track == pytest.approx(0.7) and off.heading_error == pytest.approx(-0.05)
+
+
+def test_route_line_not_usable_at_bends_turns_and_lane_changes():
+    pts = np.array([[0, 0], [10, 0], [20, 0], [27, 7], [27, 17]], float)  # a corner after 20 m
+    line = RouteLine(pts, np.full(5, LF))
+    assert line.offset(5.0, 0.0, 0.0).usable
+    bend = line.offset(18.0, 0.0, 0.0)
+    assert not bend.usable and bend.reason == "plan bends"
+    turn = RouteLine(*_straight_plan())
+    cmds = np.full(8, int(RoadOption.LEFT))
+    assert RouteLine(turn._p, cmds).offset(5.0, 0.0, 0.0).reason == "command LEFT"
+    pts, cmds = _straight_plan()
+    cmds[5] = LCL  # a lane-change point 50 m ahead
+    lc = RouteLine(pts, cmds, lane_change_m=40.0)
+    assert lc.offset(5.0, 0.0, 0.0).usable  # 45 m away
+    assert lc.offset(15.0, 0.0, 0.0).reason == "lane change near"
+
+
+def test_route_line_tracks_forward_only():
+    # the route comes back 1 m beside its start: the ego at the start is matched to the start, not the return
+    pts = np.array([[0, 0], [10, 0], [20, 0], [20, 10], [10, 10], [10, 1], [0, 1]], float)
+    line = RouteLine(pts, np.full(len(pts), LF))
+    assert line.offset(5.0, 0.4, 0.0).cross_track == pytest.approx(0.4)
+    assert line.segment == 0
+
+
+def test_route_line_bad_input():
+    with pytest.raises(ValueError, match="finite"):
+        RouteLine(np.zeros((1, 2)), [LF])
+    with pytest.raises(ValueError, match="commands"):
+        RouteLine(np.zeros((3, 2)) + np.arange(3)[:, None], [LF])
+
+
+def test_weight_and_stanley_by_hand():
+    lat = replace(LateralConfig(), route_keeping=True)
+    wp = np.stack([np.arange(1, 11) * 2.0, np.zeros(10)], 1)
+    centred = RouteOffset(0.1, 0.01, True)
+    assert route_keeping_weight(lat, centred, wp) == 0.0  # inside both dead bands
+    half = RouteOffset(0.55, 0.0, True)  # (0.55 - 0.3) / (0.8 - 0.3)
+    assert route_keeping_weight(lat, half, wp) == pytest.approx(0.5)
+    yawed = RouteOffset(0.0, 0.10, True)  # (0.10 - 0.05) / (0.15 - 0.05)
+    assert route_keeping_weight(lat, yawed, wp) == pytest.approx(0.5)
+    assert route_keeping_weight(lat, RouteOffset(1.0, 0.0, False, "plan bends"), wp) == 0.0
+    assert route_keeping_weight(lat, None, wp) == 0.0
+    overtake = np.stack([np.arange(1, 11) * 2.0, np.linspace(0.5, 3.5, 10)], 1)  # wp[4] 1.83 m left + 0.55
+    assert route_keeping_weight(lat, half, overtake) == 0.0
+    # theta = -psi - atan(k e / (v + v_soft)) = -0.1 - atan(1.0 / 5.0)
+    assert stanley_heading(RouteOffset(1.0, 0.1, True), 4.0, lat) == pytest.approx(-0.1 - math.atan(0.2))
+
+
+def _drift(route_keeping: bool) -> float:
+    """Kinematic ego on a straight plan whose 'model' waypoints always lean 0.1 m left per 3 m (a biased
+    learned model): the final cross-track error after 20 s at 4 m/s."""
+    cfg = controller_config_from_dict({"lateral": {"route_keeping": route_keeping}})
+    ctrl = HybridController(cfg)
+    line = RouteLine(*_straight_plan(n=12))
+    x, y, yaw, v, L, dt = 0.0, 0.0, 0.0, 4.0, 2.5, 0.05
+    s = np.arange(1, 11) * 2.0
+    wp = np.stack([s, 0.1 * s / 3.0], 1)
+    for k in range(400):
+        ego = EgoState(x=x, y=y, yaw=yaw, speed=v, steer_angle=0.0, t=k * dt)
+        off = line.offset(x, y, yaw) if route_keeping else None
+        c, _ = ctrl.step(_perception(wp), ego, (40.0, 0.0), Command.LANEFOLLOW, off)
+        delta = -c.steer * math.radians(30.0)  # CARLA steer + = right
+        yaw += v / L * math.tan(delta) * dt
+        x += v * math.cos(yaw) * dt
+        y += v * math.sin(yaw) * dt
+    return y
+
+
+def test_route_keeping_bounds_a_biased_model_drift():
+    free, kept = _drift(False), _drift(True)
+    assert free > 3.0  # the waypoints alone walk the car off its lane
+    assert abs(kept) < 0.8  # the blend holds it near the ramp's full-authority band
+
+
+def test_far_waypoint_fallback_replaces_a_too_near_aim():
+    crawl = np.stack([np.linspace(0.05, 3.0, 10), np.linspace(0.0, 0.3, 10)], 1)  # aim (wp0+wp1)/2 < 0.5 m
+    target = (40.0, 14.0)  # round the next corner
+    for fallback, want in (("target", target), ("far_waypoint", tuple(crawl[-1]))):
+        cfg = controller_config_from_dict({"lateral": {"aim_fallback": fallback}})
+        _, dbg = HybridController(cfg).step(_perception(crawl), EgoState(0, 0, 0, 0.5, 0, 0), target,
+                                            Command.LANEFOLLOW)
+        assert tuple(dbg.aim_ego) == pytest.approx(want, abs=1e-5)
+    standing = np.zeros((10, 2))
+    cfg = controller_config_from_dict({"lateral": {"aim_fallback": "far_waypoint"}})
+    _, dbg = HybridController(cfg).step(_perception(standing), EgoState(0, 0, 0, 0.0, 0, 0), target,
+                                        Command.LANEFOLLOW)
+    assert tuple(dbg.aim_ego) == (1.0, 0.0) and dbg.heading_error == 0.0
+
+
+def test_bad_lateral_config():
+    with pytest.raises(ConfigError, match="aim_fallback"):
+        controller_config_from_dict({"lateral": {"aim_fallback": "nowhere"}})
+    with pytest.raises(ConfigError, match="dead bands"):
+        controller_config_from_dict({"lateral": {"route_deadband_m": 1.0, "route_full_m": 0.5}})
+    assert ControllerConfig().lateral.route_keeping is False  # the expert's default
