@@ -333,10 +333,10 @@ def cmd_view(args: argparse.Namespace) -> int:
     from idvs.eval.run_manifest import inspect_agent
     from idvs.eval.view import view_route
 
-    inspect_agent(args.agent, None, args.checkpoint)  # a bad agent or checkpoint fails before the drive
+    inspect_agent(args.agent, args.agent_config, args.checkpoint)  # a bad agent, config or checkpoint fails first
     if args.max_steps is not None and args.max_steps < args.every:
         raise ConfigError(f"--max-steps {args.max_steps} is below --every {args.every}: no frame would be drawn")
-    _, _, specs = _load_routes(args.suite, args.seeds, args.world_config)
+    world_cfg, _, specs = _load_routes(args.suite, args.seeds, args.world_config)
     ids = [s.route_id for s in specs]
     if args.route not in ids:
         try:
@@ -351,7 +351,8 @@ def cmd_view(args: argparse.Namespace) -> int:
         spec = specs[ids.index(args.route)]
     check_output_file(args.out, "--out")
     print(json.dumps(view_route(spec, args.agent, Path(args.out), every=args.every, max_steps=args.max_steps,
-                                checkpoint=args.checkpoint)))
+                                checkpoint=args.checkpoint, agent_config=args.agent_config,
+                                world_config=world_cfg)))
     return 0
 
 
@@ -402,6 +403,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--every", type=int_at_least(1), default=4, help="draw every k-th step")
     v.add_argument("--max-steps", type=int_at_least(1), default=None)
     v.add_argument("--checkpoint", type=nonempty, default=None, help="learned agents: weights (default: shipped)")
+    v.add_argument("--agent-config", type=nonempty, default=None, help="agent config YAML, as for `idvs eval`")
     v.set_defaults(fn=cmd_view)
     vsub = v.add_subparsers(dest="view_what", required=False)
     vs = vsub.add_parser("sample", help="contact sheet of one dataset frame (views, DVS, LiDAR, labels)")

@@ -35,8 +35,11 @@ lateral:
   route_gain: 1.0
   route_soft_speed: 1.0
   route_intent_m: 2.0
-  route_bend_max: 0.05
+  route_bend_max: 0.6
   route_lane_change_m: 40.0
+  route_overtake_range_m: 30.0
+  route_overtake_lane_m: 1.5
+  route_overtake_speed: 1.0
 longitudinal:
   waypoint_dt: 0.5            # [s] between predicted waypoints (2 Hz labels, TransFuser/InterFuser)
   max_lateral_accel: 2.5      # [m/s^2] v <= sqrt(a / kappa) (ours)

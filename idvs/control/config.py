@@ -86,11 +86,13 @@ class LateralConfig:
     # aim points hover at 0.5 m and a target 40 m away round the next corner pulls it off its lane (ours)
     aim_fallback: Literal["target", "far_waypoint"] = "target"
     # Route keeping (ours, off by default): blend the waypoint heading error with a Stanley law towards the
-    # sparse plan's polyline (GNSS + compass against the plan, idvs.control.planner.RouteLine) where the plan
-    # is straight and the command LANEFOLLOW / STRAIGHT, weight w = max of the ramps of |cross-track| and
-    # |heading error| between their dead band and full values: theta = (1 - w) theta_wp + w theta_route,
-    # theta_route = -psi - atan(k e / (v + v_soft)). Off while the model's own waypoints leave the line by
-    # more than route_intent_m (an overtake it means).
+    # sparse plan's reference curve (arcs through the plan points; GNSS + compass against the plan,
+    # idvs.control.planner.RouteLine) where the command is LANEFOLLOW / STRAIGHT and no plan node turns by more
+    # than route_bend_max, weight w = max of the ramps of |cross-track| and |heading error| between their dead
+    # band and full values: theta = (1 - w) theta_wp + w theta_route, theta_route = kappa l / 2 - psi -
+    # atan(k e / (v + v_soft)) (l: the aim point's distance). Off while the model's waypoint 2.5 s ahead
+    # leaves the reference by more than route_intent_m and a standing track is in the lane ahead (an
+    # overtake it means); without such an obstacle a waypoint leaving the lane is a drift, and is corrected.
     route_keeping: bool = False
     route_deadband_m: float = 0.3      # [m] |cross-track| below which the waypoints steer alone
     route_full_m: float = 0.8          # [m] |cross-track| where the route law has full weight
@@ -99,8 +101,11 @@ class LateralConfig:
     route_gain: float = 1.0            # Stanley k [1/s]
     route_soft_speed: float = 1.0      # [m/s] Stanley softening speed
     route_intent_m: float = 2.0        # [m] waypoint 2.5 s ahead this far off the line: the model's intent
-    route_bend_max: float = 0.05       # [rad] plan segments turning more than this are not a reference
+    route_bend_max: float = 0.6        # [rad] a plan node turning more is no reference (10 m points: R < 17 m)
     route_lane_change_m: float = 40.0  # [m] no reference this close to a lane-change point of the plan
+    route_overtake_range_m: float = 30.0  # [m] a standing track this far ahead in the lane allows an overtake
+    route_overtake_lane_m: float = 1.5    # [m] ... within this of the reference
+    route_overtake_speed: float = 1.0     # [m/s] ... moving slower than this
 
     def __post_init__(self) -> None:
         require(self.aim_fallback in ("target", "far_waypoint"), "lateral: aim_fallback must be target or "
@@ -108,7 +113,8 @@ class LateralConfig:
         require(0 <= self.route_deadband_m < self.route_full_m and 0 <= self.route_deadband_rad < self.route_full_rad,
                 "lateral: route dead bands must lie below their full values")
         require(self.route_gain > 0 and self.route_soft_speed > 0 and self.route_intent_m > 0
-                and self.route_bend_max > 0 and self.route_lane_change_m >= 0,
+                and self.route_bend_max > 0 and self.route_lane_change_m >= 0 and self.route_overtake_range_m > 0
+                and self.route_overtake_lane_m > 0 and self.route_overtake_speed > 0,
                 "lateral: route gain, soft speed, intent and bend must be > 0, lane-change distance >= 0")
 
 

@@ -42,27 +42,55 @@ def steer_error(theta_e: float) -> float:
     return -math.degrees(theta_e) / 90.0
 
 
-def stanley_heading(route: RouteOffset, speed: float, lat: LateralConfig) -> float:
-    """Heading to steer by towards the plan line (Stanley): theta = -psi - atan(k e / (v + v_soft)) [rad]."""
-    return -route.heading_error - math.atan(lat.route_gain * route.cross_track / (speed + lat.route_soft_speed))
+def stanley_heading(route: RouteOffset, speed: float, lat: LateralConfig, aim_distance: float = 0.0) -> float:
+    """Heading to steer by towards the plan's reference curve (Stanley with a curvature feed-forward):
+    theta = kappa l / 2 - psi - atan(k e / (v + v_soft)) [rad], where kappa l / 2 is the angle, from the
+    tangent, of the point an arc length l = `aim_distance` ahead on the reference (0 on a straight)."""
+    return (route.curvature * aim_distance / 2.0 - route.heading_error
+            - math.atan(lat.route_gain * route.cross_track / (speed + lat.route_soft_speed)))
 
 
 def _ramp(x: float, lo: float, hi: float) -> float:
     return min(1.0, max(0.0, (x - lo) / (hi - lo)))
 
 
-def route_keeping_weight(lat: LateralConfig, route: RouteOffset | None, waypoints: np.ndarray) -> float:
-    """Weight in [0, 1] of the route law (``LateralConfig``): 0 without a usable reference or while the
-    waypoint 2.5 s ahead leaves the line by more than ``route_intent_m``, else the larger of the
-    cross-track and heading-error ramps."""
+def _off_reference(route: RouteOffset, xy: np.ndarray) -> np.ndarray:
+    """Lateral offset [m] from the reference of ego-frame points (K, 2), by the tangent line at the ego."""
+    he = route.heading_error
+    return route.cross_track + xy[:, 0] * math.sin(he) + xy[:, 1] * math.cos(he)
+
+
+def lane_obstacle_ahead(lat: LateralConfig, route: RouteOffset | None, tracks: TrackSet, ego: EgoState) -> bool:
+    """Whether a standing track (speed < ``route_overtake_speed``) lies on the reference within
+    ``route_overtake_range_m`` ahead (|offset| < ``route_overtake_lane_m``): something the waypoints may steer
+    around."""
+    if route is None or len(tracks) == 0:
+        return False
+    c, s = math.cos(ego.yaw), math.sin(ego.yaw)
+    d = tracks.xy - np.array([ego.x, ego.y])
+    xy = np.stack([d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c], axis=1)
+    standing = np.hypot(tracks.v[:, 0], tracks.v[:, 1]) < lat.route_overtake_speed
+    on = (xy[:, 0] > 0) & (xy[:, 0] < lat.route_overtake_range_m) \
+        & (np.abs(_off_reference(route, xy)) < lat.route_overtake_lane_m)
+    return bool(np.any(standing & on))
+
+
+def route_keeping_weight(lat: LateralConfig, route: RouteOffset | None, waypoints: np.ndarray,
+                         obstacle_ahead: bool = True) -> float:
+    """Weight in [0, 1] of the route law (``LateralConfig``): 0 without a usable reference, or while an
+    obstacle stands in the lane ahead (``lane_obstacle_ahead``) and the waypoint 2.5 s ahead leaves the
+    reference by more than ``route_intent_m`` (``route.probe_cross_track`` when measured, else that waypoint
+    against the tangent line at the ego): an overtake the model means; else the larger of the cross-track
+    and heading-error ramps."""
     if route is None or not route.usable:
         return 0.0
-    x, y = waypoints[min(INTENT_WAYPOINT, len(waypoints) - 1)].tolist()
-    he = route.heading_error
-    if abs(route.cross_track + x * math.sin(he) + y * math.cos(he)) > lat.route_intent_m:
+    off = route.probe_cross_track
+    if off is None:
+        off = float(_off_reference(route, waypoints[min(INTENT_WAYPOINT, len(waypoints) - 1)][None])[0])
+    if obstacle_ahead and abs(off) > lat.route_intent_m:
         return 0.0
     return max(_ramp(abs(route.cross_track), lat.route_deadband_m, lat.route_full_m),
-               _ramp(abs(he), lat.route_deadband_rad, lat.route_full_rad))
+               _ramp(abs(route.heading_error), lat.route_deadband_rad, lat.route_full_rad))
 
 
 def waypoint_speed(waypoints: np.ndarray, dt: float) -> float:
@@ -212,9 +240,10 @@ class HybridController:
                 far = np.flatnonzero(np.hypot(wp[:, 0], wp[:, 1]) >= lat.aim_min_distance)
                 ax, ay = wp[far[-1]].tolist() if len(far) else (1.0, 0.0)
         theta = math.atan2(ay, ax)  # heading_error
-        route_w = route_keeping_weight(lat, route, wp) if lat.route_keeping else 0.0
+        route_w = route_keeping_weight(lat, route, wp, lane_obstacle_ahead(lat, route, tracks, ego)) \
+            if lat.route_keeping else 0.0
         if route_w > 0.0:
-            theta = (1.0 - route_w) * theta + route_w * stanley_heading(route, speed, lat)
+            theta = (1.0 - route_w) * theta + route_w * stanley_heading(route, speed, lat, math.hypot(ax, ay))
         e_steer = steer_error(theta) if speed >= cfg.lateral.min_speed else 0.0
         steer = min(1.0, max(-1.0, self.turn_pid.step(e_steer)))
 

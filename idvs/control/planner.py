@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -107,32 +108,55 @@ class RoutePlanner:
 
 @dataclass(frozen=True)
 class RouteOffset:
-    """Where the ego stands against the sparse plan's polyline (`RouteLine.offset`).
+    """Where the ego stands against the sparse plan (`RouteLine.offset`).
 
-    ``cross_track`` [m]: signed distance of the ego centre from the nearest plan segment, + = left of it;
-    ``heading_error`` [rad]: ego yaw minus that segment's direction, wrapped to [-pi, pi), + = pointing left of
-    it; ``usable``: the segment is a lane-keeping reference -- the plan is straight there (the segment and its
-    neighbours within ``bend_max``), its command is LANEFOLLOW or STRAIGHT and no lane-change point lies within
-    ``lane_change_m``; ``reason`` says why not otherwise.
+    ``cross_track`` [m]: signed distance of the ego centre from the plan's reference curve, + = left of it;
+    ``heading_error`` [rad]: ego yaw minus the curve's tangent at the nearest point, wrapped to [-pi, pi),
+    + = pointing left of it; ``curvature`` [1/m]: the reference's signed curvature there (+ = turning left,
+    0 on a straight); ``usable``: the segment is a lane-keeping reference -- no plan node beside it turns by
+    more than ``bend_max``, its command is LANEFOLLOW or STRAIGHT and no lane-change point lies within
+    ``lane_change_m``; ``reason`` says why not otherwise; ``probe_cross_track`` [m]: the cross-track of the
+    ego-frame probe point given to ``offset`` (the model's waypoint 2.5 s ahead: its intent), None without one.
     """
 
     cross_track: float
     heading_error: float
     usable: bool
     reason: str = ""
+    curvature: float = 0.0
+    probe_cross_track: float | None = None
+
+
+def node_curvatures(points: np.ndarray) -> np.ndarray:
+    """(N,) signed curvature [1/m] of the circle through each interior point and its two neighbours,
+    kappa_i = 2 ((p_i - p_{i-1}) x (p_{i+1} - p_i)) / (|p_i - p_{i-1}| |p_{i+1} - p_i| |p_{i+1} - p_{i-1}|)
+    (+ = turning left); 0 at both ends."""
+    p = np.asarray(points, dtype=np.float64)
+    kappa = np.zeros(len(p))
+    if len(p) >= 3:
+        a, b = p[1:-1] - p[:-2], p[2:] - p[1:-1]
+        cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+        kappa[1:-1] = 2.0 * cross / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+                                     * np.linalg.norm(p[2:] - p[:-2], axis=1))
+    return kappa
 
 
 class RouteLine:
-    """The sparse global plan as a polyline the ego's GNSS + compass pose is measured against.
+    """The sparse global plan as a reference curve the ego's GNSS + compass pose is measured against.
 
+    Between plan points p_k and p_k+1 the reference is the circular arc through both whose curvature blends
+    the node curvatures (``node_curvatures``) of p_k and p_k+1 by the fraction travelled along the chord
+    (a straight chord where that is ~0): on a constant-radius lane it is the lane's centre line, where a
+    chord would cut inside a bend by its sagitta c^2 / (8 R) (0.6 m for 10 m points on a 20 m radius).
     The segment the ego is on is tracked forward (a search over the next few segments from the last one), so
     a route that passes near itself later is not matched early. Only sensors a car has are used: the plan
     and the ego pose (GNSS x, y and the IMU compass).
     """
 
     LOOK_SEGMENTS = 4  # segments searched beyond the current one per call
+    STRAIGHT_KAPPA = 1e-4  # [1/m] below this the arc is the chord
 
-    def __init__(self, route_xy: np.ndarray, commands: np.ndarray | list[int], bend_max: float = 0.05,
+    def __init__(self, route_xy: np.ndarray, commands: np.ndarray | list[int], bend_max: float = 0.6,
                  lane_change_m: float = 40.0) -> None:
         route = np.asarray(route_xy, dtype=np.float64)
         if route.ndim != 2 or route.shape[1] != 2 or len(route) < 2 or not np.all(np.isfinite(route)):
@@ -148,6 +172,10 @@ class RouteLine:
         self._len = np.linalg.norm(d, axis=1)
         self._u = d / self._len[:, None]  # (S, 2) unit directions
         self._yaw = np.arctan2(self._u[:, 1], self._u[:, 0])
+        self._kappa = node_curvatures(self._p)
+        turn = np.zeros(len(self._p))  # |direction change| at each node
+        turn[1:-1] = np.abs(wrap_angle(np.diff(self._yaw)))
+        self._turn = turn
         self._lane_change = self._p[np.isin(self._cmd, (RoadOption.CHANGELANELEFT, RoadOption.CHANGELANERIGHT))]
         self.bend_max, self.lane_change_m = float(bend_max), float(lane_change_m)
         self._seg = 0
@@ -157,26 +185,50 @@ class RouteLine:
         """Index of the segment the ego was last matched to (plan point i -> i + 1)."""
         return self._seg
 
-    def offset(self, x: float, y: float, yaw: float) -> RouteOffset:
-        p = np.array([x, y], dtype=np.float64)
+    def _nearest(self, p: np.ndarray) -> int:
         hi = min(len(self._u), self._seg + 1 + self.LOOK_SEGMENTS)
         idx = np.arange(self._seg, hi)
         rel = p - self._p[idx]
         along = np.clip(np.einsum("ij,ij->i", rel, self._u[idx]), 0.0, self._len[idx])
         foot = self._p[idx] + along[:, None] * self._u[idx]
-        k = int(idx[int(np.argmin(np.linalg.norm(p - foot, axis=1)))])
-        self._seg = k
-        u = self._u[k]
-        r = p - self._p[k]
-        cte = float(u[0] * r[1] - u[1] * r[0])
-        he = float(wrap_angle(yaw - self._yaw[k]))
-        bends = [abs(float(wrap_angle(self._yaw[j] - self._yaw[k]))) for j in (k - 1, k + 1) if 0 <= j < len(self._u)]
+        return int(idx[int(np.argmin(np.linalg.norm(p - foot, axis=1)))])
+
+    def _reference(self, p: np.ndarray, k: int) -> tuple[float, float, float]:
+        """(cross-track [m, + left], reference yaw [rad], curvature [1/m]) of point `p` against segment k's arc."""
+        a, u, length = self._p[k], self._u[k], self._len[k]
+        r = p - a
+        along, lateral = float(u @ r), float(u[0] * r[1] - u[1] * r[0])
+        f = min(1.0, max(0.0, along / length))
+        kappa = (1.0 - f) * self._kappa[k] + f * self._kappa[k + 1]
+        kappa = math.copysign(min(abs(kappa), 1.9 / length), kappa)  # an arc through both ends exists
+        if abs(kappa) < self.STRAIGHT_KAPPA:
+            return lateral, float(self._yaw[k]), 0.0
+        sigma, radius = math.copysign(1.0, kappa), 1.0 / abs(kappa)
+        left = np.array([-u[1], u[0]])
+        centre = a + u * (length / 2) + left * sigma * math.sqrt(radius**2 - (length / 2) ** 2)
+        q = p - centre
+        cte = sigma * (radius - math.hypot(*q))
+        return cte, math.atan2(q[1], q[0]) + sigma * math.pi / 2, kappa
+
+    def offset(self, x: float, y: float, yaw: float, probe: np.ndarray | None = None) -> RouteOffset:
+        """The ego pose (x, y, yaw; world frame) against the reference; `probe`, an ego-frame point (x, y),
+        is measured against the same reference without moving the tracked segment."""
+        p = np.array([x, y], dtype=np.float64)
+        k = self._seg = self._nearest(p)
+        cte, ref_yaw, kappa = self._reference(p, k)
+        he = float(wrap_angle(yaw - ref_yaw))
+        probe_cte = None
+        if probe is not None:
+            c, s = math.cos(yaw), math.sin(yaw)
+            px, py = float(probe[0]), float(probe[1])
+            q = p + np.array([c * px - s * py, s * px + c * py])
+            probe_cte = self._reference(q, self._nearest(q))[0]
         reason = ""
-        if max(bends, default=0.0) > self.bend_max:
+        if max(self._turn[k], self._turn[k + 1]) > self.bend_max:
             reason = "plan bends"
         elif int(self._cmd[k]) not in (RoadOption.LANEFOLLOW, RoadOption.STRAIGHT):
             reason = f"command {RoadOption.NAMES[int(self._cmd[k])]}"
         elif len(self._lane_change) and float(np.min(np.linalg.norm(self._lane_change - p, axis=1))) \
                 <= self.lane_change_m:
             reason = "lane change near"
-        return RouteOffset(cte, he, not reason, reason)
+        return RouteOffset(cte, he, not reason, reason, kappa, probe_cte)

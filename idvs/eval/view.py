@@ -13,10 +13,9 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from idvs.control.agent import make_agent
-from idvs.eval.infractions import RouteMonitor
-from idvs.eval.route_runner import global_plan, sensor_suite
-from idvs.sim.config import DT
+from idvs.eval.infractions import RouteMonitor, load_criteria
+from idvs.eval.route_runner import sensor_suite, start_agent
+from idvs.sim.config import DT, WorldConfig
 from idvs.sim.routes import RouteSpec
 from idvs.sim.topdown import TopDown
 from idvs.sim.world import World
@@ -114,17 +113,14 @@ def render_frame(td: TopDown, world: World, agent, control, monitor: RouteMonito
 
 
 def view_route(spec: RouteSpec, agent_name: str, out: Path, every: int = 4, max_steps: int | None = None,
-               fps: int = 10, checkpoint: str | None = None) -> dict:
-    world = World(spec)
-    agent = make_agent(agent_name)
-    if checkpoint is not None:
-        agent.checkpoint_path = checkpoint
-    agent.setup(None)
-    if agent.privileged:
-        agent.set_privileged(world)
-    agent.set_global_plan(global_plan(world.route))
-    suite = sensor_suite(agent, world, [], 0)
-    monitor = RouteMonitor(world)
+               fps: int = 10, checkpoint: str | None = None, agent_config: str | None = None,
+               world_config: WorldConfig | None = None) -> dict:
+    """Drive `spec` as ``idvs eval`` does (same world config, agent config, sensor seed and criteria) and
+    write every `every`-th frame to `out`."""
+    world = World(spec, world_config) if world_config is not None else World(spec)
+    agent = start_agent(world, agent_name, agent_config, checkpoint)
+    suite = sensor_suite(agent, world, [], spec.seed)
+    monitor = RouteMonitor(world, load_criteria())
     td = TopDown(world.town, px_per_m=PX_PER_M)
     frames = []
     bar = tqdm(total=max_steps or int(monitor.timeout_s / DT), unit="step", desc="view")

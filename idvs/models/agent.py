@@ -32,7 +32,7 @@ import torch
 from idvs.configio import ConfigError, read_yaml
 from idvs.control.agent import AutonomousAgent, GlobalPlan, SensorSpec
 from idvs.control.config import LEARNED_CONFIG_PATH, load_controller_config
-from idvs.control.controller import ControllerDebug, HybridController
+from idvs.control.controller import INTENT_WAYPOINT, ControllerDebug, HybridController
 from idvs.control.perception import Perception
 from idvs.control.planner import RouteLine, RoutePlanner, world_to_ego
 from idvs.data.collect import load_collect_config
@@ -165,7 +165,8 @@ class InterFuserAgent(AutonomousAgent):
         perception = to_perception(out, 0)
         t3 = time.perf_counter()
         ego = EgoState(x=float(gps[0]), y=float(gps[1]), yaw=yaw, speed=speed, steer_angle=0.0, t=float(timestamp))
-        route = None if self.route_line is None else self.route_line.offset(ego.x, ego.y, yaw)
+        route = None if self.route_line is None else \
+            self.route_line.offset(ego.x, ego.y, yaw, perception.waypoints[INTENT_WAYPOINT])
         lidar = input_data["lidar"][1] if self.cfg.lidar_check.enabled else None
         control, debug = self.controller.step(perception, ego, target_ego, cmd, route, lidar)
         t4 = time.perf_counter()

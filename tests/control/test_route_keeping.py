@@ -10,9 +10,10 @@ import pytest
 
 from idvs.configio import ConfigError
 from idvs.control.config import ControllerConfig, LateralConfig, controller_config_from_dict
-from idvs.control.controller import HybridController, route_keeping_weight, stanley_heading
+from idvs.control.controller import HybridController, lane_obstacle_ahead, route_keeping_weight, stanley_heading
 from idvs.control.perception import Perception, objects_to_density
-from idvs.control.planner import Command, RouteLine, RouteOffset
+from idvs.control.planner import Command, RouteLine, RouteOffset, node_curvatures
+from idvs.control.tracker import TrackSet
 from idvs.sim.types import EgoState, RoadOption
 
 LF, LCL = int(RoadOption.LANEFOLLOW), int(RoadOption.CHANGELANELEFT)
@@ -65,6 +66,42 @@ def test_route_line_not_usable_at_bends_turns_and_lane_changes():
     assert lc.offset(15.0, 0.0, 0.0).reason == "lane change near"
 
 
+def test_route_line_arc_reference_on_a_bend():
+    """Plan points every 10 m on a 30 m radius left bend: the reference is the arc, not the chords (which
+    cut inside by the sagitta 10^2 / (8 * 30) = 0.42 m); the tangent and curvature are the circle's."""
+    R, n = 30.0, 8
+    phi = np.arange(n) * 10.0 / R  # arc angle of each point (centre at (0, R), start at the origin heading +x)
+    pts = np.stack([R * np.sin(phi), R - R * np.cos(phi)], 1)
+    line = RouteLine(pts, np.full(n, LF))
+    mid = 2.5 * 10.0 / R  # half-way between plan points 2 and 3, on the arc
+    on_arc = np.array([R * math.sin(mid), R - R * math.cos(mid)])
+    off = line.offset(*on_arc, mid)
+    (ux, uy), (rx, ry) = (pts[3] - pts[2]) / np.linalg.norm(pts[3] - pts[2]), on_arc - pts[2]
+    assert ux * ry - uy * rx == pytest.approx(-R * (1 - math.cos(5.0 / R)), abs=1e-6)  # the chord is 0.42 m left
+    assert off.cross_track == pytest.approx(0.0, abs=1e-3) and off.heading_error == pytest.approx(0.0, abs=1e-3)
+    assert off.curvature == pytest.approx(1.0 / R, rel=1e-3) and off.usable
+    inside = on_arc + 0.5 * np.array([-math.sin(mid), math.cos(mid)])  # 0.5 m towards the centre = left
+    assert line.offset(*inside, mid + 0.1).cross_track == pytest.approx(0.5, abs=1e-3)
+    assert line.offset(*inside, mid + 0.1).heading_error == pytest.approx(0.1, abs=1e-3)
+    # the probe: a point 10 m further along the arc, given in the ego frame, lies on the reference
+    ahead = np.array([R * math.sin(mid + 10.0 / R), R - R * math.cos(mid + 10.0 / R)]) - on_arc
+    c, s = math.cos(mid), math.sin(mid)
+    probe = np.array([c * ahead[0] + s * ahead[1], -s * ahead[0] + c * ahead[1]])
+    assert line.offset(*on_arc, mid, probe).probe_cross_track == pytest.approx(0.0, abs=1e-3)
+    # on the arc with zero error the route law steers the chord angle of the aim point: kappa l / 2
+    lat = LateralConfig()
+    assert stanley_heading(off, 5.0, lat, aim_distance=4.0) == pytest.approx(4.0 / (2 * R), abs=1e-4)
+
+
+def test_node_curvatures_by_hand():
+    pts = np.array([[0, 0], [10, 0], [20, 0], [30, 10]], float)
+    k = node_curvatures(pts)
+    # the circle through (10,0), (20,0), (30,10): 2 * (10*10 - 0*10) / (10 * sqrt(200) * sqrt(500))
+    assert k[0] == 0 and k[1] == 0 and k[3] == 0
+    assert k[2] == pytest.approx(200.0 / (10.0 * math.sqrt(200.0) * math.sqrt(500.0)))
+    assert node_curvatures(pts * [1, -1])[2] == pytest.approx(-k[2])  # mirrored: a right turn
+
+
 def test_route_line_tracks_forward_only():
     # the route comes back 1 m beside its start: the ego at the start is matched to the start, not the return
     pts = np.array([[0, 0], [10, 0], [20, 0], [20, 10], [10, 10], [10, 1], [0, 1]], float)
@@ -93,6 +130,11 @@ def test_weight_and_stanley_by_hand():
     assert route_keeping_weight(lat, None, wp) == 0.0
     overtake = np.stack([np.arange(1, 11) * 2.0, np.linspace(0.5, 3.5, 10)], 1)  # wp[4] 1.83 m left + 0.55
     assert route_keeping_weight(lat, half, overtake) == 0.0
+    assert route_keeping_weight(lat, half, overtake, obstacle_ahead=False) == pytest.approx(0.5)  # a drift
+    # a measured probe (the waypoint against the curved reference) replaces the tangent-line estimate
+    on_bend = RouteOffset(0.55, 0.0, True, probe_cross_track=0.3)
+    assert route_keeping_weight(lat, on_bend, overtake) == pytest.approx(0.5)
+    assert route_keeping_weight(lat, replace(on_bend, probe_cross_track=-2.5), wp) == 0.0
     # theta = -psi - atan(k e / (v + v_soft)) = -0.1 - atan(1.0 / 5.0)
     assert stanley_heading(RouteOffset(1.0, 0.1, True), 4.0, lat) == pytest.approx(-0.1 - math.atan(0.2))
 
@@ -144,3 +186,23 @@ def test_bad_lateral_config():
     with pytest.raises(ConfigError, match="dead bands"):
         controller_config_from_dict({"lateral": {"route_deadband_m": 1.0, "route_full_m": 0.5}})
     assert ControllerConfig().lateral.route_keeping is False  # the expert's default
+
+
+def test_lane_obstacle_ahead_only_for_standing_tracks_in_the_lane():
+    lat = LateralConfig()
+    ego = EgoState(x=100.0, y=50.0, yaw=math.pi / 2, speed=5.0, steer_angle=0.0, t=0.0)  # heading +y
+    route = RouteOffset(0.0, 0.0, True)
+
+    def tracks(xy, v):
+        n = len(xy)
+        return TrackSet(np.arange(n), np.asarray(xy, float).reshape(n, 2), np.asarray(v, float).reshape(n, 2),
+                        np.zeros(n), np.full(n, 4.5), np.full(n, 1.8), np.ones(n), np.zeros(n, np.int64))
+
+    assert lane_obstacle_ahead(lat, route, tracks([[100.0, 70.0]], [[0.0, 0.2]]), ego)  # parked 20 m ahead
+    assert not lane_obstacle_ahead(lat, route, tracks([[100.0, 70.0]], [[0.0, 6.0]]), ego)  # moving
+    assert not lane_obstacle_ahead(lat, route, tracks([[96.5, 70.0]], [[0.0, 0.0]]), ego)  # oncoming lane, 3.5 m
+    assert not lane_obstacle_ahead(lat, route, tracks([[100.0, 40.0]], [[0.0, 0.0]]), ego)  # behind
+    assert not lane_obstacle_ahead(lat, route, tracks([[100.0, 90.0]], [[0.0, 0.0]]), ego)  # 40 m: beyond range
+    # the ego 1 m right of the reference: a car 1 m left of the ego is on the reference
+    assert lane_obstacle_ahead(lat, RouteOffset(-1.0, 0.0, True), tracks([[99.0, 70.0]], [[0.0, 0.0]]), ego)
+    assert not lane_obstacle_ahead(lat, None, tracks([[100.0, 70.0]], [[0.0, 0.0]]), ego)
