@@ -9,3 +9,17 @@ tracker:
   # ... and its heading channel is off by 0.5-1.4 rad on oncoming cars (measured, issue 13): a moving
   # track's box takes the direction it is seen to move in
   heading_from_velocity_above: 2.0   # [m/s]
+lateral:
+  # A crawling learned agent's aim point hovers under aim_min_distance, and the route target 40 m ahead
+  # round the next corner pulled it off its lane (measured, issue 13: route 3, cross-track +1.13 m, then
+  # blocked): aim at the furthest predicted waypoint instead.
+  aim_fallback: far_waypoint
+  # The waypoints drift ~1 m left of the lane towards the oncoming traffic and do not pull back (issue 13):
+  # blend in the Stanley law towards the plan's reference curve (LateralConfig, idvs.control.planner.RouteLine).
+  route_keeping: true
+lidar_check:
+  # Phantom boxes (a parked car at the kerb where there is none held route 3 under an emergency brake for
+  # 100 s) and parked trucks predicted across the lane (route 2, obstacle_false 229 s): keep only the boxes
+  # the LiDAR returns confirm, refit vehicle headings by the L-shape of the returns
+  # (idvs.control.lidar_check).
+  enabled: true
