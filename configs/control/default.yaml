@@ -55,6 +55,7 @@ traffic:
   forced_crossover_steps: 1000     # 50 s at 20 Hz, §3.7
   forced_crossover_max_steps: 200  # 10 s at 20 Hz (ours)
   forced_crossover_speed: 2.0      # [m/s] desired-speed floor while crossing (ours)
+  red_release_steps: 1             # steps without red that reset the stopped-at-red count (ours)
   stop_sign_threshold: 0.6         # (InterFuser)
   stop_sign_release: 0.3           # (ours)
   stop_sign_hold_steps: 20         # 1 s at 20 Hz (ours)

@@ -143,14 +143,17 @@ class TrafficRuleConfig:
     forced_crossover_speed: float = (
         2.0  # [m/s] desired-speed floor while crossing (ours; InterFuser: throttle)
     )
+    # consecutive steps without a red seen that reset the stopped-at-red count (1: any such step, §3.7); a
+    # learned classifier's single-frame dips below light_threshold otherwise restart the 50 s count (ours)
+    red_release_steps: int = 1
     stop_sign_threshold: float = 0.6  # P(stop sign) above this triggers a stop (InterFuser's 0.6)
     stop_sign_release: float = 0.3  # the sign is re-armed only after P(stop sign) falls below this (ours)
     stop_sign_hold_steps: int = 20  # 1 s at 20 Hz fully stopped before proceeding (ours)
 
     def __post_init__(self) -> None:
         require(self.stop_sign_release < self.stop_sign_threshold, "traffic: need release < threshold")
-        require(self.forced_crossover_steps >= 1 and self.stop_sign_hold_steps >= 1,
-                "traffic: need forced_crossover_steps >= 1 and stop_sign_hold_steps >= 1")
+        require(self.forced_crossover_steps >= 1 and self.stop_sign_hold_steps >= 1 and self.red_release_steps >= 1,
+                "traffic: need forced_crossover_steps, stop_sign_hold_steps and red_release_steps >= 1")
 
 
 @dataclass(frozen=True)

@@ -92,14 +92,14 @@ class TrafficDecision:
 class TrafficRules:
     """Traffic-light state machine and stop-sign handling (§3.7).
 
-    Red light: a red light is *seen* when P(red) + P(yellow) > 0.7 (§3.7) and *enforced* only when the ego
-    is close to a junction, P(junction) > ``junction_threshold`` (the paper's Fig. "Safety Validation
-    Logic": "checks if the vehicle is close to a junction before enforcing red light stops"). Each step
-    with an enforced red light and speed < ``stopped_speed`` increments ``red_stopped_steps``; a step
-    without a seen red light resets it to 0. When a step starts with ``red_stopped_steps`` >= 1000
-    (50 s at 20 Hz) a Forced Crossover begins: the light is ignored until P(junction) drops to the
-    threshold (the ego has entered / cleared the junction zone) or ``forced_crossover_max_steps`` have
-    passed. Exactly 1000 stopped steps are held; the 1001st step is released.
+    Red light: a red light is *seen* when P(red) + P(yellow) > 0.7 (§3.7) and *enforced* only when the ego is close
+    to a junction, P(junction) > ``junction_threshold`` (the paper's Fig. "Safety Validation Logic": "checks if the
+    vehicle is close to a junction before enforcing red light stops"). Each step with an enforced red light and
+    speed < ``stopped_speed`` increments ``red_stopped_steps``; ``red_release_steps`` consecutive steps without a
+    seen red light (1 by default) reset it to 0. When a step starts with ``red_stopped_steps`` >= 1000 (50 s at 20
+    Hz) a Forced Crossover begins: the light is ignored until P(junction) drops to the threshold (the ego has
+    entered / cleared the junction zone) or ``forced_crossover_max_steps`` have passed. Exactly 1000 stopped steps
+    are held; the 1001st step is released.
 
     Stop sign: armed -> (P(sign) > ``stop_sign_threshold``) stopping: stop until the ego has been below
     ``stopped_speed`` for ``stop_sign_hold_steps`` consecutive steps -> cleared: proceed; re-armed only
@@ -112,6 +112,7 @@ class TrafficRules:
 
     def reset(self) -> None:
         self.red_stopped_steps = 0
+        self.red_unseen_steps = 0
         self.crossover_steps_left = 0
         self.stop_sign_state = "armed"
         self.stop_sign_hold = 0
@@ -132,8 +133,10 @@ class TrafficRules:
             else:
                 self.crossover_steps_left = 0
         red_stop = False
+        self.red_unseen_steps = 0 if red_seen else self.red_unseen_steps + 1
         if not red_seen:
-            self.red_stopped_steps = 0
+            if self.red_unseen_steps >= cfg.red_release_steps:
+                self.red_stopped_steps = 0
         elif near_junction and not crossing:
             if self.red_stopped_steps >= cfg.forced_crossover_steps:
                 self.red_stopped_steps = 0

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from idvs.configio import ConfigError
 from idvs.control.config import CollisionConfig, TrafficRuleConfig
 from idvs.control.safety import (
     SafetyRule,
@@ -73,6 +74,29 @@ def test_red_counter_counts_only_stopped_steps_and_resets_on_green():
     assert dec.red_stopped_steps == 5
     dec = r.step(0.1, 0.9, 0.0, speed=0.0)  # green
     assert not dec.stop and dec.red_stopped_steps == 0
+
+
+def test_red_release_steps_keeps_the_count_through_single_frame_dips():
+    """A learned classifier at P(red) ~0.87 dips below 0.7 for a frame now and then (measured, issue 13):
+    with red_release_steps = 20 the count survives up to 19 such steps and the crossover still comes."""
+    r = _rules(red_release_steps=20)
+    for _ in range(400):
+        r.step(0.9, 0.9, 0.0, speed=0.0)
+    for _ in range(19):
+        dec = r.step(0.5, 0.9, 0.0, speed=0.0)  # not seen: no stop, the count kept
+    assert not dec.stop and dec.red_stopped_steps == 400
+    for _ in range(600):
+        dec = r.step(0.9, 0.9, 0.0, speed=0.0)
+    assert dec.stop and dec.red_stopped_steps == 1000
+    assert r.step(0.9, 0.9, 0.0, speed=0.0).rule is SafetyRule.FORCED_CROSSOVER
+    r = _rules(red_release_steps=20)
+    for _ in range(400):
+        r.step(0.9, 0.9, 0.0, speed=0.0)
+    for _ in range(20):
+        dec = r.step(0.1, 0.9, 0.0, speed=0.0)  # green for 1 s: released
+    assert dec.red_stopped_steps == 0
+    with pytest.raises(ConfigError):
+        TrafficRuleConfig(red_release_steps=0)
 
 
 def test_red_light_only_near_junction_and_above_0p7():
