@@ -8,6 +8,7 @@ reimplementation where paper and InterFuser are silent.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -106,6 +107,9 @@ class LateralConfig:
     route_overtake_range_m: float = 30.0  # [m] a standing track this far ahead in the lane allows an overtake
     route_overtake_lane_m: float = 1.5    # [m] ... within this of the reference
     route_overtake_speed: float = 1.0     # [m/s] ... moving slower than this
+    # [m] beyond this |cross-track| the plan is no lane-keeping reference: the ego is off its lane (a junction
+    # turn the waypoints missed) and a full-weight pull back sweeps across kerbs and pavements (inf: no cap)
+    route_max_m: float = math.inf
 
     def __post_init__(self) -> None:
         require(self.aim_fallback in ("target", "far_waypoint"), "lateral: aim_fallback must be target or "
@@ -114,8 +118,10 @@ class LateralConfig:
                 "lateral: route dead bands must lie below their full values")
         require(self.route_gain > 0 and self.route_soft_speed > 0 and self.route_intent_m > 0
                 and self.route_bend_max > 0 and self.route_lane_change_m >= 0 and self.route_overtake_range_m > 0
-                and self.route_overtake_lane_m > 0 and self.route_overtake_speed > 0,
-                "lateral: route gain, soft speed, intent and bend must be > 0, lane-change distance >= 0")
+                and self.route_overtake_lane_m > 0 and self.route_overtake_speed > 0
+                and self.route_max_m > self.route_full_m,
+                "lateral: route gain, soft speed, intent, bend and overtake settings must be > 0, lane-change distance "
+                ">= 0, route_max_m > route_full_m")
 
 
 @dataclass(frozen=True)

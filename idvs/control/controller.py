@@ -77,12 +77,12 @@ def lane_obstacle_ahead(lat: LateralConfig, route: RouteOffset | None, tracks: T
 
 def route_keeping_weight(lat: LateralConfig, route: RouteOffset | None, waypoints: np.ndarray,
                          obstacle_ahead: bool = True) -> float:
-    """Weight in [0, 1] of the route law (``LateralConfig``): 0 without a usable reference, or while an
-    obstacle stands in the lane ahead (``lane_obstacle_ahead``) and the waypoint 2.5 s ahead leaves the
-    reference by more than ``route_intent_m`` (``route.probe_cross_track`` when measured, else that waypoint
-    against the tangent line at the ego): an overtake the model means; else the larger of the cross-track
-    and heading-error ramps."""
-    if route is None or not route.usable:
+    """Weight in [0, 1] of the route law (``LateralConfig``): 0 without a usable reference, beyond
+    ``route_max_m`` off it, or while an obstacle stands in the lane ahead (``lane_obstacle_ahead``) and the
+    waypoint 2.5 s ahead leaves the reference by more than ``route_intent_m`` (``route.probe_cross_track`` when
+    measured, else that waypoint against the tangent line at the ego): an overtake the model means; else the
+    larger of the cross-track and heading-error ramps."""
+    if route is None or not route.usable or abs(route.cross_track) > lat.route_max_m:
         return 0.0
     off = route.probe_cross_track
     if off is None:

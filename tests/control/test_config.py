@@ -73,12 +73,16 @@ def test_invariants_hold_without_asserts():
     assert out.strip() == "ConfigError"
 
 
-def test_learned_agents_config_overrides_only_the_tracker_velocity():
+def test_learned_agents_config_overrides_only_what_it_says():
+    """learned.yaml = the defaults + the tracker velocity, lateral and LiDAR-check settings it documents."""
     from dataclasses import replace
 
     from idvs.control.config import LEARNED_CONFIG_PATH, ControllerConfig, load_controller_config
 
     learned = load_controller_config(LEARNED_CONFIG_PATH)
     base = ControllerConfig()
-    assert learned == replace(base, tracker=replace(base.tracker, velocity_source="window", velocity_window_s=0.5,
-                                                     heading_from_velocity_above=2.0))
+    assert learned == replace(
+        base,
+        tracker=replace(base.tracker, velocity_source="window", velocity_window_s=0.5, heading_from_velocity_above=2.0),
+        lateral=replace(base.lateral, aim_fallback="far_waypoint", route_keeping=True),
+        lidar_check=replace(base.lidar_check, enabled=True))

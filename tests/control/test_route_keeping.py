@@ -131,6 +131,9 @@ def test_weight_and_stanley_by_hand():
     overtake = np.stack([np.arange(1, 11) * 2.0, np.linspace(0.5, 3.5, 10)], 1)  # wp[4] 1.83 m left + 0.55
     assert route_keeping_weight(lat, half, overtake) == 0.0
     assert route_keeping_weight(lat, half, overtake, obstacle_ahead=False) == pytest.approx(0.5)  # a drift
+    capped = replace(lat, route_max_m=2.0)  # 11 m off after a missed junction turn: no pull back across kerbs
+    assert route_keeping_weight(capped, RouteOffset(-11.0, 0.3, True), wp) == 0.0
+    assert route_keeping_weight(capped, RouteOffset(-1.0, 0.0, True), wp) == 1.0
     # a measured probe (the waypoint against the curved reference) replaces the tangent-line estimate
     on_bend = RouteOffset(0.55, 0.0, True, probe_cross_track=0.3)
     assert route_keeping_weight(lat, on_bend, overtake) == pytest.approx(0.5)
