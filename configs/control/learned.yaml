@@ -17,9 +17,20 @@ lateral:
   # The waypoints drift ~1 m left of the lane towards the oncoming traffic and do not pull back (issue 13):
   # blend in the Stanley law towards the plan's reference curve (LateralConfig, idvs.control.planner.RouteLine).
   route_keeping: true
+  # ... but not from beyond 2 m off the plan: after a junction turn the waypoints missed (route 0, 11 m off)
+  # a full-weight pull back swept across the pavement into a pedestrian (measured, issue 13)
+  route_max_m: 2.0
 lidar_check:
   # Phantom boxes (a parked car at the kerb where there is none held route 3 under an emergency brake for
   # 100 s) and parked trucks predicted across the lane (route 2, obstacle_false 229 s): keep only the boxes
   # the LiDAR returns confirm, refit vehicle headings by the L-shape of the returns
   # (idvs.control.lidar_check).
   enabled: true
+traffic:
+  # The learned light classifier holds P(red) ~0.87 at a line whose light is green (route 5, causal
+  # confusion: in the expert's data a car stands at a line only at red), and single-frame dips below 0.7
+  # restarted the 50 s forced-crossover count, so the car stood 163 s: 1 s without a red resets it ...
+  red_release_steps: 20
+  # ... and the crossover comes after 25 s, not 50 s: no light of our town is red for longer than 20 s
+  # (configs/town/default.yaml signal: 1.5 all-red + 14 green + 3 yellow + 1.5 all-red of the other group)
+  forced_crossover_steps: 500
