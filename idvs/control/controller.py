@@ -16,7 +16,7 @@ from idvs.control.config import ControllerConfig, LateralConfig
 from idvs.control.lidar_check import LidarCheckReport, check_detections
 from idvs.control.perception import Perception, density_to_objects
 from idvs.control.pid import PIDController
-from idvs.control.planner import Command, RouteOffset
+from idvs.control.planner import Command, RouteOffset, world_to_ego
 from idvs.control.safety import (
     CollisionResult,
     PlannedPath,
@@ -66,9 +66,7 @@ def lane_obstacle_ahead(lat: LateralConfig, route: RouteOffset | None, tracks: T
     around."""
     if route is None or len(tracks) == 0:
         return False
-    c, s = math.cos(ego.yaw), math.sin(ego.yaw)
-    d = tracks.xy - np.array([ego.x, ego.y])
-    xy = np.stack([d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c], axis=1)
+    xy = world_to_ego(tracks.xy, ego.x, ego.y, ego.yaw)
     standing = np.hypot(tracks.v[:, 0], tracks.v[:, 1]) < lat.route_overtake_speed
     on = (xy[:, 0] > 0) & (xy[:, 0] < lat.route_overtake_range_m) \
         & (np.abs(_off_reference(route, xy)) < lat.route_overtake_lane_m)

@@ -219,9 +219,7 @@ class RouteLine:
         he = float(wrap_angle(yaw - ref_yaw))
         probe_cte = None
         if probe is not None:
-            c, s = math.cos(yaw), math.sin(yaw)
-            px, py = float(probe[0]), float(probe[1])
-            q = p + np.array([c * px - s * py, s * px + c * py])
+            q = ego_to_world(np.asarray(probe, dtype=np.float64)[:2], x, y, yaw)
             probe_cte = self._reference(q, self._nearest(q))[0]
         reason = ""
         if max(self._turn[k], self._turn[k + 1]) > self.bend_max:

@@ -117,7 +117,7 @@ def view_route(spec: RouteSpec, agent_name: str, out: Path, every: int = 4, max_
                world_config: WorldConfig | None = None) -> dict:
     """Drive `spec` as ``idvs eval`` does (same world config, agent config, sensor seed and criteria) and
     write every `every`-th frame to `out`."""
-    world = World(spec, world_config) if world_config is not None else World(spec)
+    world = World(spec, world_config)
     agent = start_agent(world, agent_name, agent_config, checkpoint)
     suite = sensor_suite(agent, world, [], spec.seed)
     monitor = RouteMonitor(world, load_criteria())
