@@ -395,7 +395,8 @@ class EventSimulator:
         if not np.isscalar(first):
             j = first[rep] + j * stride[rep]
         t_rel = np.rint(tau1[rep] + j * period[rep])
-        t_rel = np.clip(t_rel, 0.0, dt).astype(np.int64)
+        # (t0, t1]: a crossing within 0.5 us of t0 rounds to t0, which is the previous read's; stamp it t0 + 1 us
+        t_rel = np.clip(t_rel, 1.0, dt).astype(np.int64)
         return t_rel, idx[rep].astype(np.int64), on[rep]
 
     def _shot_noise(

@@ -41,6 +41,16 @@ def test_rising_ramp_emits_on_events_at_threshold_crossings() -> None:
     assert sim.reference[0, 0] == pytest.approx(0.9)  # moves by k thresholds, not to L1
 
 
+def test_crossing_just_after_a_read_stays_in_its_own_interval() -> None:
+    """A level left 1e-7 below the threshold crosses 0.05 us into the next interval: stamped t_prev + 1 us, not
+    t_prev (which belongs to the read before; the discretizer's bins are (e_k, e_k+1] like the reads)."""
+    sim = EventSimulator(1, 1)
+    sim.reset(_const(0.0), 0)
+    assert sim.step(_const(0.2999999), 50_000).size == 0
+    ev = sim.step(_const(0.4), 100_000)
+    assert ev["t"].tolist() == [50_001] and ev["p"].tolist() == [True]
+
+
 def test_falling_ramp_emits_off_events() -> None:
     ev, sim = _single_step(2.0, 1.0, 0, 50_000)
     assert ev["t"].tolist() == [15_000, 30_000, 45_000]
