@@ -13,6 +13,7 @@
     idvs train --model interfuser_dvs --config tiny --data DIR --out RUN [--resume] [--max-steps K]
     idvs val --checkpoint RUN --data DIR [--json]
     idvs profile model --model interfuser_dvs --config tiny|paper [--json F]
+    idvs profile energy|latency --data DIR [--frames 32] [--checkpoint snn_aft=RUN] [--threads 1] [--json F]
 
 Bad input fails before anything runs or is written, in one line on stderr, exit 2 (argparse's usage
 errors included: ``ArgumentParser.error`` prints one line, not the usage). SIGINT / SIGTERM stop the
@@ -168,6 +169,8 @@ def cmd_profile(args: argparse.Namespace) -> int:
         r = profile_controller(n_steps=args.steps)
         print(json.dumps(r, indent=1))
         return 0
+    if args.target in ("energy", "latency"):
+        return _profile_energy(args)
     if args.target == "visibility":
         return _profile_visibility(args)
     if args.target == "model":
@@ -198,6 +201,33 @@ def _profile_model(args: argparse.Namespace) -> int:
 
         atomic_write_text(Path(args.json), json.dumps(d, indent=1, default=str))
     print(format_profile(d))
+    return 0
+
+
+def _profile_energy(args: argparse.Namespace) -> int:
+    """MACs / ACs / energy (and latency) of interfuser, interfuser_dvs and snn_aft on the same real frames."""
+    from idvs.configio import ConfigError
+    from idvs.models.energy import SHIPPED, format_energy, format_latency, profile_models
+
+    if not args.data:
+        raise ConfigError(f"profile {args.target}: --data DIR (a collected dataset with raw events) is required")
+    ckpts = dict(SHIPPED)
+    for item in args.checkpoint or []:
+        name, sep, path = item.partition("=")
+        if not sep or name not in SHIPPED:
+            raise ConfigError(f"--checkpoint {item!r}: expected NAME=PATH with NAME one of {sorted(SHIPPED)}")
+        ckpts[name] = path
+    if args.models:
+        unknown = sorted(set(args.models) - set(SHIPPED))
+        if unknown:
+            raise ConfigError(f"--models: unknown {unknown}; known {sorted(SHIPPED)}")
+        ckpts = {k: v for k, v in ckpts.items() if k in args.models}
+    d = profile_models(ckpts, args.data, frames=args.frames, threads=args.threads, repeats=args.passes)
+    if args.json:
+        from idvs.fsio import atomic_write_text
+
+        atomic_write_text(Path(args.json), json.dumps(d, indent=1, default=str))
+    print(format_energy(d) if args.target == "energy" else format_latency(d))
     return 0
 
 
@@ -467,11 +497,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     pr = sub.add_parser("profile", help="measure speed: sim (steps/s), controller (ms per step); visibility: "
                         "which objects RGB and DVS see per lighting condition (idvs.eval.visibility)")
-    pr.add_argument("target", choices=["sim", "controller", "visibility", "model"])
+    pr.add_argument("target", choices=["sim", "controller", "visibility", "model", "energy", "latency"])
     pr.add_argument("--model", default="interfuser_dvs",
                     help="model: interfuser | interfuser_dvs (sized by --config), a config name (configs/model/) "
                     "or a YAML path")
     pr.add_argument("--config", default="tiny", help="model: size, tiny | paper")
+    pr.add_argument("--data", default=None, help="energy / latency: dataset directory (real frames with raw events)")
+    pr.add_argument("--frames", type=int_at_least(1), default=32, help="energy / latency: frames measured")
+    pr.add_argument("--passes", type=int_at_least(1), default=3, help="latency: timed passes over the frames")
+    pr.add_argument("--checkpoint", action="append", default=None, metavar="NAME=PATH",
+                    help="energy / latency: a model's checkpoint instead of the shipped one (repeatable)")
+    pr.add_argument("--models", type=lambda s: s.split(","), default=None,
+                    help="energy / latency: comma-separated subset of interfuser,interfuser_dvs,snn_aft")
     pr.add_argument("--threads", type=int_at_least(1), default=2, help="model: torch CPU threads")
     pr.add_argument("--repeats", type=int_at_least(1), default=20, help="model: timed forwards (median reported)")
     pr.add_argument("--train-batch", type=int, default=0, help="model: > 0 also times training steps at this batch")
@@ -489,7 +526,7 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--rig", default="tiny", help="visibility: sensor rig (tiny | paper | YAML path)")
     pr.add_argument("--sensors", default=None, help="visibility: camera + DVS preset instead of the rig's (ideal)")
     pr.add_argument("--world-config", type=nonempty, default=None, help="visibility: town/traffic YAML")
-    pr.add_argument("--json", default=None, help="visibility: write the results JSON here")
+    pr.add_argument("--json", default=None, help="visibility / model / energy / latency: write the results JSON here")
     pr.add_argument("--figure", default=None, help="visibility: write the PNG (bars + worst-moment strip) here")
     pr.set_defaults(fn=cmd_profile)
     return p

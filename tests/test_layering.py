@@ -15,3 +15,15 @@ def test_data_imports_neither_control_nor_eval():
             "print(','.join(bad))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "", f"idvs.data pulls in {out}"
+
+
+def test_idvs_never_imports_idvs_snn():
+    """idvs reaches idvs_snn only by name (model / agent registries): importing all of idvs loads none of it."""
+    root = Path(idvs.__file__).parent
+    mods = sorted("idvs." + ".".join(p.relative_to(root).with_suffix("").parts) for p in root.rglob("*.py")
+                  if p.stem != "__init__")
+    code = ("import importlib, sys\n"
+            f"for m in {mods!r}: importlib.import_module(m)\n"
+            "print(','.join(sorted(m for m in sys.modules if m.startswith('idvs_snn'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "", f"importing idvs pulls in {out}"

@@ -76,6 +76,7 @@ AGENTS: dict[str, str] = {
     "lane_follow": "idvs.control.fixtures:LaneFollowAgent",
     "interfuser": "idvs.models.agent:InterFuserAgent",  # learned agents: a checkpoint behind the same controller
     "interfuser_dvs": "idvs.models.agent:InterFuserDVSAgent",
+    "snn_aft": "idvs_snn.agent:SnnAftAgent",  # §5: SNN event backbone + AFT behind the same controller
 }
 
 

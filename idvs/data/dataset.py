@@ -36,6 +36,7 @@ from idvs.data.density import DENSITY_CHANNELS, DENSITY_R
 from idvs.data.labels import LIGHT_STATES, N_WAYPOINTS
 from idvs.sensors.provenance import check_sensor_hash
 from idvs.sensors.rig import RigConfig
+from idvs.sim.config import DT
 
 
 @dataclass(frozen=True)
@@ -105,25 +106,47 @@ class Sample:
     density: torch.Tensor  # (20, 20, 7) float32 (idvs.data.density layout)
     index: torch.Tensor  # () int64 dataset index
     events: dict[str, torch.Tensor] | None = None  # view -> (N, 4) int64 x, y, t [us], p (with_events)
+    time_us: torch.Tensor | None = None  # () int64 [us] the frame's sensor time on the control-step grid (the
+    # end of its event window), when the frame has a time ("t")
+    dvs_bins: dict[str, torch.Tensor] | None = None  # view -> (T, 2, H, W) float32 events binned in time (set by
+    # an event-based model's prepare_batch, e.g. idvs_snn's discretizer; augmented like the event frames)
 
     def to(self, device: torch.device | str) -> Sample:
-        kw = {f.name: getattr(self, f.name) for f in fields(self)}
-        for k, v in kw.items():
+        def move(v: Any) -> Any:
             if isinstance(v, torch.Tensor):
-                kw[k] = v.to(device, non_blocking=True)
-        return Sample(**kw)
+                return v.to(device, non_blocking=True)
+            if isinstance(v, dict):
+                return {k: move(x) for k, x in v.items()}
+            if isinstance(v, list):
+                return [move(x) for x in v]
+            return v
+
+        return Sample(**{f.name: move(getattr(self, f.name)) for f in fields(self)})
 
 
-_TENSOR_FIELDS = [f.name for f in fields(Sample) if f.name != "events"]
+_OPTIONAL_FIELDS = ("events", "time_us", "dvs_bins")
+_TENSOR_FIELDS = [f.name for f in fields(Sample) if f.name not in _OPTIONAL_FIELDS]
 
 
 def collate(items: list[Sample]) -> Sample:
-    """Stack every tensor field; events (variable length) become per-view lists of (N_i, 4) tensors."""
+    """Stack every tensor field; events (variable length) become per-view lists of (N_i, 4) tensors; the
+    optional `time_us` / `dvs_bins` are stacked when every item has them."""
     kw = {k: torch.stack([getattr(s, k) for s in items]) for k in _TENSOR_FIELDS}
     ev = None
     if items[0].events is not None:
         ev = {v: [s.events[v] for s in items] for v in items[0].events}
-    return Sample(**kw, events=ev)
+    t = torch.stack([s.time_us for s in items]) if all(s.time_us is not None for s in items) else None
+    bins = None
+    if all(s.dvs_bins is not None for s in items):
+        bins = {v: torch.stack([s.dvs_bins[v] for s in items]) for v in items[0].dvs_bins}
+    return Sample(**kw, events=ev, time_us=t, dvs_bins=bins)
+
+
+def frame_time_us(t_s: float) -> int:
+    """A frame's time [s] (float32 in the shards) -> [us] on the control-step grid: the sensors stamp a step
+    ``round(t * 1e6)`` with t a multiple of DT, which float32 seconds no longer resolve to the microsecond."""
+    step_us = round(DT * 1e6)
+    return round(float(t_s) / DT) * step_us
 
 
 def events_tensor(ev: np.ndarray) -> torch.Tensor:
@@ -259,4 +282,4 @@ def frame_sample(a: Mapping[str, Any], norm: Normalizer, index: int = 0,
         noise_active=torch.tensor(bool(a["noise_active"]) if "noise_active" in a else False),
         waypoints=f32("waypoints"), traffic_light=f32("traffic_light"), stop_sign=f32("stop_sign"),
         junction=f32("junction"), density=f32("density"), index=torch.tensor(index, dtype=torch.int64),
-        events=events)
+        events=events, time_us=torch.tensor(frame_time_us(a["t"]), dtype=torch.int64) if "t" in a else None)

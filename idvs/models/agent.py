@@ -36,7 +36,7 @@ from idvs.control.controller import INTENT_WAYPOINT, ControllerDebug, HybridCont
 from idvs.control.perception import Perception
 from idvs.control.planner import RouteLine, RoutePlanner, world_to_ego
 from idvs.data.collect import load_collect_config
-from idvs.data.dataset import Normalizer, collate, frame_sample, load_norm_config
+from idvs.data.dataset import Normalizer, collate, events_tensor, frame_sample, load_norm_config
 from idvs.data.features import EventWindow, frame_features
 from idvs.models.decode import to_perception
 from idvs.models.interfuser import fuse_for_inference
@@ -46,7 +46,7 @@ from idvs.sim.types import Control, EgoState
 from idvs.train.export import CHECKPOINT_DIR
 from idvs.train.trainer import load_checkpoint
 
-COMPONENTS = ("rgb_backbone", "lidar_backbone", "dvs_backbone", "tokenizer", "encoder", "decoder", "heads")
+COMPONENTS = ("rgb_backbone", "lidar_backbone", "dvs_backbone", "tokenizer", "encoder", "aft", "decoder", "heads")
 
 
 class ComponentTimer:
@@ -107,10 +107,8 @@ class InterFuserAgent(AutonomousAgent):
         model, meta, weights = load_checkpoint(ckpt)
         self.checkpoint_path = str(weights)  # the file the run manifest hashes
         mc = model.cfg
-        want = "interfuser_dvs" if self.model_family == "interfuser_dvs" else "interfuser"
-        if (want == "interfuser_dvs") != bool(mc.dvs_views):
-            raise ConfigError(f"{ckpt}: a '{mc.name}' model ({'with' if mc.dvs_views else 'without'} DVS views), "
-                              f"not an {want} checkpoint")
+        self.check_model(mc, ckpt)
+        self.uses_events = bool(mc.uses_events)  # the model reads the window's raw events (idvs_snn)
         self.rig: RigConfig = load_rig(mc.rig)
         have, recorded = sensor_hash(self.rig), meta.get("sensor_hash")
         if recorded and recorded != have:
@@ -135,6 +133,13 @@ class InterFuserAgent(AutonomousAgent):
         self.latency: dict[str, list[float]] = {}
         self.last: LearnedStep | None = None
 
+    def check_model(self, mc: Any, ckpt: Path) -> None:
+        """Refuse a checkpoint of another family (ConfigError)."""
+        want = "interfuser_dvs" if self.model_family == "interfuser_dvs" else "interfuser"
+        if mc.uses_events or (want == "interfuser_dvs") != bool(mc.dvs_views):
+            raise ConfigError(f"{ckpt}: a '{mc.name}' model ({'with' if mc.dvs_views else 'without'} DVS views), "
+                              f"not an {want} checkpoint")
+
     def sensors(self) -> list[SensorSpec]:
         return list(self.rig.sensors)
 
@@ -155,8 +160,9 @@ class InterFuserAgent(AutonomousAgent):
         speed = max(0.0, float(input_data["speed"][1]))
         target, cmd = self.route_planner.target(gps)
         target_ego = world_to_ego(target[None], gps[0], gps[1], yaw)[0]
-        sample = frame_sample({**feats.arrays(), "speed": speed, "command": int(cmd), "target_point": target_ego},
-                              self.norm)
+        arrays = {**feats.arrays(), "speed": speed, "command": int(cmd), "target_point": target_ego, "t": timestamp}
+        events = {v: events_tensor(e) for v, e in feats.events.items()} if self.uses_events else None
+        sample = frame_sample(arrays, self.norm, events=events)
         batch = collate([sample])
         t1 = time.perf_counter()
         with torch.inference_mode():

@@ -23,6 +23,7 @@ import timm
 
 from idvs.configio import CONFIG_DIR, REPO_ROOT, ConfigError, deep_merge, from_dict, named_config, read_yaml, require
 from idvs.data.density import DENSITY_R
+from idvs.models.registry import config_class
 from idvs.sensors.rig import rig_path
 
 MODEL_CONFIG_DIR = CONFIG_DIR / "model"
@@ -139,6 +140,11 @@ class ModelConfig:
         require(self.density_bev == 0 or self.lidar, "density_bev: needs the LiDAR (lidar: true)")
 
     @property
+    def uses_events(self) -> bool:
+        """The model reads raw DVS events (``Sample.events``), not only event frames (idvs.models.registry)."""
+        return False
+
+    @property
     def sources(self) -> tuple[str, ...]:
         """Sample field names of the configured sensors, in token order (RGB, LiDAR, DVS)."""
         return (tuple(f"rgb_{v}" for v in self.rgb_views) + (("lidar",) if self.lidar else ())
@@ -210,7 +216,8 @@ def model_config_from_json(text: str, where: str) -> ModelConfig:
     trainer writes it) -> ModelConfig; ConfigError naming `where` when it is unreadable."""
     try:
         d = json.loads(text)["model"]
-        return ModelConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+        cls = config_class(d.get("name"))
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
     except (ValueError, KeyError, TypeError) as e:
         raise ConfigError(f"{where}: unreadable model config in its metadata ({type(e).__name__}: {e})") from None
 
@@ -260,5 +267,6 @@ def load_model_config(name_or_path: str | Path) -> ModelSpec:
     for section in ("model", "loss"):
         if section not in data:
             raise ConfigError(f"{where}: missing section '{section}'")
-    return ModelSpec(model=from_dict(ModelConfig, data["model"], where=f"{where}:model"),
+    name = data["model"].get("name") if isinstance(data["model"], dict) else None
+    return ModelSpec(model=from_dict(config_class(name), data["model"], where=f"{where}:model"),
                      loss=from_dict(LossConfig, data["loss"], where=f"{where}:loss"))

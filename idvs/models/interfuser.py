@@ -37,7 +37,7 @@ from idvs.models.heads import BevDensityHead, Heads
 from idvs.models.inputs import input_shapes
 from idvs.models.outputs import ModelOutput
 from idvs.models.tokens import Tokenizer, TokenLayout, modality, sine_position_encoding
-from idvs.sensors.rig import load_rig
+from idvs.sensors.rig import RigConfig, load_rig
 
 
 def square_view(x: torch.Tensor, size: int) -> torch.Tensor:
@@ -132,6 +132,24 @@ def attention_summary(layout: TokenLayout, enc: torch.Tensor, dec: torch.Tensor,
     return out
 
 
+def build_heads(cfg: ModelConfig, rig: RigConfig | None) -> Heads:
+    """The output heads of `cfg` (with the LiDAR-BEV density path when ``cfg.density_bev``, sized by `rig`)."""
+    bev = None
+    if cfg.density_bev:
+        lid = rig.lidar
+        bev = BevDensityHead(LIDAR_CHANNELS, cfg.density_bev, lid.bev_size, lid.bev_px_per_m, lid.bev_back_m)
+    return Heads(cfg.embed_dim, cfg.density_grid, cfg.density_hidden, cfg.density_cell_dim, cfg.gru_hidden,
+                 cfg.density_decoder, bev)
+
+
+def dvs_view_sizes(cfg: ModelConfig, rig: RigConfig | None) -> dict[str, int]:
+    """DVS source -> the RGB view square its event input is mapped to (``dvs_geometry: view``; else empty)."""
+    if not (cfg.dvs_views and cfg.dvs_geometry == "view"):
+        return {}
+    v = rig.views
+    return {f"dvs_{d}": v.front if d == "front" else v.side for d in cfg.dvs_views}
+
+
 class InterFuser(nn.Module):
     """The driving model: ``forward(batch: Sample) -> ModelOutput`` (module docstring has the data path)."""
 
@@ -159,16 +177,8 @@ class InterFuser(nn.Module):
         self.decoder = QueryDecoder(cfg.embed_dim, cfg.heads, cfg.dec_layers, cfg.ffn_mult, cfg.dropout,
                                     cfg.density_grid)
         rig = load_rig(cfg.rig) if cfg.density_bev or cfg.dvs_views else None
-        bev = None
-        if cfg.density_bev:
-            lid = rig.lidar
-            bev = BevDensityHead(LIDAR_CHANNELS, cfg.density_bev, lid.bev_size, lid.bev_px_per_m, lid.bev_back_m)
-        self.heads = Heads(cfg.embed_dim, cfg.density_grid, cfg.density_hidden, cfg.density_cell_dim, cfg.gru_hidden,
-                           cfg.density_decoder, bev)
-        self.view_size: dict[str, int] = {}  # source -> square size its input is mapped to (dvs_geometry "view")
-        if cfg.dvs_views and cfg.dvs_geometry == "view":
-            v = rig.views
-            self.view_size = {f"dvs_{d}": v.front if d == "front" else v.side for d in cfg.dvs_views}
+        self.heads = build_heads(cfg, rig)
+        self.view_size = dvs_view_sizes(cfg, rig)  # source -> square size its input is mapped to
         self.nominal_layout = self.token_layout(input_shapes(cfg.rig))  # at the config rig's input sizes
 
     def backbones(self) -> dict[str, Backbone]:
@@ -235,4 +245,7 @@ def fuse_for_inference(model: InterFuser) -> InterFuser:
     fused = copy.deepcopy(model).eval()
     for backbone in fused.backbones().values():
         backbone.body = fx_fuse_conv_bn(backbone.body)
+    extra = getattr(fused, "fuse_inference_extra", None)  # a family's own folding (idvs_snn: its SNN's BNs)
+    if extra is not None:
+        extra()
     return fused

@@ -156,7 +156,8 @@ def compute_losses(out: ModelOutput, batch: Sample, cfg: LossConfig) -> tuple[to
     """The total loss (module docstring) and its detached terms for logging.
 
     Terms: ``loss`` (total), ``wp``, ``map``, ``prob``, ``prob0``, ``prob1``, ``meta``, ``tf``, ``light``,
-    ``stop``, ``junction`` (+ ``speed`` with density_form "interfuser", weighted by ``speed_weight``).
+    ``stop``, ``junction`` (+ ``speed`` with density_form "interfuser", weighted by ``speed_weight``), and every
+    term of ``out.aux_losses`` (added to the total as given).
     """
     wp = waypoint_loss(out.waypoints, batch.waypoints, cfg.waypoint_form)
     if cfg.density_form == "paper":
@@ -170,5 +171,8 @@ def compute_losses(out: ModelOutput, batch: Sample, cfg: LossConfig) -> tuple[to
     total = cfg.lambda_wp * wp + cfg.lambda_traffic * dens["map"] + cfg.lambda_cls * l_tf
     if "speed" in dens:
         total = total + cfg.speed_weight * dens["speed"]
-    terms = {"loss": total, "wp": wp, **dens, "tf": l_tf, **tf}
+    aux = out.aux_losses or {}
+    for v in aux.values():
+        total = total + v
+    terms = {"loss": total, "wp": wp, **dens, "tf": l_tf, **tf, **aux}
     return total, {k: v.detach() for k, v in terms.items()}

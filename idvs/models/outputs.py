@@ -23,6 +23,9 @@ class ModelOutput:
     density_logit: torch.Tensor  # (B, R, R) logit of DensityChannel.PROB (idvs.data.density layout)
     density_meta: torch.Tensor  # (B, R, R, 6) DensityChannel.OFFSET_X ... SPEED, in label units (m, rad, m/s)
     attention: dict[str, torch.Tensor] | None = None  # optional diagnostics, e.g. per-sensor-group attention
+    # extra loss terms the model itself contributes, already weighted (e.g. idvs_snn's firing-rate regulariser):
+    # ``idvs.models.losses.compute_losses`` adds each to the total and logs it under its name
+    aux_losses: dict[str, torch.Tensor] | None = None
 
     def detach(self) -> ModelOutput:
         kw = {}

@@ -81,14 +81,16 @@ def forward_ms(model: InterFuser, batch: Sample, repeats: int = 20, warmup: int 
         return _timed(lambda: model(batch), repeats, warmup)
 
 
-def component_ms(model: InterFuser, batch: Sample, repeats: int = 10) -> dict[str, float]:
-    """Component -> median wall ms per eval forward (forward hooks on the top-level components; a backbone
-    called once per view-size group counts all its calls)."""
+def component_times(model: torch.nn.Module, batches: list[Sample], repeats: int,
+                    components: tuple[str, ...] = COMPONENTS) -> dict[str, list[float]]:
+    """Wall ms of every eval forward of `batches` (`repeats` passes after one untimed pass) under
+    ``inference_mode``: ``forward`` and each of `components` present on the model (forward hooks on the
+    top-level modules; a backbone called once per view-size group counts all its calls)."""
     acc: dict[str, float] = {}
     start: dict[str, float] = {}
     hooks = []
-    for c in COMPONENTS:
-        m = getattr(model, c)
+    for c in components:
+        m = getattr(model, c, None)
         if m is None:
             continue
         hooks.append(m.register_forward_pre_hook(lambda _m, _a, c=c: start.__setitem__(c, time.perf_counter())))
@@ -98,15 +100,26 @@ def component_ms(model: InterFuser, batch: Sample, repeats: int = 10) -> dict[st
     model.eval()
     try:
         with torch.inference_mode():
-            model(batch)
+            for b in batches:
+                model(b)
             for _ in range(repeats):
-                acc.clear()
-                model(batch)
-                for c, v in acc.items():
-                    runs.setdefault(c, []).append(v * 1e3)
+                for b in batches:
+                    acc.clear()
+                    t0 = time.perf_counter()
+                    model(b)
+                    runs.setdefault("forward", []).append((time.perf_counter() - t0) * 1e3)
+                    for c, v in acc.items():
+                        runs.setdefault(c, []).append(v * 1e3)
     finally:
         for h in hooks:
             h.remove()
+    return runs
+
+
+def component_ms(model: InterFuser, batch: Sample, repeats: int = 10) -> dict[str, float]:
+    """Component -> median wall ms per eval forward of `batch` (``component_times``)."""
+    runs = component_times(model, [batch], repeats)
+    runs.pop("forward")
     return {c: statistics.median(v) for c, v in runs.items()}
 
 

@@ -48,7 +48,9 @@ What each augmentation means physically, and what it changes:
    ON channel (equally likely), simulating sparse or polarity-biased sensors.
 
 Camera warps use ``grid_sample`` (align_corners=False): bilinear for RGB, nearest for DVS counts and the
-LiDAR BEV. Raw events (``Sample.events``) are not transformed: a batch carrying them is refused.
+LiDAR BEV. Events binned in time (``Sample.dvs_bins``, view -> (B, T, 2, H, W), an event model's
+``prepare_batch``) get exactly what their view's event frame gets: the same flip, warp (each bin a channel) and
+polarity mask. Raw events (``Sample.events``) are not transformed: a batch still carrying them is refused.
 
 Randomness: every frame's parameters come from 12 uniforms ``U[0, 1)``, drawn either from one
 ``torch.Generator`` (``generator=``: (B, 12) in one call) or from one generator per frame seeded by
@@ -236,7 +238,18 @@ def flip_batch(b: Sample, mask: torch.Tensor) -> Sample:
         target_point=sel(b.target_point, _mirror_y(b.target_point)),
         waypoints=sel(b.waypoints, _mirror_y(b.waypoints)),
         density=sel(b.density, flip_density(b.density)),
+        dvs_bins=None if b.dvs_bins is None else {
+            "front": sel(b.dvs_bins["front"], hf(b.dvs_bins["front"])),
+            "left": sel(b.dvs_bins["left"], hf(b.dvs_bins["right"])),
+            "right": sel(b.dvs_bins["right"], hf(b.dvs_bins["left"]))},
     )
+
+
+def _per_bin(bins: torch.Tensor, fn) -> torch.Tensor:
+    """Apply an image op `fn` ((B, C, H, W) -> same) to (B, T, 2, H, W) binned events, each bin x polarity a
+    channel."""
+    bsz, t, c, h, w = bins.shape
+    return fn(bins.reshape(bsz, t * c, h, w)).reshape(bsz, t, c, h, w)
 
 
 # ------------------------------------------------------------------------------------------- rotation / zoom
@@ -378,7 +391,8 @@ class Augmenter:
     def apply(self, b: Sample, p: AugmentParams) -> Sample:
         """Flip, then rotation + zoom, then colour jitter and polarity masking."""
         if b.events is not None:
-            raise ConfigError("augment: raw events are not augmented; load the training data without with_events")
+            raise ConfigError("augment: raw events are not augmented; bin them first (the model's prepare_batch, "
+                              "Sample.dvs_bins) or load the training data without with_events")
         dev = b.waypoints.device
         b = flip_batch(b, p.flip.to(dev))
         cfg = self.cfg
@@ -389,6 +403,9 @@ class Augmenter:
                   for f in RGB_FIELDS}
             kw.update({f: camera_warp(getattr(b, f), yaw, zoom, self.geo.tan_half_fov[f], "nearest")
                        for f in DVS_FIELDS})
+            if b.dvs_bins is not None:
+                kw["dvs_bins"] = {v: _per_bin(x, lambda y, f=f"dvs_{v}": camera_warp(
+                    y, yaw, zoom, self.geo.tan_half_fov[f], "nearest")) for v, x in b.dvs_bins.items()}
             if cfg.rotation_deg > 0:
                 kw.update(lidar=bev_rotate(b.lidar, yaw, self.geo), waypoints=rotate_points(b.waypoints, yaw),
                           target_point=rotate_points(b.target_point, yaw), density=rotate_density(b.density, yaw))
@@ -397,5 +414,10 @@ class Augmenter:
             args = (p.brightness.to(dev), p.contrast.to(dev), p.saturation.to(dev), self.mean, self.std)
             b = replace(b, **{f: colour_jitter(getattr(b, f), *args) for f in RGB_FIELDS})
         if cfg.polarity_mask_p > 0:
-            b = replace(b, **{f: mask_polarity(getattr(b, f), p.drop_polarity[:, k]) for k, f in enumerate(DVS_FIELDS)})
+            drop = {f: p.drop_polarity[:, k] for k, f in enumerate(DVS_FIELDS)}
+            kw = {f: mask_polarity(getattr(b, f), drop[f]) for f in DVS_FIELDS}
+            if b.dvs_bins is not None:
+                kw["dvs_bins"] = {v: mask_polarity(x.transpose(1, 2).flatten(2, 3), drop[f"dvs_{v}"]).unflatten(
+                    2, (x.shape[1], x.shape[3])).transpose(1, 2) for v, x in b.dvs_bins.items()}
+            b = replace(b, **kw)
         return b

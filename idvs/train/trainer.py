@@ -93,7 +93,7 @@ def default_config_loader(name_or_path: str | Path) -> Any:
 
 
 def default_model_factory(model_cfg: Any) -> nn.Module:
-    from idvs.models.interfuser import build_model
+    from idvs.models.registry import build_model  # InterFuser(DVS), or a registered family (idvs_snn)
 
     return build_model(model_cfg)
 
@@ -105,9 +105,12 @@ def default_loss_fn(out: ModelOutput, batch: Sample, loss_cfg: Any) -> tuple[tor
 
 
 def default_init_fn(model: nn.Module, state_dict: dict[str, torch.Tensor]) -> Any:
+    """The model's own ``init_from_state`` when it has one (idvs_snn: ANN -> SNN transfer), else
+    ``idvs.models.backbones.init_from_checkpoint``."""
     from idvs.models.backbones import init_from_checkpoint
 
-    return init_from_checkpoint(model, state_dict)
+    own = getattr(model, "init_from_state", None)
+    return own(state_dict) if own is not None else init_from_checkpoint(model, state_dict)
 
 
 def model_config_dict(cfg: Any) -> dict:
@@ -550,6 +553,8 @@ def train(model_cfg_name_or_path: str | Path | Any, train_cfg: TrainConfig | str
     mcfg = config_loader(model_cfg_name_or_path) if isinstance(model_cfg_name_or_path, str | Path) \
         else model_cfg_name_or_path
     mcfg_dict = model_config_dict(mcfg)
+    if getattr(getattr(mcfg, "model", mcfg), "uses_events", False):
+        ds.with_events = True  # an event-based model (idvs_snn) reads each frame's raw DVS events
     model_name = str(model_cfg_name_or_path) if isinstance(model_cfg_name_or_path, str | Path) else "object"
     ctx = init_distributed(device)
     try:
@@ -622,6 +627,7 @@ def _train(tc: TrainConfig, mcfg: Any, mcfg_dict: dict, model_name: str, ds: Dri
         sched.load_state_dict(st["scheduler"])
         step, start_epoch, start_pos = int(st["step"]), int(st["epoch"]), int(st["batch_in_epoch"])
         set_rng_state(st["rng"][ctx.rank])
+    prepare = getattr(model, "prepare_batch", None)  # an event model's raw-events -> dense step (idvs.models.registry)
     model = wrap_model(model, ctx, tc.ddp_find_unused)
     params = [p for p in model.parameters() if p.requires_grad]
     bf16 = use_bf16(tc.amp, ctx.device)
@@ -677,6 +683,8 @@ def _train(tc: TrainConfig, mcfg: Any, mcfg_dict: dict, model_name: str, ds: Dri
                 g["lr"] = lr
             batch = batch.to(ctx.device)
             if augmenter is not None:
+                if prepare is not None:  # raw events -> dense tensors the augmenter can flip / warp
+                    batch = prepare(batch)
                 batch = augmenter(batch, seeds=frame_seeds(tc.seed, epoch, batch.index))
             opt.zero_grad(set_to_none=True)
             total, terms = forward_backward(model, batch, loss_fn, loss_cfg, bf16)

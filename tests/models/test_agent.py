@@ -15,7 +15,7 @@ from idvs.control.agent import resolve_agent
 from idvs.eval.route_runner import global_plan
 from idvs.models.agent import InterFuserAgent, InterFuserDVSAgent
 from idvs.models.config import load_model_config
-from idvs.models.interfuser import build_model
+from idvs.models.registry import build_model  # every family (InterFuser, idvs_snn's) by its config name
 from idvs.sensors.provenance import sensor_hash
 from idvs.sensors.rig import SensorSuite
 from idvs.sim.world import World
@@ -23,6 +23,7 @@ from idvs.train.trainer import load_checkpoint, model_config_dict, save_weights
 
 
 def _checkpoint(tmp_path, name: str, fp16: bool = False, hash_: str | None = None) -> str:
+    """A random-weights checkpoint of model config `name` with its config and sensor hash in the metadata."""
     torch.manual_seed(0)
     spec = load_model_config(name)
     model = build_model(spec.model)
