@@ -92,7 +92,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
     for note in open_run(out, manifest):  # refuses an --out made by another agent / config / limit
         print(note)
     jobs = [RouteJob(s.route_id, s.seed, s, args.agent, args.suite, args.world_config, args.agent_config,
-                     args.max_steps, faults, agent.checkpoint_path) for s in specs]
+                     args.max_steps, faults, agent.checkpoint_path, manifest["identity"]["agent_config"])
+            for s in specs]
     meta = {"agent": args.agent, "suite": args.suite, "seeds_arg": args.seeds, "run_manifest": "run_manifest.json",
             "config": {"world": to_dict(world), "agent": args.agent,
                        "agent_config": args.agent_config, "routes": [s.to_dict() for s in specs],

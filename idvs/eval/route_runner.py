@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from idvs.configio import read_yaml
 from idvs.control.agent import AutonomousAgent, GlobalPlan, make_agent
 from idvs.eval.evaluator import RouteCrash
 from idvs.eval.infractions import RouteMonitor, load_criteria
@@ -37,6 +38,9 @@ class RouteJob:
     max_steps: int | None = None  # cut the run short (tests); the record says "Failed - step limit"
     faults: tuple[FaultSpec, ...] = ()  # sensor faults injected into the agent's readings (seeded by `seed`)
     checkpoint: str | None = None  # a learned agent's weights (set as its checkpoint_path before setup)
+    # the run manifest's agent_config hash: a worker whose agent resolves another config (a controller YAML
+    # edited while the run goes on) refuses to drive, so one run never mixes two configs
+    agent_config_hash: str | None = None
 
 
 def global_plan(route: Route, spacing: float = PLAN_SPACING_M) -> GlobalPlan:
@@ -75,11 +79,25 @@ def sensor_suite(agent: AutonomousAgent, world: World, faults: list[FaultSpec], 
     return SensorSuite(agent.sensors(), world, faults=faults, fault_seed=seed)
 
 
+class ConfigChanged(RuntimeError):
+    """A route worker's agent config differs from the run manifest's (the route is not driven)."""
+
+
 def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
     wall0 = time.perf_counter()
     cfg = load_world_config(job.world_config)
     world = World(job.spec, cfg, where=f"suite {job.suite}")
     agent = start_agent(world, job.agent, job.agent_config, job.checkpoint)
+    if job.agent_config_hash is not None:
+        from idvs.eval.run_manifest import agent_resolved_config, config_hash
+
+        raw = read_yaml(job.agent_config) if job.agent_config is not None else None
+        have = config_hash(agent_resolved_config(agent, raw))
+        if have != job.agent_config_hash:
+            agent.destroy()
+            raise ConfigChanged(f"the agent's resolved config (hash {have}) is not the run's "
+                                f"({job.agent_config_hash}): a config file changed while the run went on; rerun "
+                                "after restoring it, or use a new --out")
     suite = sensor_suite(agent, world, job.faults, job.seed)
     criteria = load_criteria()
     monitor = RouteMonitor(world, criteria)

@@ -130,6 +130,13 @@ def load_agent_class(name: str) -> type:
         raise AgentError(f"agent '{name}' cannot be loaded: {type(e).__name__}: {first}") from None
 
 
+def agent_resolved_config(agent: Any, raw: Any) -> Any:
+    """What the manifest records as an agent's config: its resolved ``cfg`` dataclass when it has one (a learned
+    agent's controller, read from files at setup), else the raw agent-config YAML."""
+    cfg = getattr(agent, "cfg", None)
+    return _plain(cfg) if dataclasses.is_dataclass(cfg) and not isinstance(cfg, type) else _plain(raw)
+
+
 def inspect_agent(name: str, agent_config: str | None = None, checkpoint: str | None = None) -> AgentInfo:
     """Resolve `name`, check `agent_config` (exists, valid YAML), set the agent up with it (and `checkpoint` as
     its ``checkpoint_path``) once and read its sensors, resolved config and checkpoint. Raises AgentError /
@@ -148,8 +155,7 @@ def inspect_agent(name: str, agent_config: str | None = None, checkpoint: str | 
             agent.checkpoint_path = checkpoint
         agent.setup(agent_config)
         sensors = tuple(agent.sensors())
-        cfg = getattr(agent, "cfg", None)
-        config = _plain(cfg) if dataclasses.is_dataclass(cfg) and not isinstance(cfg, type) else _plain(raw)
+        config = agent_resolved_config(agent, raw)
         ckpt = getattr(agent, "checkpoint_path", None)
         rig = getattr(agent, "rig", None)
         agent.destroy()

@@ -112,3 +112,23 @@ def test_checkpoint_is_hashed_and_a_changed_one_refused(tmp_path: Path):
     ckpt.write_bytes(b"weights v2")
     with pytest.raises(ConfigError, match=r"agent checkpoint \(sha256\)"):
         rm.open_run(tmp_path / "run", _manifest(agent, str(cfg)))
+
+
+def test_a_worker_refuses_an_agent_config_changed_since_the_run_started(suites, tmp_path: Path):
+    """The manifest hashes the agent's resolved config at the start; a route worker that resolves another one
+    (here the learned agent's controller YAML, edited after the run started) raises instead of driving, so one
+    results folder never mixes two controllers."""
+    from idvs.eval.route_runner import ConfigChanged, RouteJob, run_route
+
+    spec = suites["town_short"][0]
+    ctl = tmp_path / "ctl.yaml"
+    ctl.write_text("traffic:\n  red_release_steps: 20\n")
+    agent_yaml = tmp_path / "agent.yaml"
+    agent_yaml.write_text(f"controller: {ctl}\n")
+    run_hash = rm.config_hash(rm.inspect_agent("interfuser_dvs", str(agent_yaml)).config)
+    job = RouteJob(spec.route_id, spec.seed, spec, "interfuser_dvs", "town_short", agent_config=str(agent_yaml),
+                   max_steps=2, agent_config_hash=run_hash)
+    assert run_route(job, tmp_path / "log.txt").status == "Failed - step limit"
+    ctl.write_text("traffic:\n  red_release_steps: 5\n")  # edited while the run goes on
+    with pytest.raises(ConfigChanged, match="not the run's"):
+        run_route(job, tmp_path / "log.txt")
