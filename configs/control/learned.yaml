@@ -34,3 +34,10 @@ traffic:
   # ... and the crossover comes after 25 s, not 50 s: no light of our town is red for longer than 20 s
   # (configs/town/default.yaml signal: 1.5 all-red + 14 green + 3 yellow + 1.5 all-red of the other group)
   forced_crossover_steps: 500
+overtake:
+  # Scenario B (a double-parked car on a two-way single-lane road, every town_long route has one) blocked
+  # the learned agent for good: it stood 9.3 m behind the car until the 180 s blocked rule (town_long route 0,
+  # 161 m of 1124). The expert's manoeuvre from tracks, the plan and GNSS + compass (idvs.control.overtake):
+  # after 5 s behind a standing track on the plan, with the oncoming lane clear, no queue beyond it and no
+  # junction of the plan within 25 m past it (measured on route 0: past it, 255 m by t = 173 s).
+  enabled: true

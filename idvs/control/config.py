@@ -226,6 +226,31 @@ class LidarCheckConfig:
 
 
 @dataclass(frozen=True)
+class OvertakeConfig:
+    """Overtaking a standing obstacle from perception (``idvs.control.overtake`` has the rules; ours)."""
+
+    enabled: bool = False
+    wait_s: float = 5.0  # [s] standing behind the obstacle before an overtake is considered
+    stop_speed: float = 0.5  # [m/s] the ego counts as standing below this
+    standing_speed: float = 0.5  # [m/s] a track counts as standing below this
+    max_gap_m: float = 15.0  # [m] obstacle centre at most this far ahead of the ego centre
+    lane_m: float = 1.2  # [m] obstacle within this of the reference (the expert's 1.2 m)
+    queue_gap_m: float = 10.0  # [m] a second standing track this close beyond the obstacle = a queue
+    junction_clear_m: float = 25.0  # [m] no junction node of the plan this close past the obstacle
+    offset_m: float = 3.5  # [m] lateral shift (configs/control/expert.yaml overtake_offset_m)
+    ramp_m: float = 11.0  # [m] each ramp (expert overtake_ramp_m)
+    speed: float = 4.5  # [m/s] speed during the manoeuvre (expert overtake_speed)
+    margin_s: float = 3.0  # [s] extra time the oncoming lane must stay clear (expert overtake_margin_s)
+    lost_s: float = 2.0  # [s] obstacle track unseen this long while waiting: start over
+
+    def __post_init__(self) -> None:
+        for name in ("wait_s", "stop_speed", "standing_speed", "max_gap_m", "lane_m", "queue_gap_m",
+                     "offset_m", "ramp_m", "speed", "lost_s"):
+            require(getattr(self, name) > 0, f"overtake.{name}: must be > 0")
+        require(self.margin_s >= 0 and self.junction_clear_m >= 0, "overtake: margin_s, junction_clear_m >= 0")
+
+
+@dataclass(frozen=True)
 class ControllerConfig:
     """Everything ``HybridController`` needs."""
 
@@ -242,6 +267,7 @@ class ControllerConfig:
     traffic: TrafficRuleConfig = field(default_factory=TrafficRuleConfig)
     collision: CollisionConfig = field(default_factory=CollisionConfig)
     lidar_check: LidarCheckConfig = field(default_factory=LidarCheckConfig)
+    overtake: OvertakeConfig = field(default_factory=OvertakeConfig)
 
 
 def config_to_dict(cfg: Any) -> dict[str, Any]:

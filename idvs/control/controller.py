@@ -14,6 +14,7 @@ import numpy as np
 
 from idvs.control.config import ControllerConfig, LateralConfig
 from idvs.control.lidar_check import LidarCheckReport, check_detections
+from idvs.control.overtake import Overtaker
 from idvs.control.perception import Perception, density_to_objects
 from idvs.control.pid import PIDController
 from idvs.control.planner import Command, RouteOffset, world_to_ego
@@ -124,6 +125,7 @@ class ControllerDebug:
     collision check itself is analytic (``idvs.control.safety.corridor_clearance``).
     """
 
+    overtake: str  # the perception overtake's phase: "" (none), "wait", "drive" (idvs.control.overtake)
     route_weight: float  # weight of the route-keeping law in the steering heading (0: waypoints alone)
     lidar_check: LidarCheckReport | None  # what the LiDAR check did to the detections (None: not run)
     target_ego: np.ndarray  # (2,) [m] route target given to step()
@@ -176,6 +178,7 @@ class HybridController:
         self.speed_pid = PIDController(s.kp, s.ki, s.kd, s.n)
         self.tracker = Tracker(config.tracker)
         self.rules = TrafficRules(config.traffic)
+        self.overtaker = Overtaker(config.overtake)
 
     def reset(self) -> None:
         """Back to the freshly constructed state (start of a route)."""
@@ -183,6 +186,7 @@ class HybridController:
         self.speed_pid.reset()
         self.tracker.reset()
         self.rules.reset()
+        self.overtaker.reset()
 
     def step(
         self,
@@ -225,8 +229,14 @@ class HybridController:
             detections, lidar_report = check_detections(detections, lidar, cfg.lidar_check)
         tracks = self.tracker.update(detections, ego.x, ego.y, ego.yaw, ego.t)
 
-        # Lateral: InterFuser's aim point between the first two waypoints.
+        # Lateral: InterFuser's aim point between the first two waypoints (an overtake's path replaces them).
         wp = perception.waypoints.astype(np.float64)  # (L, 2)
+        overtake = None
+        if cfg.overtake.enabled:
+            overtake = self.overtaker.step(tracks, ego, route, perception.p_red_or_yellow,
+                                           math.inf if route is None else route.junction_ahead_m)
+            if overtake is not None:
+                wp = overtake
         (x0, y0), (x1, y1) = wp[:2].tolist()
         ax, ay = (x0 + x1) / 2.0, (y0 + y1) / 2.0
         lat = cfg.lateral
@@ -239,7 +249,7 @@ class HybridController:
                 ax, ay = wp[far[-1]].tolist() if len(far) else (1.0, 0.0)
         theta = math.atan2(ay, ax)  # heading_error
         route_w = route_keeping_weight(lat, route, wp, lane_obstacle_ahead(lat, route, tracks, ego)) \
-            if lat.route_keeping else 0.0
+            if lat.route_keeping and overtake is None else 0.0
         if route_w > 0.0:
             theta = (1.0 - route_w) * theta + route_w * stanley_heading(route, speed, lat, math.hypot(ax, ay))
         e_steer = steer_error(theta) if speed >= cfg.lateral.min_speed else 0.0
@@ -262,6 +272,8 @@ class HybridController:
         if traffic.rule is SafetyRule.FORCED_CROSSOVER:  # clear the junction even if the waypoints stall
             v_wp = max(v_wp, cfg.traffic.forced_crossover_speed)
         v_nominal = min(v_wp, v_curve, cfg.collision.v_max)
+        if overtake is not None:
+            v_nominal = min(v_nominal, cfg.overtake.speed)
         force_brake = col.emergency or traffic.stop
         desired = 0.0 if force_brake else min(v_nominal, col.v_cmd)
 
@@ -284,6 +296,7 @@ class HybridController:
 
         c = cfg.collision
         debug = ControllerDebug(
+            overtake=self.overtaker.phase,
             route_weight=route_w,
             lidar_check=lidar_report,
             target_ego=target,

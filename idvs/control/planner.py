@@ -125,6 +125,8 @@ class RouteOffset:
     reason: str = ""
     curvature: float = 0.0
     probe_cross_track: float | None = None
+    junction_ahead_m: float = math.inf  # [m] along the plan from the ego to the next junction node (LEFT /
+    # RIGHT / STRAIGHT command: the plan's commands change at junctions); 0 inside one, inf: none ahead
 
 
 def node_curvatures(points: np.ndarray) -> np.ndarray:
@@ -139,6 +141,9 @@ def node_curvatures(points: np.ndarray) -> np.ndarray:
         kappa[1:-1] = 2.0 * cross / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
                                      * np.linalg.norm(p[2:] - p[:-2], axis=1))
     return kappa
+
+
+JUNCTION_COMMANDS = (RoadOption.LEFT, RoadOption.RIGHT, RoadOption.STRAIGHT)
 
 
 class RouteLine:
@@ -221,6 +226,14 @@ class RouteLine:
         if probe is not None:
             q = ego_to_world(np.asarray(probe, dtype=np.float64)[:2], x, y, yaw)
             probe_cte = self._reference(q, self._nearest(q))[0]
+        junction = np.flatnonzero(np.isin(self._cmd[k:-1], JUNCTION_COMMANDS))  # segments k.. that are junctions
+        if len(junction) == 0:
+            ahead = math.inf
+        elif junction[0] == 0:
+            ahead = 0.0
+        else:
+            along = float(np.clip(self._u[k] @ (p - self._p[k]), 0.0, self._len[k]))
+            ahead = float(self._len[k] - along + self._len[k + 1:k + junction[0]].sum())
         reason = ""
         if max(self._turn[k], self._turn[k + 1]) > self.bend_max:
             reason = "plan bends"
@@ -229,4 +242,4 @@ class RouteLine:
         elif len(self._lane_change) and float(np.min(np.linalg.norm(self._lane_change - p, axis=1))) \
                 <= self.lane_change_m:
             reason = "lane change near"
-        return RouteOffset(cte, he, not reason, reason, kappa, probe_cte)
+        return RouteOffset(cte, he, not reason, reason, kappa, probe_cte, ahead)

@@ -74,7 +74,8 @@ def test_invariants_hold_without_asserts():
 
 
 def test_learned_agents_config_overrides_only_what_it_says():
-    """learned.yaml = the defaults + the tracker velocity, lateral and LiDAR-check settings it documents."""
+    """learned.yaml = the defaults + the tracker velocity, lateral, LiDAR-check, traffic and overtake settings it
+    documents."""
     from dataclasses import replace
 
     from idvs.control.config import LEARNED_CONFIG_PATH, ControllerConfig, load_controller_config
@@ -86,4 +87,5 @@ def test_learned_agents_config_overrides_only_what_it_says():
         tracker=replace(base.tracker, velocity_source="window", velocity_window_s=0.5, heading_from_velocity_above=2.0),
         lateral=replace(base.lateral, aim_fallback="far_waypoint", route_keeping=True, route_max_m=2.0),
         lidar_check=replace(base.lidar_check, enabled=True),
-        traffic=replace(base.traffic, red_release_steps=20, forced_crossover_steps=500))
+        traffic=replace(base.traffic, red_release_steps=20, forced_crossover_steps=500),
+        overtake=replace(base.overtake, enabled=True))

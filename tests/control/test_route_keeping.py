@@ -209,3 +209,14 @@ def test_lane_obstacle_ahead_only_for_standing_tracks_in_the_lane():
     # the ego 1 m right of the reference: a car 1 m left of the ego is on the reference
     assert lane_obstacle_ahead(lat, RouteOffset(-1.0, 0.0, True), tracks([[99.0, 70.0]], [[0.0, 0.0]]), ego)
     assert not lane_obstacle_ahead(lat, None, tracks([[100.0, 70.0]], [[0.0, 0.0]]), ego)
+
+
+def test_junction_ahead_along_the_plan_by_hand():
+    """Plan points every 10 m on y = 0; the junction (LEFT) starts at the node x = 40: from x = 12 it is 28 m
+    ahead, inside it 0, past the junction's last segment none (inf)."""
+    pts = np.stack([np.arange(0.0, 80.0, 10.0), np.zeros(8)], 1)
+    cmds = [RoadOption.LANEFOLLOW] * 4 + [RoadOption.LEFT] * 2 + [RoadOption.LANEFOLLOW] * 2
+    line = RouteLine(pts, cmds)
+    assert line.offset(12.0, 0.3, 0.0).junction_ahead_m == pytest.approx(28.0)
+    assert line.offset(45.0, 0.0, 0.0).junction_ahead_m == 0.0
+    assert line.offset(65.0, 0.0, 0.0).junction_ahead_m == math.inf
