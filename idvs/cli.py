@@ -472,7 +472,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from idvs.train.cli import add_train_args, add_val_args, run_train, run_val
 
-    t = sub.add_parser("train", help="train a model (interfuser | interfuser_dvs) on a collected dataset")
+    t = sub.add_parser("train", help="train a model (interfuser | interfuser_dvs | snn_aft) on a collected dataset")
     add_train_args(t)
     t.set_defaults(fn=run_train)
     ex = sub.add_parser("export", help="ship a finished training run as checkpoints/<name>.safetensors + <name>.json")

@@ -1,11 +1,11 @@
 # SNN-AFT (issue 14), stage 3 of the recipe: tiny.yaml's optimiser and augmentation, started from the trained
 # InterFuserDVS (--init-from: its RGB / LiDAR backbones, tokenizer, decoder and heads, and its DVS ResNet
 # into the SEW-ResNet, snn_aft_tiny.yaml snn_init: ann); the AFT is new:
-#   idvs train --model snn_aft --config tiny_snn --data data/breadth \
+#   idvs train --model snn_aft_tiny --config tiny_snn --data data/breadth \
 #       --init-from checkpoints/interfuser_dvs_tiny.safetensors --out runs/s3_snn_aft_tiny
 train:
   batch_size: 16          # (paper 32) per-sample cost at 16 is ~85 % of that at 8 on this CPU
-  epochs: 3               # (SNN stage; tiny.yaml 6) frame branches, decoder and heads start trained
+  epochs: 2               # (SNN stage; tiny.yaml 6) frame branches, decoder and heads start trained
   lr: 2.5e-4              # (half of §4.2's 5e-4: all but the AFT and the event projection start trained)
   min_lr: 0.0
   warmup_epochs: 0.3      # (10 % of the run, as tiny.yaml)

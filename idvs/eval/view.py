@@ -74,7 +74,8 @@ def _draw_beliefs(img: np.ndarray, td: TopDown, world: World, gt, last, threshol
     ctx = route_context(world.town, world.route, gt.route_progress_m, gt.lights, in_junction)
     truth = make_labels(gt, np.array([[e.x, e.y]]), ctx)
     probs = " ".join(f"{k} {v:.2f}" for k, v in zip(LIGHT_LETTERS, p.traffic_light, strict=True))
-    return [f"rule {last.debug.rule.name}  desired {last.debug.desired_speed:.1f} m/s",
+    ot = f"  overtake {last.debug.overtake}" if last.debug.overtake else ""
+    return [f"rule {last.debug.rule.name}  desired {last.debug.desired_speed:.1f} m/s{ot}",
             f"model light {probs}  (truth {LIGHT_LETTERS[int(np.argmax(truth.traffic_light))]})",
             f"model stop {p.stop_sign:.2f} (truth {truth.stop_sign:.0f})  junction {p.junction:.2f} "
             f"(truth {truth.junction:.0f})"]

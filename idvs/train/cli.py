@@ -19,8 +19,9 @@ from idvs.configio import ConfigError
 
 
 def add_train_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--model", default="interfuser_dvs", help="model: interfuser | interfuser_dvs (sized by --config), "
-                   "a model config name (configs/model/, e.g. interfuser_dvs_tiny) or a YAML path")
+    p.add_argument("--model", default="interfuser_dvs", help="model: interfuser | interfuser_dvs | snn_aft (sized "
+                   "by --config), a model config name (configs/model/, e.g. snn_aft_tiny, then --config names only "
+                   "the train config) or a YAML path")
     p.add_argument("--config", default="tiny", help="train config name (configs/train/: tiny | paper) or YAML path")
     p.add_argument("--data", required=True, help="dataset directory (with manifest.json)")
     p.add_argument("--out", required=True, help="run directory (checkpoints, metrics.csv, summary.json)")
