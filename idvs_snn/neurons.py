@@ -22,6 +22,7 @@ spike trains are the same and only the gradient through the reset differs; witho
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Literal
 
@@ -53,7 +54,9 @@ class SpikingJellyLIF(nn.Module):
 
     def __init__(self, cfg: NeuronConfig) -> None:
         super().__init__()
-        from spikingjelly.activation_based import neuron, surrogate
+        with warnings.catch_warnings():  # spikingjelly 0.0.0.0.14 decorates with the deprecated torch.jit.script
+            warnings.filterwarnings("ignore", message=".*torch.jit.script.*", category=FutureWarning)
+            from spikingjelly.activation_based import neuron, surrogate
 
         self.node = neuron.LIFNode(tau=cfg.tau, decay_input=True, v_threshold=cfg.v_threshold, v_reset=0.0,
                                    surrogate_function=surrogate.ATan(alpha=cfg.surrogate_alpha),

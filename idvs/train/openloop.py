@@ -232,6 +232,9 @@ def evaluate(checkpoint_or_model: str | Path | nn.Module, data_dir: str | Path, 
             raise ConfigError(f"{weights}: trained on data with sensor hash {recorded}, but {data_dir} has {have}; "
                               "evaluate on data from the same sensors")
         name = str(ckpt)
+    cfg = getattr(model, "cfg", None)
+    if getattr(cfg, "uses_events", False):
+        ds.with_events = True  # an event model (idvs_snn) bins the frames' raw events itself
     if routes is not None:
         chosen, indices = sorted(routes), _route_indices(ds, set(routes))
     elif split == "all":

@@ -133,3 +133,11 @@ def test_inference_fusion_keeps_the_outputs(batch):
     assert sum(model.rates.values()) > 0
     torch.testing.assert_close(a.waypoints, b.waypoints, rtol=1e-4, atol=1e-4)
     torch.testing.assert_close(a.density_logit, b.density_logit, rtol=1e-4, atol=1e-4)
+
+
+def test_open_loop_metrics_load_the_events_an_snn_needs(event_data):
+    from idvs.train.openloop import evaluate
+
+    torch.manual_seed(0)
+    d = evaluate(build_model(micro_snn_config()), event_data, split="all", batch_size=4)
+    assert d["overall"]["frames"] == 12 and d["overall"]["ade_m"] > 0
