@@ -14,9 +14,11 @@ layer performs, per input unit of value s, s accumulates into every output it re
                                                                            window covers (y, x) (exact at borders)
     linear  ACs = sum_i s_i * out_features
 
-A listed layer whose input is not integer-valued (a conv after timm's avg-pool downsample sees 0.25-steps)
-stays a MAC layer. Per model the ``event_branch`` (its ``dvs_backbone``: the ANN DVS ResNet or the SNN) and the
-``total`` are reported.
+A 1x1 conv whose input is the k x k, stride-k average pool of spikes (timm's avg-pool downsample) is exactly a
+k x k, stride-k conv with weights W / k^2 on the spikes, in which each input spike reaches one output: ACs =
+sum s * C_out (the pooled values themselves are 0.25-steps). Any other listed layer whose input is not
+integer-valued stays a MAC layer. Per model the ``event_branch`` (its ``dvs_backbone``: the ANN DVS ResNet or
+the SNN) and the ``total`` are reported.
 
 Memory-access estimate (reported separately; it is an estimate, not a measurement): every parameter read
 once and every weight layer's input read and output written once per inference, 32-bit words, at 5 pJ per
@@ -71,8 +73,15 @@ class _Counter:
         self.dense_fed: dict[str, float] = {}  # top component -> dense MACs of spike-fed calls
         self.acs: dict[str, float] = {}
         self.words: dict[str, float] = {}
+        self.pooled: dict[int, tuple[torch.Tensor, nn.AvgPool2d]] = {}  # id(pool output) -> (its spike input, pool)
         self.hooks = [m.register_forward_hook(self._hook) for m in model.modules()
                       if isinstance(m, nn.Conv2d | nn.Linear)]
+        self.hooks += [m.register_forward_hook(self._pool_hook) for m in model.modules() if isinstance(m, nn.AvgPool2d)]
+
+    def _pool_hook(self, m: nn.AvgPool2d, args: tuple, out: torch.Tensor) -> None:
+        x = args[0]
+        if bool(torch.equal(x, x.round())):
+            self.pooled[id(out)] = (x, m)
 
     def close(self) -> None:
         for h in self.hooks:
@@ -83,7 +92,17 @@ class _Counter:
         name = self.names[m]
         comp = name.split(".", 1)[0]
         self.words[comp] = self.words.get(comp, 0.0) + x.numel() + out.numel()
-        if name not in self.fed or not bool(torch.equal(x, x.round())):
+        if name not in self.fed:
+            return
+        pooled = self.pooled.pop(id(x), None)
+        if not bool(torch.equal(x, x.round())):
+            # avg-pool (k x k, stride k) of spikes then a 1x1 conv = a k x k, stride-k conv with weights W / k^2 on
+            # the spikes themselves: each input spike reaches one output position, C_out accumulates
+            if pooled is None or not _pool_then_pointwise(pooled[1], m):
+                return
+            dense = out.numel() * (m.in_channels // m.groups)
+            self.dense_fed[comp] = self.dense_fed.get(comp, 0.0) + dense
+            self.acs[comp] = self.acs.get(comp, 0.0) + float(pooled[0].sum()) * (m.out_channels // m.groups)
             return
         if isinstance(m, nn.Conv2d):
             dense = out.numel() * (m.in_channels // m.groups) * m.kernel_size[0] * m.kernel_size[1]
@@ -94,6 +113,15 @@ class _Counter:
             acs = float(x.sum()) * m.out_features
         self.dense_fed[comp] = self.dense_fed.get(comp, 0.0) + dense
         self.acs[comp] = self.acs.get(comp, 0.0) + acs
+
+
+def _pool_then_pointwise(pool: nn.AvgPool2d, conv: nn.Module) -> bool:
+    """Whether avg-pool then `conv` is exactly one strided conv: non-overlapping windows, a 1x1 stride-1 conv."""
+    k, st = pool.kernel_size, pool.stride
+    k = k if isinstance(k, int) else k[0]
+    st = st if isinstance(st, int) else st[0]
+    return (isinstance(conv, nn.Conv2d) and k == st and tuple(conv.kernel_size) == (1, 1)
+            and tuple(conv.stride) == (1, 1) and tuple(conv.padding) == (0, 0) and pool.padding in (0, (0, 0)))
 
 
 def measure_energy(model: nn.Module, batches: Iterable[Sample]) -> dict[str, Any]:

@@ -58,3 +58,29 @@ def test_fractional_input_to_a_listed_layer_stays_macs():
     x = torch.full((1, 2, 4, 4), 0.25)  # an avg-pooled spike map: not spike counts
     e = measure_energy(Toy(x), [None])
     assert e["event_branch"]["acs"] == 0 and e["event_branch"]["macs"] == 3 * 16 * 2 * 9
+
+
+class PoolBranch(nn.Module):
+    def __init__(self) -> None:
+        super().__init__()
+        self.pool = nn.AvgPool2d(2, 2)
+        self.conv = nn.Conv2d(2, 3, 1, bias=False)
+
+    def forward(self, x):
+        return self.conv(self.pool(x))
+
+
+class PoolToy(Toy):
+    def __init__(self, fed_input: torch.Tensor) -> None:
+        super().__init__(fed_input)
+        self.dvs_backbone = PoolBranch()
+
+
+def test_avg_pool_then_pointwise_conv_of_spikes_counts_as_acs():
+    """avg-pool 2x2 / 2 then a 1x1 conv = a 2x2 stride-2 conv with W / 4 on the spikes: 5 spikes x 3 outputs."""
+    x = torch.zeros(1, 2, 4, 4)
+    x[0, 0, 0, 0] = x[0, 0, 0, 1] = x[0, 1, 3, 3] = 1.0
+    x[0, 1, 2, 2] = 2.0  # an ADD count of 2: two accumulates per output channel
+    e = measure_energy(PoolToy(x), [None])
+    assert e["event_branch"]["acs"] == 5 * 3 and e["event_branch"]["macs"] == 0
+    assert e["total"]["macs"] == 3 * 5  # only the real-valued head
