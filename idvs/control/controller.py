@@ -17,7 +17,7 @@ from idvs.control.lidar_check import LidarCheckReport, check_detections
 from idvs.control.overtake import Overtaker
 from idvs.control.perception import Perception, density_to_objects
 from idvs.control.pid import PIDController
-from idvs.control.planner import Command, RouteOffset, world_to_ego
+from idvs.control.planner import Command, RouteOffset, to_reference, world_to_ego
 from idvs.control.safety import (
     CollisionResult,
     PlannedPath,
@@ -57,8 +57,7 @@ def _ramp(x: float, lo: float, hi: float) -> float:
 
 def _off_reference(route: RouteOffset, xy: np.ndarray) -> np.ndarray:
     """Lateral offset [m] from the reference of ego-frame points (K, 2), by the tangent line at the ego."""
-    he = route.heading_error
-    return route.cross_track + xy[:, 0] * math.sin(he) + xy[:, 1] * math.cos(he)
+    return to_reference(xy, route)[1]
 
 
 def lane_obstacle_ahead(lat: LateralConfig, route: RouteOffset | None, tracks: TrackSet, ego: EgoState) -> bool:

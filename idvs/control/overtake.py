@@ -6,7 +6,7 @@ compass in place of the privileged ground truth.
 Frame: the plan's reference line at the ego (``RouteOffset``: the ego is ``cross_track`` left of it, heading
 ``heading_error`` from its tangent); a point's along / lateral coordinates (a, l) on it are
 ``a = x cos psi - y sin psi``, ``l = x sin psi + y cos psi + e`` for ego-frame (x, y), psi = heading error,
-e = cross-track (the tangent-line approximation ``idvs.control.controller`` uses for route keeping too).
+e = cross-track (``idvs.control.planner.to_reference``, the tangent line route keeping uses too).
 
     wait      the ego stands (< stop_speed) behind a standing track (speed < standing_speed) on the reference
               (|l| < lane_m, 0 < a < max_gap_m), no red / yellow light predicted, the plan usable (straight,
@@ -26,31 +26,17 @@ e = cross-track (the tangent-line approximation ``idvs.control.controller`` uses
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from idvs.control.config import OvertakeConfig
-from idvs.control.planner import RouteOffset, ego_to_world, world_to_ego
+from idvs.control.planner import RouteOffset, from_reference, to_reference, world_to_ego
 from idvs.control.tracker import TrackSet
+from idvs.data.labels import WAYPOINT_DT  # the model's waypoint interval: the override path's spacing
 from idvs.sim.types import EgoState
 
-WAYPOINT_DT = 0.5  # [s] the model's waypoint interval (idvs.data.labels)
 ONCOMING_BAND = (1.5, 6.0)  # [m] lateral band of the oncoming lane, left of the reference (the expert's)
-
-
-def to_reference(xy: np.ndarray, route: RouteOffset) -> tuple[np.ndarray, np.ndarray]:
-    """Ego-frame points (K, 2) -> (along a, lateral l) on the reference line (module docstring)."""
-    c, s = math.cos(route.heading_error), math.sin(route.heading_error)
-    return xy[:, 0] * c - xy[:, 1] * s, xy[:, 0] * s + xy[:, 1] * c + route.cross_track
-
-
-def from_reference(a: np.ndarray, l: np.ndarray, route: RouteOffset) -> np.ndarray:
-    """(along, lateral) on the reference line -> ego-frame points (K, 2)."""
-    c, s = math.cos(route.heading_error), math.sin(route.heading_error)
-    d = l - route.cross_track
-    return np.stack([a * c + d * s, -a * s + d * c], axis=1)
 
 
 def offset_profile(a: np.ndarray, a_start: float, a_end: float, cfg: OvertakeConfig) -> np.ndarray:
@@ -106,10 +92,9 @@ class Overtaker:
     def _oncoming_clear(self, tracks: TrackSet, ego: EgoState, route: RouteOffset, a_end: float) -> bool:
         if len(tracks) == 0:
             return True
-        xy = world_to_ego(tracks.xy, ego.x, ego.y, ego.yaw)
+        xy, v, _ = tracks.to_ego(ego.x, ego.y, ego.yaw)
         a, l = to_reference(xy, route)
-        v = world_to_ego(tracks.xy + tracks.v, ego.x, ego.y, ego.yaw) - xy  # ego-frame velocity
-        va, _ = to_reference(v, RouteOffset(0.0, route.heading_error, True))
+        va, _ = to_reference(v, RouteOffset(0.0, route.heading_error, True))  # velocity: rotation only
         band = (l > ONCOMING_BAND[0]) & (l < ONCOMING_BAND[1]) & (a > -5.0)
         t_need = a_end / self.cfg.speed + self.cfg.margin_s
         for k in np.flatnonzero(band):
@@ -119,6 +104,13 @@ class Overtaker:
             if closing > 0 and (a[k] - a_end) / max(closing, 0.5) < t_need:
                 return False
         return True
+
+    def _span(self, obstacle_xy: np.ndarray, half: float, ego: EgoState, route: RouteOffset,
+              ) -> tuple[float, float, float]:
+        """(a_start, a_obs, a_end): the manoeuvre around an obstacle at world `obstacle_xy` (module docstring)."""
+        a_obs = float(to_reference(world_to_ego(obstacle_xy[None], ego.x, ego.y, ego.yaw), route)[0][0])
+        reach = half + self.cfg.ramp_m + 3.0
+        return a_obs - reach, a_obs, a_obs + reach
 
     def step(self, tracks: TrackSet, ego: EgoState, route: RouteOffset | None, p_red_or_yellow: float,
              junction_ahead_m: float) -> np.ndarray | None:
@@ -130,18 +122,17 @@ class Overtaker:
             return None
         st = self.state
         if st is not None and st.phase == "drive":
-            a_obs = float(to_reference(world_to_ego(st.obstacle_xy[None], ego.x, ego.y, ego.yaw), route)[0][0])
-            a_end = a_obs + st.half_length + cfg.ramp_m + 3.0
+            a_start, _, a_end = self._span(st.obstacle_xy, st.half_length, ego, route)
             if a_end <= 0.0:
                 self.state = None
                 return None
-            return self._waypoints(route, a_obs - st.half_length - cfg.ramp_m - 3.0, a_end)
+            return self._waypoints(route, a_start, a_end)
         ok = route.usable and ego.speed < cfg.stop_speed and p_red_or_yellow < 0.5
         found = self._obstacle(tracks, ego, route) if ok else None
+        span = None
         if found is not None:
-            xy, half = found
-            a_obs = float(to_reference(world_to_ego(xy[None], ego.x, ego.y, ego.yaw), route)[0][0])
-            if junction_ahead_m < a_obs + half + cfg.junction_clear_m:
+            span = self._span(*found, ego, route)
+            if junction_ahead_m < span[1] + found[1] + cfg.junction_clear_m:
                 found = None
         if found is None:
             if st is not None and ego.t - st.seen > cfg.lost_s:
@@ -154,18 +145,13 @@ class Overtaker:
         st.seen, st.obstacle_xy, st.half_length = ego.t, xy, half
         if ego.t - st.since < cfg.wait_s:
             return None
-        a_obs = float(to_reference(world_to_ego(xy[None], ego.x, ego.y, ego.yaw), route)[0][0])
-        a_end = a_obs + half + cfg.ramp_m + 3.0
+        a_start, _, a_end = span
         if not self._oncoming_clear(tracks, ego, route, a_end):
             return None
         st.phase = "drive"
-        return self._waypoints(route, a_obs - half - cfg.ramp_m - 3.0, a_end)
+        return self._waypoints(route, a_start, a_end)
 
     def _waypoints(self, route: RouteOffset, a_start: float, a_end: float, n: int = 10) -> np.ndarray:
         a = np.arange(1, n + 1) * self.cfg.speed * WAYPOINT_DT
         return from_reference(a, offset_profile(a, a_start, a_end, self.cfg), route)
 
-
-def ego_point_world(xy: np.ndarray, ego: EgoState) -> np.ndarray:
-    """Ego-frame (K, 2) -> world (K, 2) (for callers that draw the override path)."""
-    return ego_to_world(xy, ego.x, ego.y, ego.yaw)

@@ -129,6 +129,21 @@ class RouteOffset:
     # RIGHT / STRAIGHT command: the plan's commands change at junctions); 0 inside one, inf: none ahead
 
 
+def to_reference(xy: np.ndarray, route: RouteOffset) -> tuple[np.ndarray, np.ndarray]:
+    """Ego-frame points (K, 2) -> (along a, lateral l) on the reference's tangent line at the ego (the ego is
+    ``cross_track`` left of it, heading ``heading_error`` from it): a = x cos psi - y sin psi,
+    l = e + x sin psi + y cos psi (+ = left)."""
+    c, s = math.cos(route.heading_error), math.sin(route.heading_error)
+    return xy[:, 0] * c - xy[:, 1] * s, route.cross_track + xy[:, 0] * s + xy[:, 1] * c
+
+
+def from_reference(a: np.ndarray, l: np.ndarray, route: RouteOffset) -> np.ndarray:
+    """(along, lateral) on the reference's tangent line at the ego -> ego-frame points (K, 2)."""
+    c, s = math.cos(route.heading_error), math.sin(route.heading_error)
+    d = l - route.cross_track
+    return np.stack([a * c + d * s, -a * s + d * c], axis=1)
+
+
 def node_curvatures(points: np.ndarray) -> np.ndarray:
     """(N,) signed curvature [1/m] of the circle through each interior point and its two neighbours,
     kappa_i = 2 ((p_i - p_{i-1}) x (p_{i+1} - p_i)) / (|p_i - p_{i-1}| |p_{i+1} - p_i| |p_{i+1} - p_{i-1}|)

@@ -11,8 +11,8 @@ import pytest
 
 from idvs.configio import ConfigError
 from idvs.control.config import OvertakeConfig
-from idvs.control.overtake import Overtaker, from_reference, offset_profile, to_reference
-from idvs.control.planner import RouteOffset
+from idvs.control.overtake import Overtaker, offset_profile
+from idvs.control.planner import RouteOffset, from_reference, to_reference
 from idvs.control.tracker import TrackSet
 from idvs.sim.types import EgoState
 
