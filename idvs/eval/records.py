@@ -64,6 +64,8 @@ class RouteRecord:
     # seconds below the stop speed per cause (idvs.eval.stops: obstacle_true / obstacle_false / red_light /
     # stop_sign / waypoints / starting); empty for agents without a HybridController debug
     stopped_s: dict[str, float] = field(default_factory=dict)
+    # per scenario-C pedestrian: trigger / visible / detected / brake times and distances (idvs.eval.reaction)
+    scenario_c: list[dict] = field(default_factory=list)
 
     def to_json(self) -> dict:
         return asdict(self)

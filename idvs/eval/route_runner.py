@@ -12,6 +12,7 @@ from idvs.configio import read_yaml
 from idvs.control.agent import AutonomousAgent, GlobalPlan, make_agent
 from idvs.eval.evaluator import RouteCrash
 from idvs.eval.infractions import RouteMonitor, load_criteria
+from idvs.eval.reaction import HazardWatch, load_reaction_config, reference_cameras
 from idvs.eval.records import RouteRecord
 from idvs.eval.stops import StopLedger
 from idvs.sensors.faults import FaultSpec
@@ -102,6 +103,8 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
     criteria = load_criteria()
     monitor = RouteMonitor(world, criteria)
     stops = StopLedger(criteria.stop_speed_mps)
+    reaction = load_reaction_config()
+    hazards = HazardWatch(world, reference_cameras(agent, reaction), reaction)
     status = ""
     try:
         while not monitor.done:
@@ -110,14 +113,16 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
                 break
             control = agent.run_step(suite.read(), world.t)
             stops.update(agent, world)
+            hazards.update(agent, control)
             world.step(control)
             monitor.update()
     except Exception as exc:
-        rec = _record(job, world, monitor, "Started", wall0, _latency(agent), stops.summary())
+        rec = _record(job, world, monitor, "Started", wall0, _latency(agent), stops.summary(), hazards.summary())
         raise RouteCrash(f"{type(exc).__name__}: {exc}", partial=rec) from exc
     finally:
         agent.destroy()
-    rec = _record(job, world, monitor, status or monitor.end_reason, wall0, _latency(agent), stops.summary())
+    rec = _record(job, world, monitor, status or monitor.end_reason, wall0, _latency(agent), stops.summary(),
+                  hazards.summary())
     with open(log_path, "a") as f:
         f.write(f"{job.route_id} seed {job.seed}: {rec.status}, {world.steps} steps, "
                 f"{rec.sim_steps / max(rec.wall_s, 1e-9):.1f} steps/s, completed {rec.completed_m:.1f}/"
@@ -133,7 +138,8 @@ def _latency(agent: AutonomousAgent) -> dict:
 
 
 def _record(job: RouteJob, world: World, monitor: RouteMonitor, status: str, wall0: float,
-            latency: dict | None = None, stopped: dict | None = None) -> RouteRecord:
+            latency: dict | None = None, stopped: dict | None = None,
+            scenario_c: list[dict] | None = None) -> RouteRecord:
     return RouteRecord(
         route_id=job.route_id, seed=job.seed, length_m=round(world.route.length, 3),
         completed_m=round(monitor.completed_m, 3), driven_km=round(world.ego.odometer / 1000.0, 5),
@@ -141,7 +147,7 @@ def _record(job: RouteJob, world: World, monitor: RouteMonitor, status: str, wal
         infractions=list(monitor.infractions), reached_end=monitor.reached_end, status=status,
         wall_s=round(time.perf_counter() - wall0, 3), sim_steps=world.steps, sim_s=round(world.t, 3),
         agent=job.agent, suite=job.suite, faults=list(job.faults), latency_ms=latency or {},
-        stopped_s=stopped or {})
+        stopped_s=stopped or {}, scenario_c=scenario_c or [])
 
 
 __all__ = ["RouteJob", "run_route", "global_plan", "RoadOption"]

@@ -216,6 +216,8 @@ class SuiteScore:
     latency_ms: dict[str, dict[str, float]] = field(default_factory=dict)
     # seconds stopped per cause summed over the routes (idvs.eval.stops; agents with a HybridController)
     stopped_s: dict[str, float] = field(default_factory=dict)
+    # scenario C over the routes: pedestrian visible -> detected -> brake onset (idvs.eval.reaction)
+    scenario_c: dict[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)
@@ -287,6 +289,7 @@ def score_suite(records: Sequence[RouteRecord], config: ScoringConfig | None = N
         faults=tuple(dict.fromkeys(f for r in scored for f in r.faults)),
         latency_ms=suite_latency(scored),
         stopped_s=suite_stopped(scored),
+        scenario_c=suite_scenario_c(scored),
     )
 
 
@@ -309,3 +312,26 @@ def suite_latency(records: Sequence[RouteRecord]) -> dict[str, dict[str, float]]
         out[c] = {"p50": float(np.median([x["p50"] for x in rows])), "p95": float(np.median([x["p95"] for x in rows])),
                   "routes": len(rows)}
     return out
+
+
+def suite_scenario_c(records: Sequence[RouteRecord]) -> dict[str, Any]:
+    """Suite block over the routes' scenario-C rows (idvs.eval.reaction): for how many pedestrians she stepped
+    out / was seen / detected / braked for, median (and max) visible -> detection and visible -> brake [s],
+    median min distance [m]."""
+    rows = [h for r in records for h in r.scenario_c]
+
+    def med(key: str) -> float | None:
+        xs = [r[key] for r in rows if r.get(key) is not None]
+        return round(float(np.median(xs)), 3) if xs else None
+
+    def top(key: str) -> float | None:
+        xs = [r[key] for r in rows if r.get(key) is not None]
+        return round(float(np.max(xs)), 3) if xs else None
+
+    return {"n": len(rows), "triggered": sum(r.get("t_trigger_s") is not None for r in rows),
+            "visible": sum(r.get("t_visible_s") is not None for r in rows),
+            "detected": sum(r.get("t_detected_s") is not None for r in rows),
+            "braked": sum(r.get("t_brake_s") is not None for r in rows),
+            "braking_at_visible": sum(bool(r.get("braking_at_visible")) for r in rows),
+            "detection_s_median": med("detection_s"), "reaction_s_median": med("reaction_s"),
+            "reaction_s_max": top("reaction_s"), "min_dist_m_median": med("min_dist_m")}

@@ -106,8 +106,23 @@ def format_table2(suite: SuiteScore, title: str, reference: Table2Reference | No
         f"{title}: {suite.n_routes} routes ({len(suite.failed)} not completed, {suite.n_crashed} crashed), "
         f"{suite.completed_km:.3f} km completed, {suite.driven_km:.3f} km driven\n"
         f"std over routes (n - 1): DS {std(suite.DS_std)}, RC {std(suite.RC_std)}, IS {std(suite.IS_std)}"
+        + _scenario_c_line(suite.scenario_c)
     )
     return _render(header, rows) + "\n" + footer
+
+
+def _scenario_c_line(c: dict) -> str:
+    """Scenario C's reaction summary (idvs.eval.reaction), or nothing when no route had one."""
+    if not c.get("n"):
+        return ""
+
+    def s(x: float | None, unit: str) -> str:
+        return "n/a" if x is None else f"{x:.2f} {unit}"
+
+    return (f"\nscenario C ({c['n']} pedestrians, {c['triggered']} stepped out): {c['visible']} visible, "
+            f"{c['detected']} detected, {c['braked']} braked for; visible -> brake median "
+            f"{s(c['reaction_s_median'], 's')} (max {s(c['reaction_s_max'], 's')}), visible -> detected median "
+            f"{s(c['detection_s_median'], 's')}, min distance median {s(c['min_dist_m_median'], 'm')}")
 
 
 def format_route_table(records: Sequence[RouteRecord]) -> str:

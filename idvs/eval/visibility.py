@@ -10,7 +10,7 @@ This module holds the measurement and the rules, as pure functions over arrays; 
 
 Object pixels. The id buffer is a ray cast (``render.cast_boxes``, as the camera renders) of the actors'
 render boxes (``render.vehicle_boxes`` / ``pedestrian_boxes``, with a box -> actor map from
-``visibility_run.owned_boxes``), with the town's static boxes, signal poles and the ground as occluders,
+``actors.owned_boxes``), with the town's static boxes, signal poles and the ground as occluders,
 at the frame's instant (a motion-blurred image smears the object beyond it). An object is in a camera's view
 when it is within ``max_range_m`` of the camera (ground-plane distance to its centre) and at least
 ``min_pixels`` of its pixels are visible. Its surround is the ring of width ``ring_px`` around the

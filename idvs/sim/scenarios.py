@@ -84,8 +84,9 @@ class ScenarioManager:
                 cross = lane.width / 2 + w.town.cfg.parking_width_m / 2 + 2 * lane.width + w.town.cfg.parking_width_m \
                     + w.town.cfg.sidewalk_width_m / 2 + 0.5
                 s_ped = float(route.s[route.project(ped_xy, 0, len(route.points))[0]])
-                w.peds.add_hidden(ped_xy, ped_xy + left * cross, s_ped - C_TRIGGER_M, C_SPEED)
-                self.items.append(ActiveScenario(sc, s_ped - C_TRIGGER_M, triggered=True))
+                ped = w.peds.add_hidden(ped_xy, ped_xy + left * cross, s_ped - C_TRIGGER_M, C_SPEED)
+                self.items.append(ActiveScenario(sc, s_ped - C_TRIGGER_M, triggered=True,
+                                                 data={"ped_uid": ped.uid, "s_ped": s_ped}))
         w.remove_parked_near([np.array(s[XY]) for s in self.statics], radius=9.0)
 
     def update(self, t: float, progress_m: float) -> None:

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from idvs.cli import main
+from idvs.eval.actors import ActorScene, id_buffer, owned_boxes
 from idvs.eval.visibility import (
     CONDITIONS,
     CameraContext,
@@ -18,7 +19,6 @@ from idvs.eval.visibility import (
     measure_objects,
     oncoming_headlights,
 )
-from idvs.eval.visibility_run import ActorScene, id_buffer, owned_boxes
 from idvs.sensors.camera import Intrinsics, camera_pose
 from idvs.sensors.render import Boxes, make_boxes, pedestrian_boxes, vehicle_boxes
 from idvs.sensors.spec import SensorSpec
