@@ -14,6 +14,7 @@
     idvs val --checkpoint RUN --data DIR [--json]
     idvs profile model --model interfuser_dvs --config tiny|paper [--json F]
     idvs profile energy|latency --data DIR [--frames 32] [--checkpoint snn_aft=RUN] [--threads 1] [--json F]
+    idvs profile detection --data DIR | --suite S [--models ...] [--checkpoint NAME=PATH] [--json F]
 
 Bad input fails before anything runs or is written, in one line on stderr, exit 2 (argparse's usage
 errors included: ``ArgumentParser.error`` prints one line, not the usage). SIGINT / SIGTERM stop the
@@ -176,6 +177,8 @@ def cmd_profile(args: argparse.Namespace) -> int:
         return _profile_visibility(args)
     if args.target == "model":
         return _profile_model(args)
+    if args.target == "detection":
+        return _profile_detection(args)
     raise SystemExit(f"unknown profile target {args.target}")
 
 
@@ -205,13 +208,11 @@ def _profile_model(args: argparse.Namespace) -> int:
     return 0
 
 
-def _profile_energy(args: argparse.Namespace) -> int:
-    """MACs / ACs / energy (and latency) of interfuser, interfuser_dvs and snn_aft on the same real frames."""
+def _checkpoints_arg(args: argparse.Namespace) -> dict[str, str]:
+    """The shipped checkpoints, with --checkpoint NAME=PATH overrides, restricted to --models."""
     from idvs.configio import ConfigError
-    from idvs.models.energy import SHIPPED, format_energy, format_latency, profile_models
+    from idvs.models.energy import SHIPPED
 
-    if not args.data:
-        raise ConfigError(f"profile {args.target}: --data DIR (a collected dataset with raw events) is required")
     ckpts = dict(SHIPPED)
     for item in args.checkpoint or []:
         name, sep, path = item.partition("=")
@@ -223,6 +224,44 @@ def _profile_energy(args: argparse.Namespace) -> int:
         if unknown:
             raise ConfigError(f"--models: unknown {unknown}; known {sorted(SHIPPED)}")
         ckpts = {k: v for k, v in ckpts.items() if k in args.models}
+    return ckpts
+
+
+def _profile_detection(args: argparse.Namespace) -> int:
+    """Open-loop detection latency of each model on scenario C (idvs.eval.detection)."""
+    from idvs.eval.detection import format_detection, measure, shipped_val_routes, suite_clips, validation_clips
+
+    ckpts = _checkpoints_arg(args)
+    if args.data:
+        clips = validation_clips(args.data, shipped_val_routes(ckpts))
+    else:
+        clips = suite_clips(_load_routes(args.suite, args.seeds, args.world_config)[2])
+    if args.max_routes:
+        clips = clips[: args.max_routes]
+
+    def progress(r: dict) -> None:
+        lat = {n: m["latency_ms"] for n, m in r["models"].items()}
+        print(f"{r['clip_id']} ({r['lighting']}): visible at {r['t_visible_s']} s, latency ms {lat}, "
+              f"{r['wall_s']:.0f} s", file=sys.stderr)
+
+    d = measure(clips, ckpts, args.world_config, args.max_steps, progress)
+    d["meta"].update({"data": args.data, "suite": None if args.data else args.suite, "seeds": args.seeds})
+    if args.json:
+        from idvs.fsio import atomic_write_text
+
+        atomic_write_text(Path(args.json), json.dumps(d, indent=1, default=str))
+    print(format_detection(d))
+    return 0
+
+
+def _profile_energy(args: argparse.Namespace) -> int:
+    """MACs / ACs / energy (and latency) of interfuser, interfuser_dvs and snn_aft on the same real frames."""
+    from idvs.configio import ConfigError
+    from idvs.models.energy import format_energy, format_latency, profile_models
+
+    if not args.data:
+        raise ConfigError(f"profile {args.target}: --data DIR (a collected dataset with raw events) is required")
+    ckpts = _checkpoints_arg(args)
     d = profile_models(ckpts, args.data, frames=args.frames, threads=args.threads, repeats=args.passes)
     if args.json:
         from idvs.fsio import atomic_write_text
@@ -498,12 +537,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     pr = sub.add_parser("profile", help="measure speed: sim (steps/s), controller (ms per step); visibility: "
                         "which objects RGB and DVS see per lighting condition (idvs.eval.visibility)")
-    pr.add_argument("target", choices=["sim", "controller", "visibility", "model", "energy", "latency"])
+    pr.add_argument("target", choices=["sim", "controller", "visibility", "model", "energy", "latency", "detection"])
     pr.add_argument("--model", default="interfuser_dvs",
                     help="model: interfuser | interfuser_dvs (sized by --config), a config name (configs/model/) "
                     "or a YAML path")
     pr.add_argument("--config", default="tiny", help="model: size, tiny | paper")
-    pr.add_argument("--data", default=None, help="energy / latency: dataset directory (real frames with raw events)")
+    pr.add_argument("--data", default=None, help="energy / latency: dataset directory (real frames with raw events); "
+                    "detection: its validation routes' scenario-C episodes (else --suite's scenario-C routes)")
     pr.add_argument("--frames", type=int_at_least(1), default=32, help="energy / latency: frames measured")
     pr.add_argument("--passes", type=int_at_least(1), default=3, help="latency: timed passes over the frames")
     pr.add_argument("--checkpoint", action="append", default=None, metavar="NAME=PATH",
@@ -517,9 +557,10 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--steps", type=int_at_least(1), default=2000)
     pr.add_argument("--routes", type=int_at_least(1), default=3)
     pr.add_argument("--seeds", type=seed_list, default=None, help="visibility: the suite's recipe on these seeds")
-    pr.add_argument("--max-routes", type=int_at_least(1), default=None, help="visibility: only the first K routes")
+    pr.add_argument("--max-routes", type=int_at_least(1), default=None,
+                    help="visibility: only the first K routes; detection: the first K clips")
     pr.add_argument("--max-steps", type=int_at_least(1), default=None,
-                    help="visibility: stop each route after N steps")
+                    help="visibility / detection: stop each route after N steps")
     pr.add_argument("--every", type=int_at_least(1), default=5,
                     help="visibility: measure every K-th step (sensors run every step)")
     pr.add_argument("--workers", type=int_at_least(1), default=1,
@@ -527,7 +568,8 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--rig", default="tiny", help="visibility: sensor rig (tiny | paper | YAML path)")
     pr.add_argument("--sensors", default=None, help="visibility: camera + DVS preset instead of the rig's (ideal)")
     pr.add_argument("--world-config", type=nonempty, default=None, help="visibility: town/traffic YAML")
-    pr.add_argument("--json", default=None, help="visibility / model / energy / latency: write the results JSON here")
+    pr.add_argument("--json", default=None,
+                    help="visibility / model / energy / latency / detection: write the results JSON here")
     pr.add_argument("--figure", default=None, help="visibility: write the PNG (bars + worst-moment strip) here")
     pr.set_defaults(fn=cmd_profile)
     return p

@@ -180,6 +180,20 @@ class SnnAft(nn.Module):
         dt = self.cfg.bin_spec.bin_end_s().to(slow.device)
         return [self._decode(self.aft(slow, enc, spikes, dt, upto=k + 1), batch) for k in range(self.cfg.bins)]
 
+    def slow_tokens(self, batch: Sample) -> tuple[torch.Tensor, torch.Tensor]:
+        """The frame's RGB / LiDAR tokens and their source encoding: what an agent caches between frames."""
+        return self._slow(batch)
+
+    def forward_cached(self, slow: tuple[torch.Tensor, torch.Tensor], frame: Sample, events: Sample) -> ModelOutput:
+        """The output at ``events.time_us`` between two frames: the last frame's cached tokens
+        (``slow_tokens(frame)``; the heads take that frame's speed, target and command) fused with the event
+        bins of the window ending at ``events.time_us`` (its raw events, binned here). The event tokens keep
+        their bin times relative to the window's end, as in training; the cached tokens stay at dt = 0 although
+        they are up to one frame older (the staleness an asynchronous agent has)."""
+        spikes = self.spike_maps(self.prepare_batch(events))
+        dt = self.cfg.bin_spec.bin_end_s().to(slow[0].device)
+        return self._decode(self.aft(slow[0], slow[1], spikes, dt), frame)
+
     # ------------------------------------------------------------------ init
     def init_from_state(self, state_dict: dict[str, torch.Tensor]) -> CheckpointInit:
         """``--init-from`` (the trainer's init_fn): every tensor whose key and shape match; the SEW-ResNet's

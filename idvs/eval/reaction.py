@@ -101,6 +101,42 @@ def reference_cameras(agent, cfg: ReactionConfig) -> list[SensorSpec]:
     return cams
 
 
+class LineOfSight:
+    """Does one of `cameras` see an actor: >= ``min_pixels`` unoccluded pixels within ``max_range_m``
+    (``configs/eval/visibility.yaml``), by the id buffer the cameras cast (``idvs.eval.actors``)."""
+
+    def __init__(self, cameras: list[SensorSpec], visibility: VisibilityConfig | None = None,
+                 render: RenderConfig | None = None) -> None:
+        self.vis = visibility or load_visibility_config()
+        self.render = render or load_camera_config().render
+        self.cameras = list(cameras)
+        self.intr = [Intrinsics(c.width, c.height, c.fov) for c in self.cameras]
+        self.rays = [i.rays() for i in self.intr]
+
+    def seen_by(self, world, uid: int) -> str | None:
+        """The first camera in which pedestrian `uid` has >= min_pixels pixels within range, or None."""
+        vis = self.vis
+        gt = world.ground_truth()
+        sc = actor_scene(world.town, gt, self.render, vis.max_range_m + vis.occluder_margin_m)
+        who = np.flatnonzero((sc.kind == KIND_PEDESTRIAN) & (sc.uid == uid))
+        if len(who) == 0:
+            return None
+        k = int(who[0])
+        for cam, intr, rays in zip(self.cameras, self.intr, self.rays, strict=True):
+            o, R = camera_pose((gt.ego.x, gt.ego.y, gt.ego.yaw), cam)
+            if np.hypot(*(sc.xy[k] - o[:2])) >= vis.max_range_m:
+                continue
+            if int((id_buffer(sc, o, R, intr, rays, 2 * vis.max_range_m + 100.0) == k).sum()) >= vis.min_pixels:
+                return cam.id
+        return None
+
+
+def scenario_c_pedestrians(world) -> list[tuple[int, float]]:
+    """(uid, route distance) of every scenario-C pedestrian of the world's route."""
+    return [(int(it.data["ped_uid"]), float(it.data["s_ped"])) for it in world.scenarios.items
+            if it.spec.kind == "C" and "ped_uid" in it.data]
+
+
 class HazardWatch:
     """Times every scenario-C pedestrian of one route (module docstring)."""
 
@@ -108,15 +144,9 @@ class HazardWatch:
                  visibility: VisibilityConfig | None = None, render: RenderConfig | None = None) -> None:
         self.world = world
         self.cfg = cfg or load_reaction_config()
-        self.vis = visibility or load_visibility_config()
-        self.render = render or load_camera_config().render
-        self.cameras = list(cameras)
-        self.intr = [Intrinsics(c.width, c.height, c.fov) for c in self.cameras]
-        self.rays = [i.rays() for i in self.intr]
-        self.items: list[tuple[HazardTiming, float]] = []  # (timing, her route distance)
-        for it in world.scenarios.items:
-            if it.spec.kind == "C" and "ped_uid" in it.data:
-                self.items.append((HazardTiming("C", int(it.data["ped_uid"])), float(it.data["s_ped"])))
+        self.sight = LineOfSight(cameras, visibility, render)
+        self.vis = self.sight.vis
+        self.items = [(HazardTiming("C", uid), s) for uid, s in scenario_c_pedestrians(world)]
 
     def update(self, agent, control: Control) -> None:
         """Book the step just computed by `agent` (call after ``run_step``, before ``world.step``)."""
@@ -141,7 +171,7 @@ class HazardWatch:
             if h.t_trigger_s is not None:
                 h.min_dist_m = d if h.min_dist_m is None else min(h.min_dist_m, d)
             if h.t_visible_s is None and d < self.vis.max_range_m + self.cfg.cast_margin_m:
-                cam = self._seen_by(h.ped_uid)
+                cam = self.sight.seen_by(w, h.ped_uid)
                 if cam is not None:
                     h.t_visible_s, h.camera, h.dist_at_visible_m = t, cam, d
                     h.speed_at_visible_mps = float(w.ego.speed)
@@ -155,23 +185,6 @@ class HazardWatch:
                     h.t_detected_s = t
             if h.t_visible_s is not None and h.t_brake_s is None and control.brake > 0:
                 h.t_brake_s = t
-
-    def _seen_by(self, uid: int) -> str | None:
-        """The first reference camera in which pedestrian `uid` has >= min_pixels pixels within range."""
-        w, vis = self.world, self.vis
-        gt = w.ground_truth()
-        sc = actor_scene(w.town, gt, self.render, vis.max_range_m + vis.occluder_margin_m)
-        who = np.flatnonzero((sc.kind == KIND_PEDESTRIAN) & (sc.uid == uid))
-        if len(who) == 0:
-            return None
-        k = int(who[0])
-        for cam, intr, rays in zip(self.cameras, self.intr, self.rays, strict=True):
-            o, R = camera_pose((gt.ego.x, gt.ego.y, gt.ego.yaw), cam)
-            if np.hypot(*(sc.xy[k] - o[:2])) >= vis.max_range_m:
-                continue
-            if int((id_buffer(sc, o, R, intr, rays, 2 * vis.max_range_m + 100.0) == k).sum()) >= vis.min_pixels:
-                return cam.id
-        return None
 
     def summary(self) -> list[dict]:
         return [h.to_json() for h, _ in self.items]

@@ -36,7 +36,7 @@ from idvs.control.controller import INTENT_WAYPOINT, ControllerDebug, HybridCont
 from idvs.control.perception import Perception
 from idvs.control.planner import RouteLine, RoutePlanner, world_to_ego
 from idvs.data.collect import load_collect_config
-from idvs.data.dataset import Normalizer, collate, events_tensor, frame_sample, load_norm_config
+from idvs.data.dataset import Normalizer, Sample, collate, events_tensor, frame_sample, load_norm_config
 from idvs.data.features import EventWindow, frame_features
 from idvs.models.decode import to_perception
 from idvs.models.interfuser import fuse_for_inference
@@ -86,6 +86,19 @@ class LearnedStep:
     debug: ControllerDebug
     target_world: np.ndarray  # (2,) [m] the route planner's target, world frame
     command: int  # its RoadOption
+
+
+@dataclass(frozen=True)
+class Observation:
+    """One step's model input (a batch of one) and the car's own state it was made from."""
+
+    batch: Sample
+    gps: np.ndarray  # (2,) [m] world frame (GNSS)
+    yaw: float  # [rad] compass
+    speed: float  # [m/s] speedometer, >= 0
+    target: np.ndarray  # (2,) [m] the route planner's target, world frame
+    command: Any  # its RoadOption, as the route planner gives it
+    target_ego: np.ndarray  # (2,) [m] the target in the ego frame
 
 
 class InterFuserAgent(AutonomousAgent):
@@ -151,8 +164,9 @@ class InterFuserAgent(AutonomousAgent):
             if lat.route_keeping and len(plan.points) >= 2 else None
         self.window = EventWindow(self.rig, self.window.steps)
 
-    def run_step(self, input_data: dict[str, tuple[int, Any]], timestamp: float) -> Control:
-        t0 = time.perf_counter()
+    def observe(self, input_data: dict[str, tuple[int, Any]], timestamp: float) -> Observation:
+        """The step's model input from the sensors (the collector's preprocessing) and the car's own state:
+        pushes the step's DVS reads into the event window, so call it once per step."""
         self.window.push(input_data)
         feats = frame_features(input_data, self.rig, self.window.reads())
         gps = np.asarray(input_data["gps"][1], np.float64)
@@ -162,11 +176,16 @@ class InterFuserAgent(AutonomousAgent):
         target_ego = world_to_ego(target[None], gps[0], gps[1], yaw)[0]
         arrays = {**feats.arrays(), "speed": speed, "command": int(cmd), "target_point": target_ego, "t": timestamp}
         events = {v: events_tensor(e) for v, e in feats.events.items()} if self.uses_events else None
-        sample = frame_sample(arrays, self.norm, events=events)
-        batch = collate([sample])
+        batch = collate([frame_sample(arrays, self.norm, events=events)])
+        return Observation(batch, gps, yaw, speed, np.asarray(target, np.float64), cmd, target_ego)
+
+    def run_step(self, input_data: dict[str, tuple[int, Any]], timestamp: float) -> Control:
+        t0 = time.perf_counter()
+        ob = self.observe(input_data, timestamp)
+        gps, yaw, speed = ob.gps, ob.yaw, ob.speed
         t1 = time.perf_counter()
         with torch.inference_mode():
-            out = self.model(batch)
+            out = self.model(ob.batch)
         t2 = time.perf_counter()
         perception = to_perception(out, 0)
         t3 = time.perf_counter()
@@ -174,13 +193,13 @@ class InterFuserAgent(AutonomousAgent):
         route = None if self.route_line is None else \
             self.route_line.offset(ego.x, ego.y, yaw, perception.waypoints[INTENT_WAYPOINT])
         lidar = input_data["lidar"][1] if self.cfg.lidar_check.enabled else None
-        control, debug = self.controller.step(perception, ego, target_ego, cmd, route, lidar)
+        control, debug = self.controller.step(perception, ego, ob.target_ego, ob.command, route, lidar)
         t4 = time.perf_counter()
         ms = {"preprocess": (t1 - t0) * 1e3, "model": (t2 - t1) * 1e3, **self.timer.take(),
               "decode": (t3 - t2) * 1e3, "controller": (t4 - t3) * 1e3, "step": (t4 - t0) * 1e3}
         for k, v in ms.items():
             self.latency.setdefault(k, []).append(v)
-        self.last = LearnedStep(perception, debug, np.asarray(target, np.float64), int(cmd))
+        self.last = LearnedStep(perception, debug, ob.target, int(ob.command))
         return control
 
     def controller_debug(self):

@@ -54,6 +54,15 @@ class RouteSpec:
                               for s in self.scenarios],
                 "lighting": [{"from_m": seg.from_m, "preset": seg.preset} for seg in self.lighting]}
 
+    @classmethod
+    def from_dict(cls, d: dict, suite: str = "") -> RouteSpec:
+        """The inverse of ``to_dict`` (a data manifest's episode route, a results file's route)."""
+        scenarios = tuple(ScenarioSpec(s["kind"], (float(s["at"][0]), float(s["at"][1])))
+                          for s in d.get("scenarios", []))
+        lighting = tuple(LightingSegment(float(s["from_m"]), s["preset"]) for s in d.get("lighting", []))
+        return cls(d["route_id"], int(d["seed"]), tuple((float(x), float(y)) for x, y in d["keypoints"]), scenarios,
+                   lighting or (LightingSegment(0.0, "noon"),), suite)
+
 
 @dataclass(frozen=True)
 class Piece:

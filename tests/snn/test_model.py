@@ -76,6 +76,21 @@ def test_per_bin_outputs_are_causal(batch):
     torch.testing.assert_close(a[3].waypoints, full.waypoints)  # the last bin's output is the frame output
 
 
+def test_cached_path_between_frames(batch):
+    """forward_cached with a frame's own tokens and its own events at its own time is the frame output; a
+    window ending one bin (25 ms) earlier bins the same events one bin later in the window."""
+    torch.manual_seed(0)
+    model = build_model(micro_snn_config()).eval()
+    with torch.no_grad():
+        slow = model.slow_tokens(batch)
+        same = model.forward_cached(slow, batch, batch)
+        full = model(batch)
+    torch.testing.assert_close(same.waypoints, full.waypoints)
+    torch.testing.assert_close(same.density_logit, full.density_logit)
+    shifted = model.prepare_batch(replace(batch, time_us=batch.time_us - 25_000)).dvs_bins["front"]
+    torch.testing.assert_close(shifted[:, 1:], model.prepare_batch(batch).dvs_bins["front"][:, :-1])
+
+
 def test_ann_to_snn_transfer():
     from idvs.models.interfuser import build_model as build_interfuser
 
