@@ -74,7 +74,7 @@ from idvs.eval.evaluator import crash_status
 from idvs.eval.infractions import RouteMonitor, load_criteria
 from idvs.eval.pool import WorkerDeath, append_log, run_isolated
 from idvs.eval.preflight import check_out_path, load_world_checked, make_out_dir
-from idvs.eval.route_runner import global_plan, start_agent
+from idvs.eval.route_runner import check_agent_config, global_plan, start_agent
 from idvs.eval.run_manifest import check_identity, collect_run, inspect_agent
 from idvs.fsio import atomic_write_text
 from idvs.sensors.faults import FaultSpec, check_faults
@@ -170,14 +170,24 @@ def _refund(budget, n: int) -> None:
             budget.value += n
 
 
+@dataclass(frozen=True)
+class ConfigHashes:
+    """The run manifest's config hashes an episode's agents must resolve to (None: not checked)."""
+
+    expert: str | None = None
+    driver: str | None = None
+
+
 def run_episode(ep: Episode, root: Path, cfg: CollectConfig, world_config: str | None = None,
                 budget=None, progress: Callable[[int], None] | None = None,
-                rig: RigConfig | None = None) -> EpisodeResult:
+                rig: RigConfig | None = None, config_hashes: ConfigHashes | None = None) -> EpisodeResult:
     """Drive one episode with the expert and write its shards (stale parts of an earlier try are removed).
 
     budget: the shared frame budget (``multiprocessing.Value``, UNLIMITED = no cap) or None. progress(1)
     is called per saved frame. rig: the resolved rig, faults included (default ``load_rig(cfg.rig)``);
-    its faults are seeded by the episode's traffic seed.
+    its faults are seeded by the episode's traffic seed. config_hashes: the run manifest's expert / driver
+    config hashes; an agent that resolves another config (a controller YAML edited while the collection goes
+    on) raises ConfigChanged before the episode drives.
     """
     wall0 = time.perf_counter()
     if budget is not None and budget.value == 0:  # the --frames cap is reached: nothing to build
@@ -188,11 +198,14 @@ def run_episode(ep: Episode, root: Path, cfg: CollectConfig, world_config: str |
     sensors = SensorSuite.from_rig(rig, world, fault_seed=ep.traffic_seed)
     agent = make_agent("expert")
     agent.setup()
+    hashes = config_hashes or ConfigHashes()
+    check_agent_config(agent, None, hashes.expert, "expert")
     agent.set_privileged(world)
     agent.set_global_plan(global_plan(world.route))
     dc = cfg.driver
     driver = start_agent(world, dc.agent, dc.agent_config, dc.checkpoint) if dc.dagger else None
     if driver is not None:
+        check_agent_config(driver, dc.agent_config, hashes.driver, "driver")
         check_driver_rig(driver, rig)
     schedule = DriverSchedule(dc, np.random.default_rng(np.random.SeedSequence([ep.traffic_seed, 0xDA6])))
     monitor = RouteMonitor(world, load_criteria())
@@ -252,11 +265,12 @@ def log_path(root: Path, episode_id: str) -> Path:
 
 
 def run_episode_guarded(ep: Episode, root: Path, cfg: CollectConfig, world_config: str | None, budget,
-                        progress: Callable[[int], None] | None, rig: RigConfig) -> EpisodeResult | EpisodeFailure:
+                        progress: Callable[[int], None] | None, rig: RigConfig,
+                        config_hashes: ConfigHashes | None = None) -> EpisodeResult | EpisodeFailure:
     """``run_episode``, an exception (or SystemExit) turned into an EpisodeFailure (traceback -> its log)."""
     t0 = time.perf_counter()
     try:
-        return run_episode(ep, root, cfg, world_config, budget, progress, rig)
+        return run_episode(ep, root, cfg, world_config, budget, progress, rig, config_hashes)
     except (Exception, SystemExit) as e:
         append_log(log_path(root, ep.episode_id), f"[idvs collect] episode {ep.episode_id} crashed after "
                    f"{time.perf_counter() - t0:.1f} s:\n" + traceback.format_exc())
@@ -273,7 +287,7 @@ class _EpisodeJob:
 
 
 def _episode_worker(root: Path, cfg: CollectConfig, world_config: str | None, rig: RigConfig, budget,
-                    job: _EpisodeJob) -> EpisodeResult | EpisodeFailure:
+                    config_hashes: ConfigHashes, job: _EpisodeJob) -> EpisodeResult | EpisodeFailure:
     """Worker process body (output already redirected to the episode's log); one thread per process."""
     import cv2
 
@@ -284,7 +298,7 @@ def _episode_worker(root: Path, cfg: CollectConfig, world_config: str | None, ri
     def progress(n: int) -> None:
         job.claimed.value += n
 
-    return run_episode_guarded(ep, root, cfg, world_config, budget, progress, rig)
+    return run_episode_guarded(ep, root, cfg, world_config, budget, progress, rig, config_hashes)
 
 
 # -------------------------------------------------------------------------------------------- driver
@@ -305,6 +319,7 @@ def collect(root: Path, cfg: CollectConfig, workers: int = 1, frames: int | None
     dc = cfg.driver
     driver = inspect_agent(dc.agent, dc.agent_config, dc.checkpoint) if dc.dagger else None
     run = collect_run(inspect_agent("expert"), world, cfg.recipe, specs, seeds, load_criteria(), driver)
+    hashes = ConfigHashes(run["identity"]["agent_config"], run["identity"].get("driver_config"))
     if max_routes:
         specs = specs[:max_routes]
     episodes = make_episodes(specs, cfg)
@@ -376,7 +391,7 @@ def collect(root: Path, cfg: CollectConfig, workers: int = 1, frames: int | None
                 claimed[0] += n
                 bar.update(n)
 
-            res = run_episode_guarded(ep, root, cfg, world_config, budget, step, rig)
+            res = run_episode_guarded(ep, root, cfg, world_config, budget, step, rig, hashes)
             record(ep, res, claimed[0])
             if budget.value == 0:
                 break
@@ -401,7 +416,7 @@ def collect(root: Path, cfg: CollectConfig, workers: int = 1, frames: int | None
                                   death.elapsed_s)
             record(ep, fail, job.claimed.value)
 
-        run_isolated(jobs, partial(_episode_worker, root, cfg, world_config, rig, budget), workers,
+        run_isolated(jobs, partial(_episode_worker, root, cfg, world_config, rig, budget, hashes), workers,
                      on_result=lambda job, res: record(job.episode, res, job.claimed.value), on_death=died,
                      log_file=lambda job: log_path(root, job.episode.episode_id),
                      name=lambda job: f"idvs-collect-{job.episode.episode_id}",

@@ -84,21 +84,28 @@ class ConfigChanged(RuntimeError):
     """A route worker's agent config differs from the run manifest's (the route is not driven)."""
 
 
+def check_agent_config(agent: AutonomousAgent, agent_config: str | None, expected: str | None,
+                       role: str = "agent") -> None:
+    """ConfigChanged (the agent destroyed) unless the set-up agent's resolved config hashes to `expected`, the
+    run manifest's (None: no check): a controller YAML edited while a run goes on never mixes into it."""
+    if expected is None:
+        return
+    from idvs.eval.run_manifest import agent_resolved_config, config_hash
+
+    raw = read_yaml(agent_config) if agent_config is not None else None
+    have = config_hash(agent_resolved_config(agent, raw))
+    if have != expected:
+        agent.destroy()
+        raise ConfigChanged(f"the {role}'s resolved config (hash {have}) is not the run's ({expected}): a config "
+                            "file changed while the run went on; rerun after restoring it, or use a new --out")
+
+
 def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
     wall0 = time.perf_counter()
     cfg = load_world_config(job.world_config)
     world = World(job.spec, cfg, where=f"suite {job.suite}")
     agent = start_agent(world, job.agent, job.agent_config, job.checkpoint)
-    if job.agent_config_hash is not None:
-        from idvs.eval.run_manifest import agent_resolved_config, config_hash
-
-        raw = read_yaml(job.agent_config) if job.agent_config is not None else None
-        have = config_hash(agent_resolved_config(agent, raw))
-        if have != job.agent_config_hash:
-            agent.destroy()
-            raise ConfigChanged(f"the agent's resolved config (hash {have}) is not the run's "
-                                f"({job.agent_config_hash}): a config file changed while the run went on; rerun "
-                                "after restoring it, or use a new --out")
+    check_agent_config(agent, job.agent_config, job.agent_config_hash)
     suite = sensor_suite(agent, world, job.faults, job.seed)
     criteria = load_criteria()
     monitor = RouteMonitor(world, criteria)

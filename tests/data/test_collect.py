@@ -246,3 +246,4 @@ def test_cli_exit_code_says_whether_an_episode_failed_in_this_run(tmp_path, monk
     # the cap is reached by the other episode: nothing is retried, and nothing failed in this run
     assert main(["collect", "--out", out, "--frames", "2", "--max-routes", "2", "--quiet"]) == 0
     assert "1 failed episode(s) not retried" in capsys.readouterr().out
+

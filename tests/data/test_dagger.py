@@ -130,3 +130,32 @@ def test_union_refusals(runs, tmp_path):
     (tmp_path / "full" / "f").write_text("")
     with pytest.raises(sh.ShardError, match="not empty"):
         sh.write_union(tmp_path / "full", [runs["expert"], runs["learner"]])
+
+
+def test_an_episode_refuses_a_driver_config_edited_after_the_collection_started(tmp_path, monkeypatch):
+    """The manifest hashes the driver's resolved config when the collection starts; an episode whose driver
+    resolves another one (its controller YAML edited meanwhile) fails as ConfigChanged before it drives, and
+    the rerun with the file restored collects it."""
+    from idvs.eval import collect_runner
+
+    ctl = tmp_path / "ctl.yaml"
+    ctl.write_text("traffic:\n  red_release_steps: 20\n")
+    agent_yaml = tmp_path / "agent.yaml"
+    agent_yaml.write_text(f"controller: {ctl}\n")
+    cfg = _base(agent="interfuser_dvs", expert_share=0.0, agent_config=str(agent_yaml))
+    real = collect_runner.collect_run
+
+    def collect_run_then_edit(*a, **kw):
+        run = real(*a, **kw)  # the run's identity is made from the file as it was
+        ctl.write_text("traffic:\n  red_release_steps: 40\n")
+        return run
+
+    monkeypatch.setattr(collect_runner, "collect_run", collect_run_then_edit)
+    root = tmp_path / "ds"
+    m = collect(root, cfg, workers=1, frames=2, max_routes=1, progress=False)
+    (bad,) = m["failed"]
+    assert m["episodes"] == {} and m["failed"][bad]["status"].startswith("Crashed - ConfigChanged: the driver's")
+    monkeypatch.setattr(collect_runner, "collect_run", real)
+    ctl.write_text("traffic:\n  red_release_steps: 20\n")
+    m = collect(root, cfg, workers=1, frames=2, max_routes=1, progress=False)
+    assert list(m["episodes"]) == [bad] and m["failed"] == {}
