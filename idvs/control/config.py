@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from idvs.configio import CONFIG_DIR, ConfigError, from_dict, load, read_yaml, require, to_dict
+from idvs.configio import CONFIG_DIR, ConfigError, deep_merge, from_dict, load, read_yaml, require, to_dict
 from idvs.sim.config import JunctionRules
 
 V_MAX = 6.5  # [m/s] global speed limit (23 km/h), App. B: the controller's and the expert's
@@ -155,9 +155,26 @@ class TrafficRuleConfig:
     stop_sign_threshold: float = 0.6  # P(stop sign) above this triggers a stop (InterFuser's 0.6)
     stop_sign_release: float = 0.3  # the sign is re-armed only after P(stop sign) falls below this (ours)
     stop_sign_hold_steps: int = 20  # 1 s at 20 Hz fully stopped before proceeding (ours)
+    # Junction traffic as evidence (ours; 0 = off, the default and the expert's). A track "crosses" when it is
+    # in the box scene_ahead_m ahead x +-scene_lateral_m of the ego, moving faster than scene_min_speed more
+    # across the ego's heading than along it; it moves "with the light" when it drives along the ego's axis
+    # there (oncoming left of the ego's centre line, or ahead in the ego's lane).
+    cross_clear_steps: int = 0  # a forced crossover or stop-sign release waits for this many steps with no
+    #                             crossing track (crossing traffic has the green, or the right of way)
+    green_evidence_steps: int = 0  # a red hold ends after this many consecutive steps with a track moving
+    #                                with the light and none crossing (the ego's phase is green) ...
+    green_after_steps: int = 100  # ... once the ego has stood this long at the red: a car that entered on the
+    #                               yellow moves with the light while the ego's phase turns red
+    scene_ahead_m: float = 25.0  # [m]
+    scene_lateral_m: float = 12.0  # [m]
+    scene_min_speed: float = 3.0  # [m/s] above the tracker's window-velocity noise (~1 m/s)
 
     def __post_init__(self) -> None:
         require(self.stop_sign_release < self.stop_sign_threshold, "traffic: need release < threshold")
+        require(self.cross_clear_steps >= 0 and self.green_evidence_steps >= 0 and self.green_after_steps >= 0
+                and self.scene_ahead_m > 0
+                and self.scene_lateral_m > 0 and self.scene_min_speed > 0,
+                "traffic: need cross_clear_steps, green_evidence_steps, green_after_steps >= 0 and scene_* > 0")
         require(self.forced_crossover_steps >= 1 and self.stop_sign_hold_steps >= 1 and self.red_release_steps >= 1,
                 "traffic: need forced_crossover_steps, stop_sign_hold_steps and red_release_steps >= 1")
 
@@ -298,7 +315,23 @@ def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
     Raises ConfigError (a ValueError) naming the file and the dotted field on an unknown key or a wrong type.
     """
     p = Path(path) if path is not None else DEFAULT_CONFIG_PATH
-    return controller_config_from_dict(read_yaml(p) or {}, source=str(p))
+    return controller_config_from_dict(_read_with_extends(p), source=str(p))
+
+
+def _read_with_extends(p: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """The YAML mapping at `p`; a top-level ``extends: NAME`` (a file in configs/control/ or a path relative to
+    `p`'s folder) is read first and `p`'s keys laid over it (``deep_merge``)."""
+    data = read_yaml(p) or {}
+    if not isinstance(data, dict) or "extends" not in data:
+        return data
+    data = dict(data)
+    name = str(data.pop("extends"))
+    parent = next((q for q in (CONFIG_DIR / "control" / f"{name}.yaml", p.parent / name) if q.is_file()), None)
+    if parent is None:
+        raise ConfigError(f"{p}: extends: {name!r} is neither configs/control/{name}.yaml nor a file beside it")
+    if parent.resolve() in seen:
+        raise ConfigError(f"{p}: extends: {name!r} makes a cycle")
+    return deep_merge(_read_with_extends(parent, (*seen, p.resolve())), data)
 
 
 # ------------------------------------------------------------------------------------------ the expert

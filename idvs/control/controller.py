@@ -25,6 +25,7 @@ from idvs.control.safety import (
     TrafficDecision,
     TrafficRules,
     collision_check,
+    junction_scene,
 )
 from idvs.control.tracker import Tracker, TrackSet
 from idvs.sim.types import Control, EgoState
@@ -258,8 +259,11 @@ class HybridController:
         col: CollisionResult = collision_check(tracks, ego.x, ego.y, ego.yaw, speed, wp, cfg.collision)
         if self.eager_occupancy:
             _ = col.grid
+        tr = cfg.traffic
+        scene = junction_scene(tracks, ego.x, ego.y, ego.yaw, tr) \
+            if tr.cross_clear_steps > 0 or tr.green_evidence_steps > 0 else None
         traffic = self.rules.step(
-            perception.p_red_or_yellow, perception.junction, perception.stop_sign, speed
+            perception.p_red_or_yellow, perception.junction, perception.stop_sign, speed, scene
         )
 
         # Longitudinal proposal.

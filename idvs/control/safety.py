@@ -78,6 +78,30 @@ def emergency_brake(d_0: float, v: float, min_distance: float = 3.0) -> bool:
 # ----------------------------------------------------------------------------------------- traffic rules
 
 
+LANE_HALF_M = 1.75  # [m] half a lane (configs/town/default.yaml lane_width_m 3.5): "ahead in the ego's lane"
+
+
+@dataclass(frozen=True)
+class JunctionScene:
+    """What the tracks say about the junction ahead (``junction_scene``)."""
+
+    crossing: bool = False  # a track moves across the ego's heading in the box ahead
+    with_light: bool = False  # a track drives along the ego's axis through it (oncoming, or ahead in lane)
+
+
+def junction_scene(tracks: TrackSet, x: float, y: float, yaw: float, cfg: TrafficRuleConfig) -> JunctionScene:
+    """Crossing / with-the-light movers among `tracks` (world frame) seen from the ego pose (see the config)."""
+    if len(tracks) == 0:
+        return JunctionScene()
+    p, v, _ = tracks.to_ego(x, y, yaw)
+    inside = (p[:, 0] > 0.0) & (p[:, 0] < cfg.scene_ahead_m) & (np.abs(p[:, 1]) < cfg.scene_lateral_m)
+    moving = inside & (np.hypot(v[:, 0], v[:, 1]) > cfg.scene_min_speed)
+    across = np.abs(v[:, 1]) > np.abs(v[:, 0])
+    oncoming = (v[:, 0] < 0.0) & (p[:, 1] > 0.0)
+    ahead_in_lane = (v[:, 0] > 0.0) & (np.abs(p[:, 1]) < LANE_HALF_M)
+    return JunctionScene(bool(np.any(moving & across)), bool(np.any(moving & ~across & (oncoming | ahead_in_lane))))
+
+
 @dataclass(frozen=True)
 class TrafficDecision:
     """What the traffic rules demand this step."""
@@ -104,6 +128,14 @@ class TrafficRules:
     Stop sign: armed -> (P(sign) > ``stop_sign_threshold``) stopping: stop until the ego has been below
     ``stopped_speed`` for ``stop_sign_hold_steps`` consecutive steps -> cleared: proceed; re-armed only
     once P(sign) < ``stop_sign_release``, so the same sign is not re-triggered.
+
+    Junction traffic (ours, off by default; ``junction_scene`` from the tracks): with ``cross_clear_steps`` a
+    forced crossover and a stop-sign release also wait until no track has crossed the ego's path ahead for
+    that many steps (crossing traffic has the green or the right of way); with ``green_evidence_steps`` a red
+    hold of at least ``green_after_steps`` ends once that many consecutive steps saw a track moving with the
+    light (oncoming through the junction, or ahead in the ego's lane) and none crossing -- the evidence a
+    driver uses when the light itself is misread (a learned classifier that says red whenever the car stands
+    at a line). The release starts a crossover like the forced one.
     """
 
     def __init__(self, config: TrafficRuleConfig) -> None:
@@ -116,14 +148,22 @@ class TrafficRules:
         self.crossover_steps_left = 0
         self.stop_sign_state = "armed"
         self.stop_sign_hold = 0
+        self.clear_steps = 0  # consecutive steps without a crossing track
+        self.green_steps = 0  # consecutive steps with a track moving with the light and none crossing
 
     def step(
-        self, p_red_or_yellow: float, p_junction: float, p_stop_sign: float, speed: float
+        self, p_red_or_yellow: float, p_junction: float, p_stop_sign: float, speed: float,
+        scene: JunctionScene | None = None,
     ) -> TrafficDecision:
         cfg = self.config
         stopped = speed < cfg.stopped_speed
         near_junction = p_junction > cfg.junction_threshold
         red_seen = p_red_or_yellow > cfg.light_threshold
+        scene = scene or JunctionScene()
+        self.clear_steps = 0 if scene.crossing else self.clear_steps + 1
+        self.green_steps = self.green_steps + 1 if scene.with_light and not scene.crossing else 0
+        clear = self.clear_steps >= cfg.cross_clear_steps
+        green = cfg.green_evidence_steps > 0 and self.green_steps >= cfg.green_evidence_steps
 
         crossing = False
         if self.crossover_steps_left > 0:
@@ -138,7 +178,8 @@ class TrafficRules:
             if self.red_unseen_steps >= cfg.red_release_steps:
                 self.red_stopped_steps = 0
         elif near_junction and not crossing:
-            if self.red_stopped_steps >= cfg.forced_crossover_steps:
+            if (self.red_stopped_steps >= cfg.forced_crossover_steps and clear) or \
+                    (stopped and green and self.red_stopped_steps >= cfg.green_after_steps):
                 self.red_stopped_steps = 0
                 self.crossover_steps_left = cfg.forced_crossover_max_steps - 1  # this step is the first
                 crossing = True
@@ -146,7 +187,7 @@ class TrafficRules:
                 red_stop = True
                 self.red_stopped_steps += int(stopped)
 
-        sign_stop = self._stop_sign(p_stop_sign, stopped)
+        sign_stop = self._stop_sign(p_stop_sign, stopped, clear)
         if red_stop:
             rule = SafetyRule.RED_LIGHT
         elif sign_stop:
@@ -163,7 +204,7 @@ class TrafficRules:
             self.stop_sign_state,
         )
 
-    def _stop_sign(self, p_sign: float, stopped: bool) -> bool:
+    def _stop_sign(self, p_sign: float, stopped: bool, clear: bool = True) -> bool:
         cfg = self.config
         if self.stop_sign_state == "cleared" and p_sign < cfg.stop_sign_release:
             self.stop_sign_state = "armed"
@@ -171,7 +212,7 @@ class TrafficRules:
             self.stop_sign_state, self.stop_sign_hold = "stopping", 0
         if self.stop_sign_state != "stopping":
             return False
-        if self.stop_sign_hold >= cfg.stop_sign_hold_steps:
+        if self.stop_sign_hold >= cfg.stop_sign_hold_steps and clear:
             self.stop_sign_state = "cleared"
             return False
         self.stop_sign_hold = self.stop_sign_hold + 1 if stopped else 0

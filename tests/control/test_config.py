@@ -2,9 +2,11 @@
 
 import subprocess
 import sys
+from dataclasses import replace
 
 import pytest
 
+from idvs.configio import ConfigError
 from idvs.control.config import (
     DEFAULT_CONFIG_PATH,
     ControllerConfig,
@@ -89,3 +91,25 @@ def test_learned_agents_config_overrides_only_what_it_says():
         lidar_check=replace(base.lidar_check, enabled=True),
         traffic=replace(base.traffic, red_release_steps=20, forced_crossover_steps=500),
         overtake=replace(base.overtake, enabled=True))
+
+
+def test_a_controller_yaml_extends_another(tmp_path):
+    """``extends: learned`` reads configs/control/learned.yaml first and lays the file's keys over it; a
+    missing parent and a cycle are errors naming the file."""
+    from idvs.control.config import LEARNED_CONFIG_PATH
+
+    child = tmp_path / "child.yaml"
+    child.write_text("extends: learned\ntraffic:\n  cross_clear_steps: 7\n")
+    c, base = load_controller_config(child), load_controller_config(LEARNED_CONFIG_PATH)
+    assert c.traffic.cross_clear_steps == 7 and c.traffic.forced_crossover_steps == base.traffic.forced_crossover_steps
+    assert replace(c, traffic=base.traffic) == base
+    (tmp_path / "grand.yaml").write_text("extends: child.yaml\nlateral:\n  route_keeping: false\n")
+    g = load_controller_config(tmp_path / "grand.yaml")
+    assert not g.lateral.route_keeping and g.traffic.cross_clear_steps == 7
+    (tmp_path / "bad.yaml").write_text("extends: nowhere\n")
+    with pytest.raises(ConfigError, match="extends: 'nowhere' is neither"):
+        load_controller_config(tmp_path / "bad.yaml")
+    (tmp_path / "a.yaml").write_text("extends: b.yaml\n")
+    (tmp_path / "b.yaml").write_text("extends: a.yaml\n")
+    with pytest.raises(ConfigError, match="makes a cycle"):
+        load_controller_config(tmp_path / "a.yaml")

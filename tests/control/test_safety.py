@@ -1,21 +1,26 @@
 """Safety policy (§3.7, App. B): equations by hand, traffic state machine, occupancy and path sweep."""
 
+import math
+
 import numpy as np
 import pytest
 
 from idvs.configio import ConfigError
 from idvs.control.config import CollisionConfig, TrafficRuleConfig
 from idvs.control.safety import (
+    JunctionScene,
     SafetyRule,
     TrafficRules,
     appendix_b_speed,
     buffered_distance,
     emergency_brake,
     fold_horizons,
+    junction_scene,
     path_clearance,
     planned_path,
     rasterize_boxes,
 )
+from idvs.control.tracker import TrackSet
 
 CC = CollisionConfig()
 
@@ -177,3 +182,63 @@ def test_planned_path_extends_and_degenerate():
     p = planned_path(wp, 30.0, 0.25)
     assert p.waypoint_length == pytest.approx(10.0)
     np.testing.assert_allclose(p.xy[-1], [0.0, 30.0], atol=1e-9)
+
+
+def _tracks(rows):
+    """TrackSet from (x, y, vx, vy) rows, world frame."""
+    a = np.asarray(rows, dtype=float).reshape(-1, 4)
+    n = len(a)
+    return TrackSet(np.arange(n), a[:, :2].copy(), a[:, 2:].copy(), np.arctan2(a[:, 3], a[:, 2]), np.full(n, 4.5),
+                    np.full(n, 2.0), np.ones(n), np.zeros(n, np.int64))
+
+
+def test_junction_scene_classifies_movers_by_hand():
+    cfg = TrafficRuleConfig()
+    ego = (100.0, 50.0, math.pi / 2)  # heading +y: ego-frame x = world y - 50, ego-frame y = 100 - world x
+    cases = {
+        "crossing left to right": ([[95.0, 62.0, 6.0, 0.0]], (True, False)),
+        "oncoming, left of the centre line": ([[98.0, 70.0, 0.0, -7.0]], (False, True)),
+        "ahead in the lane, driving away": ([[100.3, 66.0, 0.0, 5.0]], (False, True)),
+        "same direction, next lane right": ([[103.5, 66.0, 0.0, 5.0]], (False, False)),
+        "oncoming, but right of the centre line": ([[103.5, 66.0, 0.0, -5.0]], (False, False)),
+        "standing in the junction": ([[95.0, 62.0, 0.5, 0.0]], (False, False)),
+        "behind the ego": ([[95.0, 45.0, 6.0, 0.0]], (False, False)),
+        "beyond the box": ([[95.0, 80.0, 6.0, 0.0]], (False, False)),
+    }
+    for name, (rows, want) in cases.items():
+        s = junction_scene(_tracks(rows), *ego, cfg)
+        assert (s.crossing, s.with_light) == want, name
+    assert junction_scene(TrackSet.empty(), *ego, cfg) == JunctionScene()
+
+
+def test_cross_traffic_holds_a_forced_crossover_and_a_stop_sign_release():
+    r = _rules(forced_crossover_steps=10, cross_clear_steps=5)
+    cross = JunctionScene(crossing=True)
+    for _ in range(20):  # stood past the timeout while cross traffic flows: still held
+        dec = r.step(0.9, 0.9, 0.0, 0.0, cross)
+        assert dec.rule is SafetyRule.RED_LIGHT
+    for k in range(5):  # 5 clear steps needed: the 5th step after the last crosser releases
+        dec = r.step(0.9, 0.9, 0.0, 0.0, JunctionScene())
+        assert (dec.rule is SafetyRule.FORCED_CROSSOVER) == (k == 4), k
+    s = _rules(stop_sign_hold_steps=3, cross_clear_steps=4)
+    for _ in range(10):
+        assert s.step(0.0, 0.9, 0.9, 0.0, cross).rule is SafetyRule.STOP_SIGN
+    rules = [s.step(0.0, 0.9, 0.9, 0.0, JunctionScene()).rule for _ in range(5)]
+    assert rules == [SafetyRule.STOP_SIGN] * 3 + [SafetyRule.NONE] * 2
+
+
+def test_traffic_moving_with_the_light_ends_a_red_hold():
+    r = _rules(green_evidence_steps=3, green_after_steps=10)
+    green = JunctionScene(with_light=True)
+    for _ in range(10):  # the first 10 stood steps: a car that entered on the yellow proves nothing
+        assert r.step(0.9, 0.9, 0.0, 0.0, green).rule is SafetyRule.RED_LIGHT
+    assert r.step(0.9, 0.9, 0.0, 0.0, green).rule is SafetyRule.FORCED_CROSSOVER  # 13 steps of evidence
+    r = _rules(green_evidence_steps=3, green_after_steps=0)
+    seq = [green, green, JunctionScene(crossing=True, with_light=True), green, green, green]
+    out = [r.step(0.9, 0.9, 0.0, 0.0, s).rule for s in seq]
+    assert out == [SafetyRule.RED_LIGHT] * 5 + [SafetyRule.FORCED_CROSSOVER]  # a crosser restarts the count
+    off = _rules()  # the defaults (the expert's): evidence ignored
+    for _ in range(50):
+        assert off.step(0.9, 0.9, 0.0, 0.0, green).rule is SafetyRule.RED_LIGHT
+    with pytest.raises(ConfigError, match="green_after_steps"):
+        TrafficRuleConfig(green_after_steps=-1)
