@@ -104,6 +104,10 @@ class LateralConfig:
     route_intent_m: float = 2.0        # [m] waypoint 2.5 s ahead this far off the line: the model's intent
     route_bend_max: float = 0.6        # [rad] a plan node turning more is no reference (10 m points: R < 17 m)
     route_lane_change_m: float = 40.0  # [m] no reference this close to a lane-change point of the plan
+    # ... and none through junction turns (plan commands LEFT / RIGHT, their bends) unless route_turns: the
+    # arcs through the plan's points follow the true connector to 0.17-0.20 m median, 0.96 m at worst, on the
+    # 43 turns of town_long (measured, issue 13), while the learned waypoints cut turns by metres
+    route_turns: bool = False
     route_overtake_range_m: float = 30.0  # [m] a standing track this far ahead in the lane allows an overtake
     route_overtake_lane_m: float = 1.5    # [m] ... within this of the reference
     route_overtake_speed: float = 1.0     # [m/s] ... moving slower than this

@@ -114,9 +114,10 @@ class RouteOffset:
     ``heading_error`` [rad]: ego yaw minus the curve's tangent at the nearest point, wrapped to [-pi, pi),
     + = pointing left of it; ``curvature`` [1/m]: the reference's signed curvature there (+ = turning left,
     0 on a straight); ``usable``: the segment is a lane-keeping reference -- no plan node beside it turns by
-    more than ``bend_max``, its command is LANEFOLLOW or STRAIGHT and no lane-change point lies within
-    ``lane_change_m``; ``reason`` says why not otherwise; ``probe_cross_track`` [m]: the cross-track of the
-    ego-frame probe point given to ``offset`` (the model's waypoint 2.5 s ahead: its intent), None without one.
+    more than ``bend_max``, its command is LANEFOLLOW or STRAIGHT (with ``turns``: LEFT / RIGHT too, and a
+    junction turn's bends are allowed) and no lane-change point lies within ``lane_change_m``; ``reason`` says
+    why not otherwise; ``probe_cross_track`` [m]: the cross-track of the ego-frame probe point given to
+    ``offset`` (the model's waypoint 2.5 s ahead: its intent), None without one.
     """
 
     cross_track: float
@@ -177,7 +178,7 @@ class RouteLine:
     STRAIGHT_KAPPA = 1e-4  # [1/m] below this the arc is the chord
 
     def __init__(self, route_xy: np.ndarray, commands: np.ndarray | list[int], bend_max: float = 0.6,
-                 lane_change_m: float = 40.0) -> None:
+                 lane_change_m: float = 40.0, turns: bool = False) -> None:
         route = np.asarray(route_xy, dtype=np.float64)
         if route.ndim != 2 or route.shape[1] != 2 or len(route) < 2 or not np.all(np.isfinite(route)):
             raise ValueError(f"route_xy must be a finite (N>=2, 2) array, got shape {route.shape}")
@@ -198,6 +199,7 @@ class RouteLine:
         self._turn = turn
         self._lane_change = self._p[np.isin(self._cmd, (RoadOption.CHANGELANELEFT, RoadOption.CHANGELANERIGHT))]
         self.bend_max, self.lane_change_m = float(bend_max), float(lane_change_m)
+        self.turns = bool(turns)  # junction turns (LEFT / RIGHT and their bends) are a reference too
         self._seg = 0
 
     @property
@@ -250,10 +252,12 @@ class RouteLine:
             along = float(np.clip(self._u[k] @ (p - self._p[k]), 0.0, self._len[k]))
             ahead = float(self._len[k] - along + self._len[k + 1:k + junction[0]].sum())
         reason = ""
-        if max(self._turn[k], self._turn[k + 1]) > self.bend_max:
+        cmd, turns = int(self._cmd[k]), (RoadOption.LEFT, RoadOption.RIGHT)
+        in_turn = self.turns and (cmd in turns or int(self._cmd[k + 1]) in turns)
+        if max(self._turn[k], self._turn[k + 1]) > self.bend_max and not in_turn:
             reason = "plan bends"
-        elif int(self._cmd[k]) not in (RoadOption.LANEFOLLOW, RoadOption.STRAIGHT):
-            reason = f"command {RoadOption.NAMES[int(self._cmd[k])]}"
+        elif cmd not in (RoadOption.LANEFOLLOW, RoadOption.STRAIGHT) and not (in_turn and cmd in turns):
+            reason = f"command {RoadOption.NAMES[cmd]}"
         elif len(self._lane_change) and float(np.min(np.linalg.norm(self._lane_change - p, axis=1))) \
                 <= self.lane_change_m:
             reason = "lane change near"

@@ -66,6 +66,23 @@ def test_route_line_not_usable_at_bends_turns_and_lane_changes():
     assert lc.offset(15.0, 0.0, 0.0).reason == "lane change near"
 
 
+def test_route_line_with_turns_keeps_a_reference_through_junction_turns():
+    """``turns=True``: a junction turn (commands LEFT / RIGHT at the corner) is a reference, its bends
+    included; a corner the plan takes under LANEFOLLOW, a lane change and VOID still are not."""
+    pts = np.array([[0, 0], [10, 0], [20, 0], [27, 7], [27, 17], [27, 27]], float)
+    cmds = np.array([LF, LF, int(RoadOption.LEFT), int(RoadOption.LEFT), LF, LF])
+    assert RouteLine(pts, cmds).offset(18.0, 0.0, 0.0).reason == "plan bends"
+    line = RouteLine(pts, cmds, turns=True)
+    for x, y in ((5.0, 0.0), (18.0, 0.0), (24.0, 3.5), (27.0, 12.0)):
+        off = line.offset(x, y, math.atan2(7.0, 7.0) if 20 < x < 27 else (0.0 if x < 20 else math.pi / 2))
+        assert off.usable, (x, y, off.reason)
+    corner = RouteLine(pts, np.full(6, LF), turns=True)  # the same bend without a turn command
+    assert corner.offset(18.0, 0.0, 0.0).reason == "plan bends"
+    pts2, cmds2 = _straight_plan()
+    cmds2[:] = LCL
+    assert RouteLine(pts2, cmds2, turns=True).offset(5.0, 0.0, 0.0).reason == "command CHANGELANELEFT"
+
+
 def test_route_line_arc_reference_on_a_bend():
     """Plan points every 10 m on a 30 m radius left bend: the reference is the arc, not the chords (which
     cut inside by the sagitta 10^2 / (8 * 30) = 0.42 m); the tangent and curvature are the circle's."""
