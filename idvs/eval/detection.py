@@ -50,21 +50,25 @@ from idvs.configio import ConfigError
 from idvs.control.perception import density_to_objects
 from idvs.control.planner import world_to_ego
 from idvs.data.features import EventWindow
-from idvs.eval.reaction import LineOfSight, load_reaction_config, reference_cameras, scenario_c_pedestrians
+from idvs.eval.reaction import (
+    LineOfSight,
+    claims_her,
+    load_reaction_config,
+    other_boxes,
+    reference_cameras,
+    scenario_c_pedestrians,
+)
 from idvs.eval.route_runner import start_agent
-from idvs.eval.stops import PEDESTRIAN_SIZE_M
 from idvs.models.decode import to_perception
 from idvs.sensors.provenance import sensor_hash
 from idvs.sensors.rig import SensorSuite
 from idvs.sim.config import load_world_config
 from idvs.sim.pedestrians import HIDDEN, JAYWALK
 from idvs.sim.routes import RouteSpec
-from idvs.sim.types import PedestrianCol, VehicleCol
 from idvs.sim.world import World
 
 LEAD_M = 30.0  # [m] the models run from this far (route distance) before her: she steps out at C_TRIGGER_M (17 m)
 WARM_M = 10.0  # [m] sensors are read this much earlier still (the event window fills, the DVS burst flushes)
-NEAR_M = 40.0  # [m] actors farther than this from the ego cannot claim a detection in the 20 m density map
 MAX_CLIP_STEPS = 400  # 20 s of measurement at most per clip
 HOLD_S = 0.1  # [s] "held" detection: a run of detections spanning 100 ms of sensor time (ours; 3 frames at 20 Hz)
 
@@ -146,42 +150,11 @@ def _held(t: np.ndarray, h: np.ndarray, i: int) -> bool:
     return t[j] - t[i] >= HOLD_S - 1e-9
 
 
-def box_distance(pts: np.ndarray, boxes: np.ndarray) -> np.ndarray:
-    """(N, M) distance [m] from each point (N, 2) to each oriented box (M, 5: x, y, yaw, length, width); 0 inside."""
-    d = pts[:, None, :] - boxes[None, :, :2]
-    c, s = np.cos(boxes[:, 2]), np.sin(boxes[:, 2])
-    along, across = d[..., 0] * c + d[..., 1] * s, -d[..., 0] * s + d[..., 1] * c
-    return np.hypot(np.maximum(np.abs(along) - boxes[:, 3] / 2, 0.0), np.maximum(np.abs(across) - boxes[:, 4] / 2, 0.0))
-
-
 def _hit(out, threshold: float, her: np.ndarray, others: np.ndarray, radius: float) -> bool:
     """A decoded object within `radius` of her (ego frame) that lies nearer to her than to every other actor's
     box (`others`: the truck she hides behind, other vehicles and pedestrians): a peak on the truck's end is
     the truck's."""
     return claims_her(density_to_objects(to_perception(out, 0).density, threshold), her, others, radius)
-
-
-def claims_her(objs: np.ndarray, her: np.ndarray, others: np.ndarray, radius: float) -> bool:
-    """Any of the decoded objects (N, >= 2: x, y, ...) within `radius` of `her` and nearer to her than to every
-    box of `others` (M, 5)."""
-    if not len(objs):
-        return False
-    mine = np.hypot(objs[:, 0] - her[0], objs[:, 1] - her[1])
-    theirs = box_distance(objs[:, :2], others).min(axis=1) if len(others) else np.full(len(objs), np.inf)
-    return bool(np.any((mine <= radius) & (mine < theirs)))
-
-
-def _others_ego(world, uid: int) -> np.ndarray:
-    """(M, 5) x, y, yaw, length, width in the ego frame of every vehicle and every other pedestrian near the ego."""
-    gt = world.ground_truth(radius=NEAR_M)
-    v, p = gt.vehicles, gt.pedestrians
-    p = p[p[:, PedestrianCol.ID] != uid]
-    xy = np.concatenate([v[:, [VehicleCol.X, VehicleCol.Y]], p[:, [PedestrianCol.X, PedestrianCol.Y]]])
-    e = gt.ego
-    rel = world_to_ego(xy.reshape(-1, 2), e.x, e.y, e.yaw)
-    yaw = np.concatenate([v[:, VehicleCol.YAW], p[:, PedestrianCol.YAW]]) - e.yaw
-    size = np.concatenate([v[:, [VehicleCol.LENGTH, VehicleCol.WIDTH]], np.full((len(p), 2), PEDESTRIAN_SIZE_M)])
-    return np.column_stack([rel, yaw, size]).reshape(-1, 5)
 
 
 def run_clip(clip: Clip, models: dict[str, str], world_config: str | None = None,
@@ -229,7 +202,7 @@ def run_clip(clip: Clip, models: dict[str, str], world_config: str | None = None
                     steps += 1
                     e = world.ego
                     her = world_to_ego(np.array([[p.x, p.y]]), e.position[0], e.position[1], e.heading)[0]
-                    others = _others_ego(world, uid)
+                    others = other_boxes(world, uid, (e.position[0], e.position[1], e.heading))
                     if t_visible is None:
                         camera = sight.seen_by(world, uid)
                         if camera is not None:

@@ -11,7 +11,8 @@ world state the agent's sensors read at that step (before ``world.step``):
   is the learned agents' (``configs/eval/reaction.yaml``), so the expert, who reads no camera, is timed
   against the same moment.
 - ``t_detected``: the first step at which the agent's own tracks (``ControllerDebug.tracks``, what the
-  controller acted on) hold an object whose centre lies within ``detect_radius_m`` of her true position.
+  controller acted on) hold an object whose centre lies within ``detect_radius_m`` of her true position and
+  nearer to her than to any other actor's box (``claims_her``: a track on the truck's end is the truck's).
   It may precede ``t_visible`` (the expert's perception is the ground truth; LiDAR may see her first).
 - ``t_brake``: the first step at or after ``t_visible`` whose control has ``brake > 0``; if the car was
   already braking at ``t_visible`` the record says so (``braking_at_visible``) and the reaction is 0.
@@ -30,13 +31,15 @@ from pathlib import Path
 import numpy as np
 
 from idvs.configio import CONFIG_DIR, ConfigError, load
+from idvs.control.planner import world_to_ego
 from idvs.eval.actors import actor_scene, id_buffer
+from idvs.eval.stops import PEDESTRIAN_SIZE_M
 from idvs.eval.visibility import KIND_PEDESTRIAN, VisibilityConfig, load_visibility_config
 from idvs.sensors.camera import Intrinsics, RenderConfig, camera_pose, load_camera_config
 from idvs.sensors.rig import RGB, RigConfig, load_rig
 from idvs.sensors.spec import SensorSpec
 from idvs.sim.pedestrians import HIDDEN, JAYWALK
-from idvs.sim.types import Control
+from idvs.sim.types import Control, PedestrianCol, VehicleCol
 
 
 @dataclass(frozen=True)
@@ -137,6 +140,41 @@ def scenario_c_pedestrians(world) -> list[tuple[int, float]]:
             if it.spec.kind == "C" and "ped_uid" in it.data]
 
 
+def box_distance(pts: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """(N, M) distance [m] from each point (N, 2) to each oriented box (M, 5: x, y, yaw, length, width); 0 inside."""
+    d = pts[:, None, :] - boxes[None, :, :2]
+    c, s = np.cos(boxes[:, 2]), np.sin(boxes[:, 2])
+    along, across = d[..., 0] * c + d[..., 1] * s, -d[..., 0] * s + d[..., 1] * c
+    return np.hypot(np.maximum(np.abs(along) - boxes[:, 3] / 2, 0.0), np.maximum(np.abs(across) - boxes[:, 4] / 2, 0.0))
+
+
+def claims_her(objs: np.ndarray, her: np.ndarray, others: np.ndarray, radius: float) -> bool:
+    """Any of the decoded objects (N, >= 2: x, y, ...) within `radius` of `her` and nearer to her than to every
+    box of `others` (M, 5)."""
+    if not len(objs):
+        return False
+    mine = np.hypot(objs[:, 0] - her[0], objs[:, 1] - her[1])
+    theirs = box_distance(objs[:, :2], others).min(axis=1) if len(others) else np.full(len(objs), np.inf)
+    return bool(np.any((mine <= radius) & (mine < theirs)))
+
+
+NEAR_M = 40.0  # [m] actors farther than this from the ego cannot claim a detection in the 20 m density map
+
+
+def other_boxes(world, uid: int, frame: tuple[float, float, float] | None = None) -> np.ndarray:
+    """(M, 5) x, y, yaw, length, width of every vehicle (parked and scenario ones included) and every other
+    pedestrian within NEAR_M of the ego: world frame, or the frame of the pose (x, y, yaw) `frame`."""
+    gt = world.ground_truth(radius=NEAR_M)
+    v, p = gt.vehicles, gt.pedestrians
+    p = p[p[:, PedestrianCol.ID] != uid]
+    xy = np.concatenate([v[:, [VehicleCol.X, VehicleCol.Y]], p[:, [PedestrianCol.X, PedestrianCol.Y]]]).reshape(-1, 2)
+    yaw = np.concatenate([v[:, VehicleCol.YAW], p[:, PedestrianCol.YAW]])
+    if frame is not None:
+        xy, yaw = world_to_ego(xy, *frame), yaw - frame[2]
+    size = np.concatenate([v[:, [VehicleCol.LENGTH, VehicleCol.WIDTH]], np.full((len(p), 2), PEDESTRIAN_SIZE_M)])
+    return np.column_stack([xy, yaw, size]).reshape(-1, 5)
+
+
 class HazardWatch:
     """Times every scenario-C pedestrian of one route (module docstring)."""
 
@@ -181,7 +219,7 @@ class HazardWatch:
                     f = getattr(agent, "controller_debug", None)
                     dbg = f() if callable(f) else None
                     tracks = dbg.tracks.xy if dbg is not None else np.zeros((0, 2))
-                if len(tracks) and np.hypot(*(tracks - xy).T).min() <= self.cfg.detect_radius_m:
+                if claims_her(tracks, xy, other_boxes(w, h.ped_uid), self.cfg.detect_radius_m):
                     h.t_detected_s = t
             if h.t_visible_s is not None and h.t_brake_s is None and control.brake > 0:
                 h.t_brake_s = t

@@ -10,6 +10,7 @@ import pytest
 
 from idvs.configio import ConfigError
 from idvs.eval import detection as D
+from idvs.eval.reaction import box_distance, claims_her
 from idvs.models.energy import SHIPPED
 from idvs.sim.routes import LightingSegment, RouteSpec, ScenarioSpec
 
@@ -39,15 +40,15 @@ def test_latency_first_and_held_by_hand():
 def test_box_distance_and_who_claims_a_detection_by_hand():
     truck = np.array([[0.0, 0.0, 0.0, 8.0, 2.5]])  # 8 x 2.5 m along x, centred at the origin
     pts = np.array([[0.0, 0.0], [5.0, 0.0], [4.0, 3.25], [0.0, -2.25]])
-    np.testing.assert_allclose(D.box_distance(pts, truck)[:, 0], [0.0, 1.0, 2.0, 1.0])
+    np.testing.assert_allclose(box_distance(pts, truck)[:, 0], [0.0, 1.0, 2.0, 1.0])
     rotated = np.array([[0.0, 0.0, np.pi / 2, 8.0, 2.5]])  # now along y
-    np.testing.assert_allclose(D.box_distance(np.array([[0.0, 5.0], [2.25, 0.0]]), rotated)[:, 0], [1.0, 1.0])
+    np.testing.assert_allclose(box_distance(np.array([[0.0, 5.0], [2.25, 0.0]]), rotated)[:, 0], [1.0, 1.0])
     her = np.array([4.8, 0.0])  # 0.8 m beyond the truck's front end
-    assert not D.claims_her(np.array([[4.2, 0.0]]), her, truck, 2.0)  # a peak 0.2 m off the truck: the truck's
-    assert D.claims_her(np.array([[4.2, 0.0], [5.0, 0.3]]), her, truck, 2.0)  # 0.36 m from her, 1.04 m off it
-    assert not D.claims_her(np.array([[7.5, 0.0]]), her, truck, 2.0)  # nearest to her but 2.7 m away
-    assert D.claims_her(np.array([[5.5, 0.0]]), her, np.zeros((0, 5)), 2.0)
-    assert not D.claims_her(np.zeros((0, 7)), her, truck, 2.0)
+    assert not claims_her(np.array([[4.2, 0.0]]), her, truck, 2.0)  # a peak 0.2 m off the truck: the truck's
+    assert claims_her(np.array([[4.2, 0.0], [5.0, 0.3]]), her, truck, 2.0)  # 0.36 m from her, 1.04 m off it
+    assert not claims_her(np.array([[7.5, 0.0]]), her, truck, 2.0)  # nearest to her but 2.7 m away
+    assert claims_her(np.array([[5.5, 0.0]]), her, np.zeros((0, 5)), 2.0)
+    assert not claims_her(np.zeros((0, 7)), her, truck, 2.0)
 
 
 def test_summary_by_hand():
