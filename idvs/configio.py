@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import types
 import typing
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -146,6 +147,22 @@ def named_config(name_or_path: str | Path, folder: Path, what: str) -> Path:
         known = sorted(q.stem for q in folder.glob("*.yaml"))
         raise ConfigError(f"unknown {what} '{name_or_path}' (no {path}); known: {known}")
     return path
+
+
+def read_extends(path: Path, resolve: Callable[[str], Path], _seen: tuple[Path, ...] = ()) -> tuple[Any, str]:
+    """The YAML at `path` with a top-level ``extends: NAME`` resolved: the data of ``resolve(NAME)`` (itself
+    possibly extending another) with this file's keys laid over it (``deep_merge``). Returns (data, where); a
+    file that is not a mapping comes back as read, for the caller to reject with what it expected."""
+    if path.resolve() in _seen:
+        raise ConfigError(f"{path}: 'extends' loops back to itself ({' -> '.join(str(q) for q in _seen)})")
+    data = read_yaml(path)
+    if not isinstance(data, dict) or "extends" not in data:
+        return data, str(path)
+    data = dict(data)
+    base_data, where = read_extends(resolve(data.pop("extends")), resolve, (*_seen, path.resolve()))
+    if not isinstance(base_data, dict):
+        raise ConfigError(f"{where}: expected a mapping (extended by {path})")
+    return deep_merge(base_data, data), f"{where} + {path.name}"
 
 
 def deep_merge(base: Any, over: Any) -> Any:

@@ -13,7 +13,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from idvs.configio import CONFIG_DIR, ConfigError, deep_merge, from_dict, load, read_yaml, require, to_dict
+from idvs.configio import (
+    CONFIG_DIR,
+    ConfigError,
+    from_dict,
+    load,
+    named_config,
+    read_extends,
+    require,
+    to_dict,
+)
 from idvs.sim.config import JunctionRules
 
 V_MAX = 6.5  # [m/s] global speed limit (23 km/h), App. B: the controller's and the expert's
@@ -319,23 +328,8 @@ def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
     Raises ConfigError (a ValueError) naming the file and the dotted field on an unknown key or a wrong type.
     """
     p = Path(path) if path is not None else DEFAULT_CONFIG_PATH
-    return controller_config_from_dict(_read_with_extends(p), source=str(p))
-
-
-def _read_with_extends(p: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
-    """The YAML mapping at `p`; a top-level ``extends: NAME`` (a file in configs/control/ or a path relative to
-    `p`'s folder) is read first and `p`'s keys laid over it (``deep_merge``)."""
-    data = read_yaml(p) or {}
-    if not isinstance(data, dict) or "extends" not in data:
-        return data
-    data = dict(data)
-    name = str(data.pop("extends"))
-    parent = next((q for q in (CONFIG_DIR / "control" / f"{name}.yaml", p.parent / name) if q.is_file()), None)
-    if parent is None:
-        raise ConfigError(f"{p}: extends: {name!r} is neither configs/control/{name}.yaml nor a file beside it")
-    if parent.resolve() in seen:
-        raise ConfigError(f"{p}: extends: {name!r} makes a cycle")
-    return deep_merge(_read_with_extends(parent, (*seen, p.resolve())), data)
+    data, _ = read_extends(p, lambda name: named_config(name, CONFIG_DIR / "control", "controller config"))
+    return controller_config_from_dict(data or {}, source=str(p))
 
 
 # ------------------------------------------------------------------------------------------ the expert

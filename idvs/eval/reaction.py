@@ -219,7 +219,9 @@ class HazardWatch:
                     f = getattr(agent, "controller_debug", None)
                     dbg = f() if callable(f) else None
                     tracks = dbg.tracks.xy if dbg is not None else np.zeros((0, 2))
-                if claims_her(tracks, xy, other_boxes(w, h.ped_uid), self.cfg.detect_radius_m):
+                r = self.cfg.detect_radius_m
+                near = len(tracks) and float(np.hypot(*(tracks - xy).T).min()) <= r  # else no need for the boxes
+                if near and claims_her(tracks, xy, other_boxes(w, h.ped_uid), r):
                     h.t_detected_s = t
             if h.t_visible_s is not None and h.t_brake_s is None and control.brake > 0:
                 h.t_brake_s = t

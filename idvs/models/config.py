@@ -21,7 +21,15 @@ from typing import Literal
 
 import timm
 
-from idvs.configio import CONFIG_DIR, REPO_ROOT, ConfigError, deep_merge, from_dict, named_config, read_yaml, require
+from idvs.configio import (
+    CONFIG_DIR,
+    REPO_ROOT,
+    ConfigError,
+    from_dict,
+    named_config,
+    read_extends,
+    require,
+)
 from idvs.data.density import DENSITY_R
 from idvs.models.registry import config_class
 from idvs.sensors.rig import rig_path
@@ -244,20 +252,14 @@ class ModelSpec:
     loss: LossConfig
 
 
-def read_model_yaml(name_or_path: str | Path, _seen: tuple[Path, ...] = ()) -> tuple[dict, str]:
+def read_model_yaml(name_or_path: str | Path) -> tuple[dict, str]:
     """A model YAML as plain data with its ``extends: NAME`` resolved: the named config (itself possibly
     extending another) with this file's keys laid over it (``configio.deep_merge``). Returns (data, where)."""
     path = model_config_path(name_or_path)
-    if path.resolve() in _seen:
-        raise ConfigError(f"{path}: 'extends' loops back to itself ({' -> '.join(str(q) for q in _seen)})")
-    data = read_yaml(path)
+    data, where = read_extends(path, model_config_path)
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping with model: and loss: sections")
-    base = data.pop("extends", None)
-    if base is None:
-        return data, str(path)
-    base_data, where = read_model_yaml(base, (*_seen, path.resolve()))
-    return deep_merge(base_data, data), f"{where} + {path.name}"
+    return data, where
 
 
 def load_model_config(name_or_path: str | Path) -> ModelSpec:

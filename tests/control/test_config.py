@@ -94,8 +94,8 @@ def test_learned_agents_config_overrides_only_what_it_says():
 
 
 def test_a_controller_yaml_extends_another(tmp_path):
-    """``extends: learned`` reads configs/control/learned.yaml first and lays the file's keys over it; a
-    missing parent and a cycle are errors naming the file."""
+    """``extends: learned`` reads configs/control/learned.yaml first and lays the file's keys over it (the model
+    configs' mechanism, ``configio.read_extends``); an unknown parent and a loop are errors naming the file."""
     from idvs.control.config import LEARNED_CONFIG_PATH
 
     child = tmp_path / "child.yaml"
@@ -103,13 +103,13 @@ def test_a_controller_yaml_extends_another(tmp_path):
     c, base = load_controller_config(child), load_controller_config(LEARNED_CONFIG_PATH)
     assert c.traffic.cross_clear_steps == 7 and c.traffic.forced_crossover_steps == base.traffic.forced_crossover_steps
     assert replace(c, traffic=base.traffic) == base
-    (tmp_path / "grand.yaml").write_text("extends: child.yaml\nlateral:\n  route_keeping: false\n")
+    (tmp_path / "grand.yaml").write_text(f"extends: {child}\nlateral:\n  route_keeping: false\n")
     g = load_controller_config(tmp_path / "grand.yaml")
     assert not g.lateral.route_keeping and g.traffic.cross_clear_steps == 7
     (tmp_path / "bad.yaml").write_text("extends: nowhere\n")
-    with pytest.raises(ConfigError, match="extends: 'nowhere' is neither"):
+    with pytest.raises(ConfigError, match="unknown controller config 'nowhere'"):
         load_controller_config(tmp_path / "bad.yaml")
-    (tmp_path / "a.yaml").write_text("extends: b.yaml\n")
-    (tmp_path / "b.yaml").write_text("extends: a.yaml\n")
-    with pytest.raises(ConfigError, match="makes a cycle"):
+    (tmp_path / "a.yaml").write_text(f"extends: {tmp_path / 'b.yaml'}\n")
+    (tmp_path / "b.yaml").write_text(f"extends: {tmp_path / 'a.yaml'}\n")
+    with pytest.raises(ConfigError, match="loops back to itself"):
         load_controller_config(tmp_path / "a.yaml")
