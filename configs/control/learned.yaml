@@ -20,6 +20,11 @@ lateral:
   # ... but not from beyond 2 m off the plan: after a junction turn the waypoints missed (route 0, 11 m off)
   # a full-weight pull back swept across the pavement into a pedestrian (measured, issue 13)
   route_max_m: 2.0
+  # ... and through junction turns too (LateralConfig.route_turns): 7 of 10 town_long routes ended blocked
+  # inside a junction after the waypoints cut the turn (route 3: 4 m right of its lane, 25 deg off the plan);
+  # the plan's arcs follow the true connectors to 0.2 m median. A/B on all ten town_long routes (issue 13):
+  # DS 23.13 vs 11.48, RC 41.6 vs 19.9 %, no route lower (docs/results/ab_controller/README.md).
+  route_turns: true
 lidar_check:
   # Phantom boxes (a parked car at the kerb where there is none held route 3 under an emergency brake for
   # 100 s) and parked trucks predicted across the lane (route 2, obstacle_false 229 s): keep only the boxes
