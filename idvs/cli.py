@@ -36,7 +36,7 @@ from typing import NoReturn
 from idvs.configio import ConfigError
 from idvs.eval.preflight import int_at_least, nonempty, output_file, seed_list
 
-RESUMABLE = ("eval", "collect")  # commands an interrupted run of which a rerun resumes
+RESUMABLE = ("eval", "collect", "repro")  # commands an interrupted run of which a rerun resumes
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -55,68 +55,24 @@ def _faults(texts: list[str]) -> tuple:
 
 def _load_routes(suite: str, seeds: list[int] | None, world_config: str | None):
     """(world config, town, route specs of `suite` on `seeds`), every config checked (one-line errors)."""
-    from idvs.eval.preflight import build_checked_town, load_world_checked
-    from idvs.sim.routegen import load_suite, load_suite_file
-    from idvs.sim.world import lanemap_for
+    from idvs.eval.run import load_routes
 
-    load_suite_file(suite)  # a bad suite name or file fails before the town is built
-    cfg = load_world_checked(world_config)
-    town = build_checked_town(cfg, world_config)
-    return cfg, town, load_suite(town, lanemap_for(town), suite, seeds)
+    return load_routes(suite, seeds, world_config)
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
     """Validate everything (agent, its config and checkpoint, faults, configs, suite, --out), open or resume
-    the run directory under its run manifest, run the routes, print the tables."""
-    from idvs.configio import to_dict
-    from idvs.eval.evaluator import evaluate, load_evaluator_config
-    from idvs.eval.infractions import load_criteria
-    from idvs.eval.preflight import check_out_path
-    from idvs.eval.results import load_route_records
-    from idvs.eval.route_runner import RouteJob, run_route
-    from idvs.eval.run_manifest import eval_manifest, inspect_agent, open_run
-    from idvs.eval.scoring import load_scoring_config
-    from idvs.eval.table import format_route_table, format_table2, load_paper_table2
-    from idvs.sensors.faults import check_faults
+    the run directory under its run manifest, run the routes, print the tables (``idvs.eval.run``)."""
+    from idvs.eval.delay import resolve_delay_ms
+    from idvs.eval.run import EvalRequest, report, run_eval
 
-    agent = inspect_agent(args.agent, args.agent_config, args.checkpoint)  # before anything is written
-    faults = _faults(args.fault)
-    check_faults(faults, list(agent.sensors), f"agent '{args.agent}'")
-    tag = Path(args.suite).stem + (f"_seeds{'-'.join(map(str, args.seeds))}" if args.seeds else "")
-    tag += "".join(f"_{f.to_cli().replace(':', '-')}" for f in faults)
-    out = check_out_path(args.out or f"runs/eval/{args.agent.replace(':', '_')}_{tag}")
-    world, _, all_specs = _load_routes(args.suite, args.seeds, args.world_config)
-    criteria, scoring, eval_cfg = load_criteria(), load_scoring_config(), load_evaluator_config()
-    specs = all_specs[: args.max_routes] if args.max_routes else all_specs
-    manifest = eval_manifest(agent, world, args.suite, all_specs, args.seeds, args.max_steps, faults, criteria,
-                             scoring)
-    for note in open_run(out, manifest):  # refuses an --out made by another agent / config / limit
-        print(note)
-    jobs = [RouteJob(s.route_id, s.seed, s, args.agent, args.suite, args.world_config, args.agent_config,
-                     args.max_steps, faults, agent.checkpoint_path, manifest["identity"]["agent_config"])
-            for s in specs]
-    meta = {"agent": args.agent, "suite": args.suite, "seeds_arg": args.seeds, "run_manifest": "run_manifest.json",
-            "config": {"world": to_dict(world), "agent": args.agent,
-                       "agent_config": args.agent_config, "routes": [s.to_dict() for s in specs],
-                       "faults": to_dict(faults)}}
-    suite = evaluate(jobs, run_route, out, workers=args.workers, progress=not args.quiet, meta=meta,
-                     scoring=scoring, config=eval_cfg, say=print)
-    keys = {(j.route_id, j.seed) for j in jobs}
-    records = [r for r in load_route_records(out) if (r.route_id, r.seed) in keys]
-    note = "" if agent.table_row else "  [test fixture: not a results-table row]"
-    print(format_table2(suite, f"{args.agent} on {args.suite} (idvs town, highway-env){note}", load_paper_table2()))
-    print()
-    print(format_route_table(records))
-    steps = sum(r.sim_steps for r in records)
-    wall = sum(r.wall_s for r in records)
-    print(f"\nsim steps/s (closed loop, agent included): {steps / max(wall, 1e-9):.1f} over {steps} steps; "
-          f"results: {out / 'results.json'}")
-    if suite.latency_ms:  # a learned agent: per-component ms (median over routes of each route's p50 / p95)
-        print("agent latency [ms] p50 / p95: " + ", ".join(f"{k} {v['p50']:.1f} / {v['p95']:.1f}"
-                                                        for k, v in suite.latency_ms.items()))
-    if suite.stopped_s:  # where the car stood, and why (idvs.eval.stops)
-        print("stopped [s] by cause (summed over routes): "
-              + ", ".join(f"{k} {v:.1f}" for k, v in suite.stopped_s.items()))
+    req = EvalRequest(args.agent, args.suite, tuple(args.seeds) if args.seeds else None, args.workers, args.out,
+                      args.world_config, args.agent_config, args.checkpoint, args.max_routes, args.max_steps,
+                      _faults(args.fault), not args.quiet,
+                      resolve_delay_ms(args.action_delay_ms, args.agent, args.latency_profile), args.backend,
+                      args.address)
+    outcome = run_eval(req)
+    print(report(outcome, args.agent, args.suite))
     return 0
 
 
@@ -157,6 +113,19 @@ def cmd_routes(args: argparse.Namespace) -> int:
             raise OSError(f"{args.png}: could not write the image")
         print(f"wrote {args.png}")
     return 0
+
+
+def cmd_repro(args: argparse.Namespace) -> int:
+    """`idvs repro table2`: the paper's tables from closed-loop runs of the shipped checkpoints (paper_repro/)."""
+    if args.target == "table2":
+        from paper_repro.table2 import table2
+
+        agents = [a for a in (args.agent or "").split(",") if a] if args.agent is not None else (
+            [] if args.sources else ["interfuser_dvs"])
+        table2(agents, args.suite, args.seeds, args.quick, args.workers, args.out, args.sources, args.checkpoint,
+               args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))
+        return 0
+    raise SystemExit(f"unknown repro target {args.target}")
 
 
 def cmd_profile(args: argparse.Namespace) -> int:
@@ -452,8 +421,35 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--max-steps", type=int_at_least(1), default=None,
                    help="stop each route after N steps (smoke tests)")
     e.add_argument("--fault", action="append", default=[], metavar=FAULT_METAVAR, help=FAULT_HELP)
+    e.add_argument("--action-delay-ms", default=None, metavar="MS|measured",
+                   help="each control acts MS after the readings it came from (rounded to 50 ms sim steps, the "
+                        "previous control held); measured: the agent's step p50 from --latency-profile")
+    e.add_argument("--latency-profile", type=nonempty, default=None, metavar="JSON",
+                   help="for --action-delay-ms measured: an idvs eval results.json or idvs profile latency --json")
+    e.add_argument("--backend", choices=["local", "ray"], default="local",
+                   help="local: --workers spawn processes here; ray: each route a Ray task (the cluster extra)")
+    e.add_argument("--address", type=nonempty, default=None, metavar="HOST:PORT",
+                   help="--backend ray: join this Ray cluster (default: a local Ray of --workers CPUs)")
     e.add_argument("--quiet", action="store_true", help="no progress bar")
     e.set_defaults(fn=cmd_eval)
+
+    rp = sub.add_parser("repro", help="the paper's tables from closed-loop runs (table2: Table 2 beside the paper's)")
+    rp.add_argument("target", choices=["table2"])
+    rp.add_argument("--agent", type=nonempty, default=None,
+                    help="comma-separated agents, one column each (default interfuser_dvs, none with --from)")
+    rp.add_argument("--suite", type=nonempty, default=None, help="default town_long (--quick: town_short)")
+    rp.add_argument("--seeds", type=seed_list, default=None, help="the suite's recipe on these seeds")
+    rp.add_argument("--quick", action="store_true", help="town_short instead of town_long")
+    rp.add_argument("--workers", type=int_at_least(1), default=2)
+    rp.add_argument("--out", type=nonempty, default="runs/repro/table2",
+                    help="tables and the runs (rerun the same command to resume the runs)")
+    rp.add_argument("--from", dest="sources", action="append", default=[], metavar="RESULTS",
+                    help="a recorded run (results JSON or eval --out directory) as a column, without driving")
+    rp.add_argument("--checkpoint", type=nonempty, default=None, help="weights for the (single) --agent")
+    rp.add_argument("--max-routes", type=int_at_least(1), default=None, help="only the first K routes")
+    rp.add_argument("--max-steps", type=int_at_least(1), default=None, help="stop each route after N steps (smoke)")
+    rp.add_argument("--quiet", action="store_true", help="no progress bar")
+    rp.set_defaults(fn=cmd_repro)
 
     r = sub.add_parser("routes", help="list (and draw) the routes of a suite")
     r.add_argument("--suite", required=True)

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Create .venv/ in the repo root and install the project with its test extra (pinned in pyproject.toml).
+# Create .venv/ in the repo root and install the project with its test and cluster (ray) extras (pinned in
+# pyproject.toml).
 # pip (not uv) so that torch/torchvision come from the machine's local wheels. Idempotent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -8,4 +9,4 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e '.[test]'
+.venv/bin/python -m pip install --quiet -e '.[test,cluster]'

@@ -75,6 +75,10 @@ def bad_suffix(ok: str) -> Gen:
     return gen
 
 
+def bad_delay(rng: random.Random) -> str:
+    return rng.choice([str(-rng.uniform(0.01, 1e3)), "nan", "-inf", "inf", "zz" + _junk(rng), ""])
+
+
 def missing_file(rng: random.Random) -> str:
     return rng.choice(["/zz/none.yaml", "zz_none.yaml", ""])
 
@@ -93,7 +97,12 @@ COMMANDS: dict[str, tuple[list[str], dict[str, Gen]]] = {
               "{run}"],
              {"--workers": bad_int(1), "--max-routes": bad_int(1), "--max-steps": bad_int(1), "--seeds": bad_seeds,
               "--agent": bad_name, "--suite": bad_name, "--fault": _junk, "--world-config": missing_file,
-              "--agent-config": missing_file}),
+              "--agent-config": missing_file, "--action-delay-ms": bad_delay, "--latency-profile": missing_file,
+              "--backend": bad_name, "--address": _junk}),
+    "repro": (["repro", "table2", "--agent", "expert", "--quick", "--max-steps", "5", "--max-routes", "1", "--quiet",
+               "--out", "{run}"],
+              {"--workers": bad_int(1), "--max-routes": bad_int(1), "--max-steps": bad_int(1), "--seeds": bad_seeds,
+               "--agent": bad_name, "--from": missing_file, "--suite": bad_name}),
     "collect": (["collect", "--out", "{run}", "--quiet", "--frames", "1"],
                 {"--workers": bad_int(1), "--frames": bad_int(1), "--max-routes": bad_int(1), "--seeds": bad_seeds,
                  "--rig": bad_name, "--recipe": bad_name, "--config": missing_file, "--fault": _junk,

@@ -17,7 +17,7 @@ min_route_km: 0.001
 # Reference only: the paper's Table 2 (InterFuserDVS, CARLA Town05 Long). NOT our benchmark;
 # idvs.eval.table prints it in its own column labelled with this benchmark name.
 paper_table2:
-  label: "paper (CARLA Town05 Long)"
+  label: "paper: CARLA Town05 Long"
   DS: 77.200   # Driving Score
   RC: 100.000  # [%] Route Completion
   IS: 0.772    # Infraction Score

@@ -46,6 +46,7 @@ from idvs.eval.scoring import ScoringConfig, SuiteScore, load_scoring_config, sc
 
 log = logging.getLogger(__name__)
 
+BACKENDS = ("local", "ray")  # where route jobs run: spawn processes here, or Ray tasks (idvs.eval.ray_backend)
 STATUS_MAX_CHARS = 300  # a crash message longer than this is cut in the status (the log has it all)
 EVALUATOR_YAML = CONFIG_DIR / "eval" / "evaluator.yaml"
 CRASHED = "Crashed"  # status prefix of a crashed route
@@ -259,6 +260,8 @@ def evaluate(
     scoring: ScoringConfig | None = None,
     config: EvaluatorConfig | None = None,
     say: Callable[[str], None] | None = None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> SuiteScore:
     """Run every job not yet recorded in ``out_dir`` (and retry the crashed and cut-short ones, see the
     module doc), record and score it, return the suite score.
@@ -270,10 +273,16 @@ def evaluate(
     scoring: penalties (default: ``configs/eval/leaderboard.yaml``). config: the resume policy (default
     ``configs/eval/evaluator.yaml``). say(line): told what a resumed run keeps, retries and leaves crashed
     (one line). Prints nothing itself (besides the tqdm bar on stderr); the caller prints
-    ``table.format_table2(suite, ...)``.
+    ``table.format_table2(suite, ...)``. backend: "local" (this process / spawn processes) or "ray" (each
+    route a Ray task, ``idvs.eval.ray_backend``: a local Ray of ``workers`` CPUs, or the cluster at
+    ``address``); the records, files and resume are the same.
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if address is not None and backend != "ray":
+        raise ValueError("address is for backend 'ray'")
     out_dir = Path(out_dir)
     jobs = list(jobs)
     keys = [_job_key(j) for j in jobs]
@@ -335,7 +344,19 @@ def evaluate(
         bar.set_postfix(DS=f"{suite.DS:.1f}", last=f"{scored.route_id}:{scored.DS:.1f}")
 
     try:
-        if workers == 1:
+        if backend == "ray":
+            from idvs.eval.ray_backend import run_ray
+
+            def died(job: Any, description: str, elapsed_s: float) -> None:
+                append_log(res.log_path(out_dir, *_job_key(job)),
+                           f"[idvs.eval] ray task for route {_job_key(job)} died ({description}) after "
+                           f"{elapsed_s:.1f} s without returning a record")
+                rec = _crashed_record(job, crash_status("WorkerDied", description), None)
+                finish(replace(rec, wall_s=elapsed_s))
+
+            run_ray(todo, run_fn, lambda job: res.log_path(out_dir, *_job_key(job)), workers, finish, died,
+                    address)
+        elif workers == 1:
             for job in todo:
                 finish(_route_inprocess(job, run_fn, out_dir))
         else:

@@ -10,6 +10,7 @@ import numpy as np
 
 from idvs.configio import read_yaml
 from idvs.control.agent import AutonomousAgent, GlobalPlan, make_agent
+from idvs.eval.delay import ActionDelay, delay_steps
 from idvs.eval.evaluator import RouteCrash
 from idvs.eval.infractions import RouteMonitor, load_criteria
 from idvs.eval.reaction import HazardWatch, load_reaction_config, reference_cameras
@@ -42,6 +43,8 @@ class RouteJob:
     # the run manifest's agent_config hash: a worker whose agent resolves another config (a controller YAML
     # edited while the run goes on) refuses to drive, so one run never mixes two configs
     agent_config_hash: str | None = None
+    # [ms] latency in the loop: each control acts this long after the readings it came from (idvs.eval.delay)
+    action_delay_ms: float = 0.0
 
 
 def global_plan(route: Route, spacing: float = PLAN_SPACING_M) -> GlobalPlan:
@@ -112,13 +115,14 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
     stops = StopLedger(criteria.stop_speed_mps)
     reaction = load_reaction_config()
     hazards = HazardWatch(world, reference_cameras(agent, reaction), reaction)
+    delay = ActionDelay(delay_steps(job.action_delay_ms))
     status = ""
     try:
         while not monitor.done:
             if job.max_steps is not None and world.steps >= job.max_steps:
                 status = "Failed - step limit"
                 break
-            control = agent.run_step(suite.read(), world.t)
+            control = delay.push(agent.run_step(suite.read(), world.t))  # what acts now
             stops.update(agent, world)
             hazards.update(agent, control)
             world.step(control)

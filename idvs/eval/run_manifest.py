@@ -53,6 +53,8 @@ HASH_CHARS = 16
 
 # identity field -> how a one-line error names it (the flag or file that sets it)
 FIELD_LABELS = {
+    "action_delay_ms": "--action-delay-ms (ms, idvs.eval.delay)",
+    "action_delay_steps": "action delay (sim steps)",
     "kind": "kind of run",
     "agent": "--agent",
     "agent_class": "agent class (the registry's 'module:Class' for --agent)",
@@ -210,9 +212,11 @@ def _now() -> str:
 
 
 def eval_manifest(agent: AgentInfo, world: Any, suite: str, specs: Sequence[Any], seeds: Sequence[int] | None,
-                  max_steps: int | None, faults: Sequence[Any], criteria: Any, scoring: Any) -> dict:
+                  max_steps: int | None, faults: Sequence[Any], criteria: Any, scoring: Any,
+                  action_delay_ms: float = 0.0) -> dict:
     """The run manifest of an ``idvs eval`` run (see the module doc); `specs` are all the suite's routes on
-    `seeds` (before ``--max-routes``), `faults` FaultSpecs."""
+    `seeds` (before ``--max-routes``), `faults` FaultSpecs; a nonzero `action_delay_ms` (idvs.eval.delay) is
+    part of the identity (absent when 0, so runs made before the delay existed still resume)."""
     configs = {"agent": agent.config, "world": _plain(world), "sensors": resolved_sensors(agent.sensors, agent.rig),
                "criteria": _plain(criteria), "scoring": _plain(scoring), "checkpoint_path": agent.checkpoint_path,
                "agent_config_path": agent.config_path}
@@ -224,6 +228,10 @@ def eval_manifest(agent: AgentInfo, world: Any, suite: str, specs: Sequence[Any]
         "criteria": config_hash(configs["criteria"]), "scoring": config_hash(configs["scoring"]),
         "suite_routes": config_hash([s.to_dict() for s in specs]),
     }
+    if action_delay_ms:
+        from idvs.eval.delay import delay_steps
+
+        identity.update(action_delay_ms=float(action_delay_ms), action_delay_steps=delay_steps(action_delay_ms))
     return _manifest("eval", identity, configs)
 
 
@@ -254,11 +262,18 @@ def check_identity(old: dict | None, new: dict, where: Path | str, fresh: str) -
 
 
 def first_difference(old: dict, new: dict) -> tuple[str, Any, Any] | None:
-    """The first identity field (in `new`'s order) whose value differs: (field, old value, new value)."""
+    """The first identity field (in `new`'s order, then those only `old` has) whose value differs: (field, old
+    value, new value); a field one side lacks reads "<not recorded>"."""
     for key, value in new.items():
-        if old.get(key, "<not recorded>") != value:
-            return key, old.get(key, "<not recorded>"), value
+        if old.get(key, NOT_RECORDED) != value:
+            return key, old.get(key, NOT_RECORDED), value
+    for key, value in old.items():
+        if key not in new:
+            return key, value, NOT_RECORDED
     return None
+
+
+NOT_RECORDED = "<not recorded>"
 
 
 def mismatch_message(where: Path | str, field: str, old: Any, new: Any, fresh: str) -> str:
@@ -266,6 +281,8 @@ def mismatch_message(where: Path | str, field: str, old: Any, new: Any, fresh: s
     def show(v: Any) -> str:
         if v is None and field in ("seeds", "max_steps"):
             return "the suite's own" if field == "seeds" else "no limit"
+        if v == NOT_RECORDED and field.startswith("action_delay"):
+            return "0 (no delay)"
         return _short(v)
 
     return (f"{where}: made with a different {FIELD_LABELS.get(field, field)}: {show(old)} there, "

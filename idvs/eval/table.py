@@ -1,7 +1,7 @@
 """Plain-text tables: the paper's Table 2 layout for a suite, and one row per route.
 
 Every numeric column is labelled with the benchmark it comes from: our measured suite under the caller's
-``title``, the paper's numbers (optional) under "paper (CARLA Town05 Long)".
+``title``, the paper's numbers (optional) under "paper: CARLA Town05 Long".
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ assert tuple(t for _, t in TABLE2_INFRACTION_ROWS) == INFRACTION_TYPES
 class Table2Reference:
     """A reference column of Table 2 (e.g. the paper's numbers) and the benchmark it was measured on."""
 
-    label: str  # column header, naming the benchmark, e.g. "paper (CARLA Town05 Long)"
+    label: str  # column header, naming the benchmark, e.g. "paper: CARLA Town05 Long"
     DS: float  # driving score
     RC: float  # [%] route completion
     IS: float  # infraction score
@@ -41,7 +41,7 @@ class Table2Reference:
 # The paper's Table 2 (InterFuserDVS on CARLA Town05 Long); the same numbers as
 # configs/eval/leaderboard.yaml `paper_table2` (a test checks they agree).
 PAPER_TABLE2 = Table2Reference(
-    label="paper (CARLA Town05 Long)",
+    label="paper: CARLA Town05 Long",
     DS=77.200,
     RC=100.000,
     IS=0.772,

@@ -5,6 +5,7 @@
                       (it creates the file first): a worker that dies once, then drives
     BrokenSetupAgent  setup() raises RuntimeError
     CheckpointAgent   names the checkpoint of its config's ``checkpoint:`` key in ``checkpoint_path``
+    FullThrottleAgent lane following with throttle 1 on every step
 """
 
 from __future__ import annotations
@@ -46,3 +47,11 @@ class CheckpointAgent(LaneFollowAgent):
         super().setup(config)
         data = yaml.safe_load(Path(config).read_text()) if config else {}
         self.checkpoint_path = (data or {}).get("checkpoint")
+
+
+class FullThrottleAgent(LaneFollowAgent):
+    """Lane following's steering, throttle 1 from the first step: a constant control (delay tests)."""
+
+    def run_step(self, input_data: dict[str, tuple[int, Any]], timestamp: float) -> Control:
+        c = super().run_step(input_data, timestamp)
+        return Control(steer=c.steer, throttle=1.0, brake=0.0)

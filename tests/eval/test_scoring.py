@@ -187,7 +187,7 @@ def test_table2_layout():
     s = score_suite(_three_routes())
     text = format_table2(s, "ours (test town)", reference=PAPER_TABLE2)
     lines = text.splitlines()
-    assert "ours (test town)" in lines[0] and "paper (CARLA Town05 Long)" in lines[0]
+    assert "ours (test town)" in lines[0] and "paper: CARLA Town05 Long" in lines[0]
     body = {ln.split("  ")[0].strip(): ln for ln in lines[2:13]}
     assert list(body) == [
         "Driving Score (DS)",
