@@ -116,14 +116,26 @@ def cmd_routes(args: argparse.Namespace) -> int:
 
 
 def cmd_repro(args: argparse.Namespace) -> int:
-    """`idvs repro table2`: the paper's tables from closed-loop runs of the shipped checkpoints (paper_repro/)."""
+    """`idvs repro table1|table2`: the paper's tables from closed-loop runs of the shipped checkpoints (paper_repro/)."""
     if args.target == "table2":
         from paper_repro.table2 import table2
 
         agents = [a for a in (args.agent or "").split(",") if a] if args.agent is not None else (
             [] if args.sources else ["interfuser_dvs"])
-        table2(agents, args.suite, args.seeds, args.quick, args.workers, args.out, args.sources, args.checkpoint,
+        table2(agents, args.suite, args.seeds, args.quick, args.workers, args.out or "runs/repro/table2",
+               args.sources, args.checkpoint,
                args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))
+        return 0
+    if args.target == "table1":
+        from paper_repro.table1 import DEFAULT_AGENTS, DEFAULT_SEEDS, table1
+
+        if args.quick or args.checkpoint:
+            raise ConfigError("repro table1: --quick and --checkpoint are for table2 (table1 runs every agent's "
+                              "shipped checkpoint on --seeds)")
+        agents = [a for a in args.agent.split(",") if a] if args.agent is not None else (
+            [] if args.sources else list(DEFAULT_AGENTS))
+        table1(agents, args.suite, args.seeds or DEFAULT_SEEDS, args.workers, args.out or "runs/repro/table1",
+               args.sources, args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))
         return 0
     raise SystemExit(f"unknown repro target {args.target}")
 
@@ -433,16 +445,18 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--quiet", action="store_true", help="no progress bar")
     e.set_defaults(fn=cmd_eval)
 
-    rp = sub.add_parser("repro", help="the paper's tables from closed-loop runs (table2: Table 2 beside the paper's)")
-    rp.add_argument("target", choices=["table2"])
+    rp = sub.add_parser("repro", help="the paper's tables from closed-loop runs: table1 (the leaderboard comparison, "
+                                      "our agents over seeds), table2 (the detailed results beside the paper's)")
+    rp.add_argument("target", choices=["table1", "table2"])
     rp.add_argument("--agent", type=nonempty, default=None,
                     help="comma-separated agents, one column each (default interfuser_dvs, none with --from)")
     rp.add_argument("--suite", type=nonempty, default=None, help="default town_long (--quick: town_short)")
-    rp.add_argument("--seeds", type=seed_list, default=None, help="the suite's recipe on these seeds")
+    rp.add_argument("--seeds", type=seed_list, default=None,
+                    help="the suite's recipe on these seeds (table1 default 7001,7002,7003)")
     rp.add_argument("--quick", action="store_true", help="town_short instead of town_long")
     rp.add_argument("--workers", type=int_at_least(1), default=2)
-    rp.add_argument("--out", type=nonempty, default="runs/repro/table2",
-                    help="tables and the runs (rerun the same command to resume the runs)")
+    rp.add_argument("--out", type=nonempty, default=None,
+                    help="tables and the runs (default runs/repro/<target>; rerun the same command to resume)")
     rp.add_argument("--from", dest="sources", action="append", default=[], metavar="RESULTS",
                     help="a recorded run (results JSON or eval --out directory) as a column, without driving")
     rp.add_argument("--checkpoint", type=nonempty, default=None, help="weights for the (single) --agent")

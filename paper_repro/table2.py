@@ -20,86 +20,18 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 
 from idvs.configio import ConfigError
 from idvs.eval.table import TABLE2_INFRACTION_ROWS, Table2Reference, load_paper_table2
+from paper_repro.runs import Column, column_from_results, drive_columns
 
 QUICK_SUITE = "town_short"  # --quick: the short suite (Table 2 of the README's main job)
 DEFAULT_SUITE = "town_long"  # the paper's Town05 Long analogue
 DEFAULT_AGENT = "interfuser_dvs"
-
-
-@dataclass(frozen=True)
-class Column:
-    """One measured column of Table 2: a run's suite block and where it came from."""
-
-    label: str  # "ours: town_long (interfuser_dvs)"
-    agent: str
-    suite: str
-    seeds: list[int]
-    n_routes: int
-    DS: float
-    RC: float
-    IS: float
-    DS_std: float | None
-    RC_std: float | None
-    IS_std: float | None
-    per_km: dict[str, float]
-    counts: dict[str, int]
-    source: str  # the results.json it was read from
-    provenance: dict = field(default_factory=dict)
-
-
-def _manifest_for(results: Path) -> Path | None:
-    """The run manifest beside a results file: <dir>/run_manifest.json, or <name>.manifest.json for records."""
-    for p in (results.parent / "run_manifest.json", results.with_suffix(".manifest.json")):
-        if p.exists():
-            return p
-    return None
-
-
-def resolve_results(source: str | Path) -> Path:
-    """A run directory or a results JSON file -> the results JSON (ConfigError, one line)."""
-    p = Path(source)
-    p = p / "results.json" if p.is_dir() else p
-    if not p.is_file():
-        raise ConfigError(f"{source}: no results.json (an `idvs eval --out` directory or a results JSON)")
-    return p
-
-
-def column_from_results(source: str | Path) -> Column:
-    """Read a finished run's Table 2 block (results.json + its manifest, when there is one)."""
-    path = resolve_results(source)
-    d = json.loads(path.read_text())
-    try:
-        meta, s = d["meta"], d["suite"]
-    except KeyError as e:
-        raise ConfigError(f"{path}: not an idvs eval results file (no {e} block)") from None
-    if meta.get("pending"):
-        raise ConfigError(f"{path}: the run is not finished ({len(meta['pending'])} routes pending); rerun its "
-                         f"`idvs eval` with the same --out to finish it")
-    prov: dict = {}
-    man_path = _manifest_for(path)
-    if man_path is not None:
-        man = json.loads(man_path.read_text())
-        ident = man.get("identity", {})
-        prov = {"manifest": str(man_path), **{k: ident.get(k) for k in (
-            "checkpoint", "agent_config", "world_config", "sensors", "criteria", "scoring", "suite_routes",
-            "faults", "max_steps")}, "commit": man.get("provenance", {}).get("commit"),
-            "command": man.get("provenance", {}).get("command")}
-    agent, suite = str(meta.get("agent")), str(meta.get("suite"))
-    return Column(
-        label=f"ours: {Path(suite).stem} ({agent})", agent=agent, suite=suite, seeds=list(meta.get("seeds") or []),
-        n_routes=int(s["n_routes"]), DS=float(s["DS"]), RC=float(s["RC"]), IS=float(s["IS"]),
-        DS_std=s.get("DS_std"), RC_std=s.get("RC_std"), IS_std=s.get("IS_std"),
-        per_km={k: float(s["per_km"].get(k, 0.0)) for _, k in TABLE2_INFRACTION_ROWS},
-        counts={k: int(s.get("counts", {}).get(k, 0)) for _, k in TABLE2_INFRACTION_ROWS},
-        source=str(path), provenance=prov)
 
 
 # ------------------------------------------------------------------------------------------------ the table
@@ -174,15 +106,6 @@ def write_table2(columns: Sequence[Column], out_dir: str | Path, paper: Table2Re
 
 
 # ---------------------------------------------------------------------------------------------- the command
-def run_dir_for(out_dir: str | Path, agent: str, suite: str, seeds: Sequence[int] | None,
-                max_steps: int | None = None) -> Path:
-    """Where `idvs repro table2` keeps an agent's run (so a rerun resumes it, then only tabulates)."""
-    from idvs.eval.run import EvalRequest, default_out
-
-    name = Path(default_out(EvalRequest(agent, suite, tuple(seeds) if seeds else None))).name
-    return Path(out_dir) / "runs" / (name + (f"_steps{max_steps}" if max_steps else ""))
-
-
 def table2(agents: Sequence[str] = (DEFAULT_AGENT,), suite: str | None = None, seeds: Sequence[int] | None = None,
            quick: bool = False, workers: int = 1, out_dir: str | Path = "runs/repro/table2",
            sources: Sequence[str | Path] = (), checkpoint: str | None = None, max_routes: int | None = None,
@@ -192,21 +115,12 @@ def table2(agents: Sequence[str] = (DEFAULT_AGENT,), suite: str | None = None, s
 
     ``checkpoint`` applies to a single agent only (which weights it loads); with several agents each loads
     its shipped checkpoint."""
-    from idvs.eval.run import EvalRequest, run_eval
-
     if quick and suite not in (None, QUICK_SUITE):
         raise ConfigError(f"--quick runs {QUICK_SUITE}; it does not combine with --suite {suite}")
-    if checkpoint is not None and len(agents) != 1:
-        raise ConfigError("--checkpoint needs exactly one --agent")
     suite = QUICK_SUITE if quick else (suite or DEFAULT_SUITE)
     columns = [column_from_results(s) for s in sources]  # a bad --from fails before anything drives
-    for agent in agents:
-        run = run_dir_for(out_dir, agent, suite, seeds, max_steps)
-        say(f"table2: {agent} on {suite}{' seeds ' + ','.join(map(str, seeds)) if seeds else ''} -> {run}")
-        outcome = run_eval(EvalRequest(agent, suite, tuple(seeds) if seeds else None, workers, str(run),
-                                       checkpoint=checkpoint, max_routes=max_routes, max_steps=max_steps,
-                                       progress=progress), say=say)
-        columns.append(column_from_results(outcome.out))
+    columns += drive_columns(agents, suite, seeds, workers, out_dir, checkpoint, max_routes, max_steps, progress,
+                             say)
     paths = write_table2(columns, out_dir, command=command)
     say(paths["md"].read_text())
     return paths

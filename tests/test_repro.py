@@ -83,3 +83,25 @@ def test_table2_refuses_an_unfinished_run(tmp_path):
     (tmp_path / "results.json").write_text(json.dumps({"meta": {"pending": [["r", 1]]}, "suite": {}}))
     with pytest.raises(ConfigError, match="not finished"):
         column_from_results(tmp_path)
+
+
+def test_table1_has_the_papers_seven_rows_then_ours_over_seeds(tmp_path, capsys):
+    """The paper's Table 1 as published (tab:comparison) from config, then our agent over three seeds."""
+    from paper_repro.table1 import load_paper_table1
+
+    _, rows = load_paper_table1()
+    assert [(r.method, r.DS, r.RC, r.IS) for r in rows] == [
+        ("M2DA", 85.34, None, None), ("ReasonNet", 79.95, 89.89, 0.89), ("InterFuserDVS (paper)", 77.20, 100.0, 0.77),
+        ("InterFuser", 76.18, 88.23, 0.84), ("TCP", 75.14, 85.63, 0.87), ("LAV", 61.85, 94.46, 0.64),
+        ("TransFuser", 61.18, 86.69, 0.71)]
+    out = tmp_path / "t1"
+    assert main(["repro", "table1", "--agent", "expert", "--suite", "town_short", "--seeds", "2001,2002,2003",
+                 "--max-steps", "30", "--workers", "1", "--out", str(out), "--quiet"]) == 0
+    doc = json.loads((out / "table1.json").read_text())
+    (ours,) = doc["ours"]
+    assert ours["agent"] == "expert" and ours["seeds"] == [2001, 2002, 2003] and ours["n_routes"] == 3
+    assert ours["DS_std"] is not None
+    md = (out / "table1.md").read_text().splitlines()
+    assert md[2].startswith("| paper: CARLA leaderboard (rank 1) | M2DA | 85.34 | - | - |")
+    assert md[9].startswith("| ours: town_short | expert |") and md[9].endswith("| 3 (2001, 2002, 2003) |")
+    capsys.readouterr()

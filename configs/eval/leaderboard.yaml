@@ -30,3 +30,17 @@ paper_table2:
     route_deviation: 0.0
     route_timeout: 0.0
     vehicle_blocked: 0.0
+
+# Reference only: the paper's Table 1 (tab:comparison, §4 "Quantitative Analysis": "Performance comparison on
+# the public CARLA leaderboard"), its seven published rows in its order. "-" in the paper = null here.
+# NOT our benchmark; `idvs repro table1` prints them above our measured rows (paper_repro/table1.py).
+paper_table1:
+  label: "paper: CARLA leaderboard"
+  rows:
+    - {rank: 1, method: "M2DA", DS: 85.34, RC: null, IS: null}
+    - {rank: 2, method: "ReasonNet", DS: 79.95, RC: 89.89, IS: 0.89}
+    - {rank: 3, method: "InterFuserDVS (paper)", DS: 77.20, RC: 100.00, IS: 0.77}
+    - {rank: 4, method: "InterFuser", DS: 76.18, RC: 88.23, IS: 0.84}
+    - {rank: 5, method: "TCP", DS: 75.14, RC: 85.63, IS: 0.87}
+    - {rank: 6, method: "LAV", DS: 61.85, RC: 94.46, IS: 0.64}
+    - {rank: 7, method: "TransFuser", DS: 61.18, RC: 86.69, IS: 0.71}

@@ -123,10 +123,21 @@ class LateralConfig:
     # [m] beyond this |cross-track| the plan is no lane-keeping reference: the ego is off its lane (a junction
     # turn the waypoints missed) and a full-weight pull back sweeps across kerbs and pavements (inf: no cap)
     route_max_m: float = math.inf
+    # The plan's path when the waypoints' is blocked (ours, off by default; needs route_keeping): when the
+    # collision check along the waypoints finds an obstacle (App. B speed below v_max) and the same check along
+    # the plan's reference curve (the tangent-line arc of RouteOffset, from the ego) is no emergency and clears
+    # at least plan_path_gain_m more (d_safe), the plan's path is the one checked and steered (full route
+    # weight) this step. Measured, issue 13: town_short route 1 stood 169 s at a kerbside parked car 7 m
+    # ahead whose box (tracked to 0.1 m of the truth) clipped the swept corridor of waypoints drifting 0.2-0.5
+    # m right, while the lane centre passed it with room; a standing car on the plan blocks both paths, so an
+    # overtake (idvs.control.overtake) stays the only way round it.
+    plan_path: bool = False
+    plan_path_gain_m: float = 0.5  # [m] d_safe the plan's path must add over the waypoints' (hysteresis)
 
     def __post_init__(self) -> None:
         require(self.aim_fallback in ("target", "far_waypoint"), "lateral: aim_fallback must be target or "
                 "far_waypoint")
+        require(self.plan_path_gain_m >= 0, "lateral: plan_path_gain_m must be >= 0")
         require(0 <= self.route_deadband_m < self.route_full_m and 0 <= self.route_deadband_rad < self.route_full_rad,
                 "lateral: route dead bands must lie below their full values")
         require(self.route_gain > 0 and self.route_soft_speed > 0 and self.route_intent_m > 0

@@ -17,7 +17,7 @@ from idvs.control.lidar_check import LidarCheckReport, check_detections
 from idvs.control.overtake import Overtaker
 from idvs.control.perception import Perception, density_to_objects
 from idvs.control.pid import PIDController
-from idvs.control.planner import Command, RouteOffset, to_reference, world_to_ego
+from idvs.control.planner import Command, RouteOffset, from_reference, to_reference, world_to_ego
 from idvs.control.safety import (
     CollisionResult,
     PlannedPath,
@@ -50,6 +50,20 @@ def stanley_heading(route: RouteOffset, speed: float, lat: LateralConfig, aim_di
     tangent, of the point an arc length l = `aim_distance` ahead on the reference (0 on a straight)."""
     return (route.curvature * aim_distance / 2.0 - route.heading_error
             - math.atan(lat.route_gain * route.cross_track / (speed + lat.route_soft_speed)))
+
+
+def plan_waypoints(route: RouteOffset, length: float, step: float = 1.0) -> np.ndarray:
+    """(K, 2) ego-frame points every `step` m of arc length on the plan's reference ahead of the ego: the arc
+    of curvature ``route.curvature`` tangent to the reference at the ego's foot point (``from_reference``),
+    up to `length` or a quarter turn, whichever is shorter (``planned_path`` extends it straight)."""
+    k = route.curvature
+    s_max = length if abs(k) < 1e-6 else min(length, 0.5 * math.pi / abs(k))
+    s = np.arange(step, s_max + 1e-9, step) if s_max >= step else np.array([s_max])
+    if abs(k) < 1e-6:
+        a, l = s, np.zeros_like(s)
+    else:
+        a, l = np.sin(k * s) / k, (1.0 - np.cos(k * s)) / k
+    return from_reference(a, l, route)
 
 
 def _ramp(x: float, lo: float, hi: float) -> float:
@@ -149,6 +163,7 @@ class ControllerDebug:
     pid_throttle: float  # the PID's proposal before the override
     pid_brake: bool
     collision: CollisionResult  # the collision check's intermediate results (boxes, path, lazy grid)
+    path_source: str = "waypoints"  # the path checked and steered: "waypoints" or "plan" (lateral.plan_path)
 
     @property
     def occupancy(self) -> np.ndarray:
@@ -250,13 +265,21 @@ class HybridController:
         theta = math.atan2(ay, ax)  # heading_error
         route_w = route_keeping_weight(lat, route, wp, lane_obstacle_ahead(lat, route, tracks, ego)) \
             if lat.route_keeping and overtake is None else 0.0
+
+        # Safety: collision check (App. B) along the waypoints -- or the plan's path where it is clear and theirs
+        # is not (lateral.plan_path) -- and traffic rules (§3.7).
+        col: CollisionResult = collision_check(tracks, ego.x, ego.y, ego.yaw, speed, wp, cfg.collision)
+        path_source = "waypoints"
+        if (lat.plan_path and lat.route_keeping and overtake is None and route is not None and route.usable
+                and abs(route.cross_track) <= lat.route_max_m and col.v_cmd < cfg.collision.v_max):
+            col_plan = collision_check(tracks, ego.x, ego.y, ego.yaw, speed,
+                                       plan_waypoints(route, cfg.collision.path_length), cfg.collision)
+            if not col_plan.emergency and col_plan.d_safe >= col.d_safe + lat.plan_path_gain_m:
+                col, path_source, route_w = col_plan, "plan", 1.0
         if route_w > 0.0:
             theta = (1.0 - route_w) * theta + route_w * stanley_heading(route, speed, lat, math.hypot(ax, ay))
         e_steer = steer_error(theta) if speed >= cfg.lateral.min_speed else 0.0
         steer = min(1.0, max(-1.0, self.turn_pid.step(e_steer)))
-
-        # Safety: collision check (App. B) and traffic rules (§3.7).
-        col: CollisionResult = collision_check(tracks, ego.x, ego.y, ego.yaw, speed, wp, cfg.collision)
         if self.eager_occupancy:
             _ = col.grid
         tr = cfg.traffic
@@ -323,5 +346,6 @@ class HybridController:
             pid_throttle=pid_throttle,
             pid_brake=bool(pid_brake),
             collision=col,
+            path_source=path_source,
         )
         return Control(steer=steer, throttle=throttle, brake=brake), debug

@@ -237,3 +237,57 @@ def test_junction_ahead_along_the_plan_by_hand():
     assert line.offset(12.0, 0.3, 0.0).junction_ahead_m == pytest.approx(28.0)
     assert line.offset(45.0, 0.0, 0.0).junction_ahead_m == 0.0
     assert line.offset(65.0, 0.0, 0.0).junction_ahead_m == math.inf
+
+
+# ------------------------------------------------------------------------------- lateral.plan_path (ours)
+def test_plan_waypoints_follow_the_reference_arc_by_hand():
+    from idvs.control.controller import plan_waypoints
+
+    straight = plan_waypoints(RouteOffset(cross_track=0.4, heading_error=0.0, usable=True), 5.0)
+    assert np.allclose(straight, [[s, -0.4] for s in (1, 2, 3, 4, 5)])  # the ego 0.4 m left of the line
+    k = 0.1  # R = 10 m left turn, the ego on it heading along it: a quarter circle, every 1 m of arc
+    arc = plan_waypoints(RouteOffset(cross_track=0.0, heading_error=0.0, usable=True, curvature=k), 30.0)
+    assert len(arc) == 15  # s <= pi / 2 / k = 15.7 m
+    assert np.allclose(np.hypot(arc[:, 0], arc[:, 1] - 10.0), 10.0)  # on the circle centred 10 m left
+    assert arc[-1] == pytest.approx([10 * math.sin(1.5), 10 * (1 - math.cos(1.5))])
+
+
+def _squeeze(plan_path: bool, blocker_y: float = -2.3):
+    """Standing ego, straight plan, a parked car 7.3 m ahead at `blocker_y` (the town_short route 1 case:
+    kerbside, its box 0.4 m inside the corridor of waypoints drifting right, clear of the lane centre's)."""
+    cfg = ControllerConfig()
+    cfg = replace(cfg, lateral=replace(cfg.lateral, route_keeping=True, plan_path=plan_path))
+    car = np.array([[7.3, blocker_y, 0.0, 4.5, 1.9, 0.0, 0.95]])
+    s = np.arange(1, 11) * 1.0
+    wp = np.stack([s, -0.06 * s], 1)  # 0.3 m right at 5 m
+    perc = Perception(wp.astype(np.float32), np.array([0, 0, 0, 1], np.float32), 0.0, 0.0, objects_to_density(car))
+    route = RouteOffset(cross_track=-0.1, heading_error=0.0, usable=True)
+    ctrl = HybridController(cfg)
+    for k in range(3):
+        control, dbg = ctrl.step(perc, EgoState(0.0, 0.0, 0.0, 0.0, 0.0, 0.05 * k), (20.0, 0.0), Command.LANEFOLLOW,
+                                 route)
+    return control, dbg
+
+
+def test_a_blocked_waypoint_path_gives_way_to_the_clear_plan():
+    from idvs.control.safety import SafetyRule
+
+    stuck, d0 = _squeeze(plan_path=False)
+    assert d0.rule is SafetyRule.EMERGENCY_BRAKE and stuck.brake == 1.0 and d0.path_source == "waypoints"
+    go, d1 = _squeeze(plan_path=True)
+    assert d1.path_source == "plan" and d1.route_weight == 1.0
+    assert d1.rule is not SafetyRule.EMERGENCY_BRAKE and d1.d_safe >= d0.d_safe + 0.5
+    assert go.throttle > 0.0 and go.brake == 0.0
+    assert np.allclose(d1.path_xy[5:40, 1], 0.1)  # past the first plan point (1 m): the lane centre, 0.1 m left
+
+
+def test_a_car_on_the_plan_blocks_both_paths():
+    from idvs.control.safety import SafetyRule
+
+    _, d = _squeeze(plan_path=True, blocker_y=-0.1)  # standing in the lane: an overtake's job, not a squeeze
+    assert d.rule is SafetyRule.EMERGENCY_BRAKE and d.path_source == "waypoints"
+
+
+def test_plan_path_gain_must_not_be_negative():
+    with pytest.raises(ConfigError, match="plan_path_gain_m"):
+        controller_config_from_dict({"lateral": {"plan_path_gain_m": -1.0}})
