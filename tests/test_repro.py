@@ -105,3 +105,54 @@ def test_table1_has_the_papers_seven_rows_then_ours_over_seeds(tmp_path, capsys)
     assert md[2].startswith("| paper: CARLA leaderboard (rank 1) | M2DA | 85.34 | - | - |")
     assert md[9].startswith("| ours: town_short | expert |") and md[9].endswith("| 3 (2001, 2002, 2003) |")
     capsys.readouterr()
+
+
+def _profile(tmp_path):
+    m = {"interfuser": {"event_branch": {"macs": 0.0, "acs": 0.0, "energy_pj": 0.0},
+                        "total": {"macs": 1e8, "acs": 0.0, "energy_pj": 4.6e8, "memory_energy_pj": 1e7},
+                        "latency_ms": {"forward": {"p50": 14.0, "p95": 20.0},
+                                       "rgb_backbone": {"p50": 4.0, "p95": 8.0}}},
+         "interfuser_dvs": {"event_branch": {"macs": 2e7, "acs": 0.0, "energy_pj": 9.2e7, "memory_energy_pj": 2e6},
+                            "total": {"macs": 1.3e8, "acs": 0.0, "energy_pj": 5.98e8},
+                            "latency_ms": {"forward": {"p50": 18.0, "p95": 30.0}}},
+         "snn_aft": {"event_branch": {"macs": 2.5e6, "acs": 5.5e6, "energy_pj": 2.5e6 * 4.6 + 5.5e6 * 0.9},
+                     "total": {"macs": 1.6e8, "acs": 5.8e6, "energy_pj": 7.4e8},
+                     "latency_ms": {"forward": {"p50": 61.0, "p95": 96.0}, "dvs_backbone": {"p50": 29.0, "p95": 45.0}}}}
+    p = tmp_path / "profile.json"
+    p.write_text(json.dumps({"models": m, "frames": 4, "data": "d", "threads": 1, "commit": "c",
+                             "constants": {"E_MAC_pJ": 4.6, "E_AC_pJ": 0.9, "E_word_pJ": 5.0}}))
+    return p
+
+
+def test_repro_energy_and_latency_tabulate_and_draw_a_profile(tmp_path, capsys):
+    prof = _profile(tmp_path)
+    assert main(["repro", "energy", "--profile", str(prof), "--out", str(tmp_path / "o")]) == 0
+    md = (tmp_path / "o" / "energy.md").read_text()
+    # the SNN's event branch: (2.5e6 x 4.6 + 5.5e6 x 0.9) pJ = 16.45 uJ, 0.179x the ANN branch's 92 uJ
+    assert "| snn_aft | event_branch | 2.5e+06 | 5.5e+06 | 16.45 |" in md and "| 0.179x |" in md
+    assert "| interfuser | event_branch" not in md and "| interfuser | total |" in md
+    rows = list(csv.DictReader((tmp_path / "o" / "energy.csv").open()))
+    assert len(rows) == 5 and (tmp_path / "o" / "energy.png").stat().st_size > 10_000
+    assert main(["repro", "latency", "--profile", str(prof), "--out", str(tmp_path / "o")]) == 0
+    lat = (tmp_path / "o" / "latency.md").read_text()
+    assert "| snn_aft | dvs_backbone | 29.00 | 45.00 |" in lat and "| interfuser | forward | 14.00 | 20.00 |" in lat
+    assert (tmp_path / "o" / "latency.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "o" / "profile.json").read_text())["models"].keys() == {
+        "interfuser", "interfuser_dvs", "snn_aft"}
+    capsys.readouterr()
+
+
+def test_repro_energy_reads_the_committed_profile(tmp_path, capsys):
+    assert main(["repro", "energy", "--out", str(tmp_path)]) == 0
+    assert "| snn_aft | event_branch |" in (tmp_path / "energy.md").read_text()
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("content, msg", [(None, "no such file"), ("{}", "no 'models'"), ("{", "not JSON")])
+def test_repro_energy_bad_profile_fails_in_one_line(tmp_path, content, msg):
+    p = tmp_path / "p.json"
+    if content is not None:
+        p.write_text(content)
+    r = subprocess.run([sys.executable, "-m", "idvs.cli", "repro", "energy", "--profile", str(p), "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and msg in r.stderr

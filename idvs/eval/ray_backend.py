@@ -8,7 +8,8 @@ directory, a rerun with the same ``--out`` resumes, and a crash is recorded as o
 retries. A task whose worker process dies (``WorkerCrashedError``, a node lost) is recorded as crashed with
 status ``Crashed - WorkerDied: ...``, like a dead pool worker.
 
-Without ``--address`` a local Ray is started with ``workers`` CPUs and stopped at the end; with one, the
+Without ``--address`` a local Ray is started with ``workers`` CPUs (its workers at nice 0, as the pool's: Ray's
+default 15 starves them next to any other job) and stopped at the end; with one, the
 driver joins that cluster (``ray.init(address=...)``) and the cluster's CPUs bound the parallelism. Every node
 must have this repository installed at the same commit (``bash scripts/setup.sh`` with the cluster extra) --
 the tasks import ``idvs`` there; nothing is shipped with the task but the job (route spec, agent name,
@@ -93,6 +94,9 @@ def run_ray(todo: Sequence[Any], run_fn: Callable, log_path: Callable[[Any], Pat
             check_address(address)
             ray.init(address=address, **kw)
         else:
+            # Ray renices its workers to 15; a local route job should compete for the CPU like the pool's
+            # workers (nice 0), so --backend ray and --workers compare on a shared machine (RAY_* wins if set)
+            os.environ.setdefault("RAY_worker_niceness", "0")
             ray.init(num_cpus=workers, **kw)
     task = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
     pending: dict[Any, tuple[Any, float]] = {}
