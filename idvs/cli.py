@@ -116,7 +116,7 @@ def cmd_routes(args: argparse.Namespace) -> int:
 
 
 def cmd_repro(args: argparse.Namespace) -> int:
-    """`idvs repro table1|table2|energy|latency`: the paper's tables from closed-loop runs and profiles of the
+    """`idvs repro table1|table2|energy|latency|attention`: the paper's tables from closed-loop runs and profiles of the
     shipped checkpoints (paper_repro/)."""
     if args.target == "table2":
         from paper_repro.table2 import table2
@@ -138,10 +138,18 @@ def cmd_repro(args: argparse.Namespace) -> int:
         table1(agents, args.suite, args.seeds or DEFAULT_SEEDS, args.workers, args.out or "runs/repro/table1",
                args.sources, args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))
         return 0
+    if args.target == "attention":
+        from paper_repro.attention import measure, write
+
+        if not args.data:
+            raise ConfigError("repro attention: --data DIR (a collected dataset) is required")
+        paths = write(measure(args.data, args.checkpoint, args.frames or 512), args.out or "runs/repro")
+        print(paths["md"].read_text() + f"\nwrote {paths['md']}, {paths['csv']}, {paths['png']}")
+        return 0
     if args.target in ("energy", "latency"):
         from paper_repro.energy import load_profile, write
 
-        d = load_profile(args.profile, args.data, args.frames)
+        d = load_profile(args.profile, args.data, args.frames or 32)
         paths = write(args.target, d, args.out or "runs/repro")
         print(paths["md"].read_text() + f"\nwrote {paths['md']}, {paths['csv']}, {paths['png']}")
         return 0
@@ -455,7 +463,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     rp = sub.add_parser("repro", help="the paper's tables from closed-loop runs: table1 (the leaderboard comparison, "
                                       "our agents over seeds), table2 (the detailed results beside the paper's)")
-    rp.add_argument("target", choices=["table1", "table2", "energy", "latency"])
+    rp.add_argument("target", choices=["table1", "table2", "energy", "latency", "attention"])
     rp.add_argument("--agent", type=nonempty, default=None,
                     help="comma-separated agents, one column each (default interfuser_dvs, none with --from)")
     rp.add_argument("--suite", type=nonempty, default=None, help="default town_long (--quick: town_short)")
@@ -467,7 +475,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="tables and the runs (default runs/repro/<target>; rerun the same command to resume)")
     rp.add_argument("--from", dest="sources", action="append", default=[], metavar="RESULTS",
                     help="a recorded run (results JSON or eval --out directory) as a column, without driving")
-    rp.add_argument("--checkpoint", type=nonempty, default=None, help="weights for the (single) --agent")
+    rp.add_argument("--checkpoint", type=nonempty, default=None,
+                    help="table2: weights for the (single) --agent; attention: the model (default interfuser_dvs)")
     rp.add_argument("--max-routes", type=int_at_least(1), default=None, help="only the first K routes")
     rp.add_argument("--max-steps", type=int_at_least(1), default=None, help="stop each route after N steps (smoke)")
     rp.add_argument("--profile", type=nonempty, default=None,
@@ -475,7 +484,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "energy_tiny.json)")
     rp.add_argument("--data", type=nonempty, default=None, help="energy / latency: profile the models on this "
                     "dataset now instead of reading --profile")
-    rp.add_argument("--frames", type=int_at_least(1), default=32, help="energy / latency with --data: frames")
+    rp.add_argument("--frames", type=int_at_least(1), default=None,
+                    help="energy / latency with --data: frames (default 32); attention: frames (default 512)")
     rp.add_argument("--quiet", action="store_true", help="no progress bar")
     rp.set_defaults(fn=cmd_repro)
 
