@@ -116,8 +116,8 @@ def cmd_routes(args: argparse.Namespace) -> int:
 
 
 def cmd_repro(args: argparse.Namespace) -> int:
-    """`idvs repro table1|table2|energy|latency|attention`: the paper's tables from closed-loop runs and profiles of the
-    shipped checkpoints (paper_repro/)."""
+    """`idvs repro table1|table2|energy|latency|attention|all`: the paper's tables from closed-loop runs and
+    profiles of the shipped checkpoints (paper_repro/)."""
     if args.target == "table2":
         from paper_repro.table2 import table2
 
@@ -137,6 +137,13 @@ def cmd_repro(args: argparse.Namespace) -> int:
             [] if args.sources else list(DEFAULT_AGENTS))
         table1(agents, args.suite, args.seeds or DEFAULT_SEEDS, args.workers, args.out or "runs/repro/table1",
                args.sources, args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))
+        return 0
+    if args.target == "all":
+        from paper_repro.all import run_all
+
+        index = run_all(args.out or "runs/repro/all", args.quick, args.records, args.data, args.workers,
+                        not args.quiet)
+        print(f"wrote {index}")
         return 0
     if args.target == "attention":
         from paper_repro.attention import measure, write
@@ -463,13 +470,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     rp = sub.add_parser("repro", help="the paper's tables from closed-loop runs: table1 (the leaderboard comparison, "
                                       "our agents over seeds), table2 (the detailed results beside the paper's)")
-    rp.add_argument("target", choices=["table1", "table2", "energy", "latency", "attention"])
+    rp.add_argument("target", choices=["table1", "table2", "energy", "latency", "attention", "all"])
     rp.add_argument("--agent", type=nonempty, default=None,
                     help="comma-separated agents, one column each (default interfuser_dvs, none with --from)")
     rp.add_argument("--suite", type=nonempty, default=None, help="default town_long (--quick: town_short)")
     rp.add_argument("--seeds", type=seed_list, default=None,
                     help="the suite's recipe on these seeds (table1 default 7001,7002,7003)")
-    rp.add_argument("--quick", action="store_true", help="town_short instead of town_long")
+    rp.add_argument("--quick", action="store_true", help="town_short instead of town_long (all: table2 only)")
+    rp.add_argument("--records", action="store_true",
+                    help="all: every table from the committed records in docs/results (no driving)")
     rp.add_argument("--workers", type=int_at_least(1), default=2)
     rp.add_argument("--out", type=nonempty, default=None,
                     help="tables and the runs (default runs/repro/<target>; rerun the same command to resume)")

@@ -156,3 +156,28 @@ def test_repro_energy_bad_profile_fails_in_one_line(tmp_path, content, msg):
     r = subprocess.run([sys.executable, "-m", "idvs.cli", "repro", "energy", "--profile", str(p), "--out",
                         str(tmp_path / "o")], capture_output=True, text=True)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and msg in r.stderr
+
+
+def test_repro_all_from_the_committed_records(tmp_path, capsys):
+    """--records: every table from docs/results (no driving) into one folder, an index.html linking them."""
+    out = tmp_path / "all"
+    assert main(["repro", "all", "--records", "--out", str(out)]) == 0
+    idx = json.loads((out / "index.json").read_text())
+    parts = {p["part"]: p for p in idx["parts"]}
+    assert idx["mode"] == "records" and idx["wall_s"] > 0
+    for name in ("table2", "table1", "energy", "latency"):
+        assert parts[name]["how"] != "skipped", name
+        for f in parts[name]["files"].values():
+            assert (out / f).is_file(), f
+    assert parts["attention"]["how"] == "skipped" and "--data" in parts["attention"]["why"]
+    page = (out / "index.html").read_text()
+    assert 'href="table2/table2.md"' in page and 'src="energy/energy.png"' in page and "Driving Score" in page
+    t2 = json.loads((out / "table2" / "table2.json").read_text())
+    assert [c["agent"] for c in t2["columns"]] == ["interfuser_dvs", "expert"]
+    capsys.readouterr()
+
+
+def test_repro_all_quick_and_records_do_not_combine(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "idvs.cli", "repro", "all", "--quick", "--records", "--out",
+                        str(tmp_path / "x")], capture_output=True, text=True)
+    assert p.returncode == 2 and "not both" in p.stderr and len(p.stderr.strip().splitlines()) == 1

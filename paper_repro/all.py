@@ -1,0 +1,136 @@
+"""Every table and figure into one folder with an index.html: ``idvs repro all``.
+
+    idvs repro all [--records | --quick] [--data DIR] [--workers 2] [--out runs/repro/all]
+
+What runs (each part in its own sub-folder, its wall time recorded in ``index.json`` and the page):
+
+| part      | default (measure all)             | --quick                   | --records (no driving)  |
+|-----------|-----------------------------------|---------------------------|-------------------------|
+| table2    | interfuser_dvs + expert, town_long| interfuser_dvs, town_short| committed town_long     |
+| table1    | 4 agents, town_long 7001-7003     | committed seed records    | committed seed records  |
+| energy    | profiled on --data, else committed| committed profile         | committed profile       |
+| latency   | (the energy part's profile)       | committed profile         | committed profile       |
+| attention | on --data (skipped without)       | on --data                 | on --data               |
+
+The committed records are the results JSONs of ``docs/results/closed_loop/`` (each with its manifest: commit,
+configs, seeds, checkpoint sha256), listed in ``RECORDS``; a part whose record is missing is skipped, and
+the page says so. Not here yet: ``repro ablation`` and ``repro scenarios`` (issue 15: they need the
+camera-only models trained and a recording driver).
+"""
+
+from __future__ import annotations
+
+import html
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from idvs.configio import ConfigError
+
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results" / "closed_loop"
+RECORDS = {
+    "table2": ["town_long_interfuser_dvs_tiny.json", "town_long_expert.json"],
+    "table1": ["seeds7001-7003_expert.json", "seeds7001-7003_interfuser_tiny.json",
+               "seeds7001-7003_interfuser_dvs_tiny.json", "seeds7001-7003_snn_aft_tiny.json"],
+}
+
+
+def _records(part: str) -> tuple[list[Path], list[str]]:
+    have = [RESULTS / n for n in RECORDS[part] if (RESULTS / n).exists()]
+    missing = [n for n in RECORDS[part] if not (RESULTS / n).exists()]
+    return have, missing
+
+
+def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records: bool = False,
+            data: str | Path | None = None, workers: int = 2, progress: bool = True,
+            say: Callable[[str], Any] = print) -> Path:
+    """Run every part (module doc) into `out_dir`; the index.html path."""
+    from paper_repro import attention, energy
+    from paper_repro.table1 import table1
+    from paper_repro.table2 import table2
+
+    if quick and records:
+        raise ConfigError("repro all: --quick (drive town_short) or --records (no driving), not both")
+    if data is not None and not Path(data).is_dir():
+        raise ConfigError(f"--data {data}: not a directory (a collected dataset)")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    parts: list[dict] = []
+    t_all = time.perf_counter()
+
+    def part(name: str, fn: Callable[[], dict[str, Path]], how: str) -> None:
+        t0 = time.perf_counter()
+        say(f"repro all: {name} ({how})")
+        paths = fn()
+        parts.append({"part": name, "how": how, "wall_s": round(time.perf_counter() - t0, 1),
+                      "files": {k: str(p.relative_to(out)) for k, p in paths.items()}})
+
+    def skipped(name: str, why: str) -> None:
+        say(f"repro all: {name} skipped ({why})")
+        parts.append({"part": name, "how": "skipped", "why": why, "wall_s": 0.0, "files": {}})
+
+    mode = "records" if records else "quick" if quick else "full"
+    # Table 2
+    if records:
+        have, missing = _records("table2")
+        if have:
+            part("table2", lambda: table2([], sources=have, out_dir=out / "table2", say=say),
+                 "committed records" + (f" (missing: {', '.join(missing)})" if missing else ""))
+        else:
+            skipped("table2", "no committed town_long record")
+    elif quick:
+        part("table2", lambda: table2(["interfuser_dvs"], quick=True, workers=workers, out_dir=out / "table2",
+                                      progress=progress, say=say), "interfuser_dvs drove town_short")
+    else:
+        part("table2", lambda: table2(["interfuser_dvs", "expert"], workers=workers, out_dir=out / "table2",
+                                      progress=progress, say=say), "interfuser_dvs and expert drove town_long")
+    # Table 1
+    if records or quick:
+        have, missing = _records("table1")
+        if have:
+            part("table1", lambda: table1([], sources=have, out_dir=out / "table1", say=say),
+                 "committed seed records" + (f" (missing: {', '.join(missing)})" if missing else ""))
+        else:
+            skipped("table1", "no committed seed record")
+    else:
+        part("table1", lambda: table1(workers=workers, out_dir=out / "table1", progress=progress, say=say),
+             "4 agents drove town_long seeds 7001-7003")
+    # Energy and latency: one profile for both
+    prof = energy.load_profile(None, data if (data is not None and mode == "full") else None)
+    how = f"profiled on {data}" if data is not None and mode == "full" else "committed profile"
+    part("energy", lambda: energy.write("energy", prof, out / "energy"), how)
+    part("latency", lambda: energy.write("latency", prof, out / "latency"), how)
+    # Attention
+    if data is not None:
+        part("attention", lambda: attention.write(attention.measure(data), out / "attention"), f"measured on {data}")
+    else:
+        skipped("attention", "needs --data DIR (a collected dataset)")
+    for name in ("ablation", "scenarios"):
+        skipped(name, "not implemented yet (issue 15)")
+    return write_index(out, parts, mode, time.perf_counter() - t_all)
+
+
+def write_index(out: Path, parts: list[dict], mode: str, wall_s: float) -> Path:
+    from idvs.eval.results import atomic_write_json
+    from idvs.fsio import atomic_write_text
+    from idvs.sensors.provenance import git_commit
+
+    meta = {"mode": mode, "commit": git_commit(), "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "wall_s": round(wall_s, 1), "parts": parts}
+    atomic_write_json(out / "index.json", meta)
+    rows = []
+    for p in parts:
+        links = " ".join(f'<a href="{html.escape(f)}">{html.escape(Path(f).name)}</a>' for f in p["files"].values())
+        imgs = "".join(f'<br><img src="{html.escape(f)}" style="max-width:900px">' for f in p["files"].values()
+                       if f.endswith(".png"))
+        md = next((f for f in p["files"].values() if f.endswith(".md")), None)
+        body = f"<pre>{html.escape((out / md).read_text())}</pre>" if md else ""
+        note = html.escape(p.get("why") or p["how"])
+        rows.append(f"<h2>{html.escape(p['part'])}</h2><p>{note} &middot; {p['wall_s']:.1f} s &middot; {links}</p>"
+                    f"{body}{imgs}")
+    page = (f"<!doctype html><meta charset='utf-8'><title>idvs repro all</title>"
+            f"<h1>idvs repro all ({html.escape(mode)})</h1><p>commit {html.escape(meta['commit'])}, "
+            f"{html.escape(meta['created'])}, wall {wall_s:.1f} s</p>" + "".join(rows))
+    atomic_write_text(out / "index.html", page)
+    return out / "index.html"
