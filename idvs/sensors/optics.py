@@ -82,7 +82,10 @@ class FlarePSF:
         self._spec = None
         if cfg.mode == "psf" and cfg.fraction > 0:
             k = glare_kernel((self.gh, self.gw), f_px * self.gh / height, cfg.theta_max_deg)
-            self._fshape = (_fast_len(self.gh + k.shape[0] - 1), _fast_len(self.gw + k.shape[1] - 1))
+            # circular convolution of period N >= 2 h - 1 per axis: the 'same' crop [h - 1, 2 h - 1) of the
+            # (3 h - 2)-long linear result takes no wrapped-around term (n + N > 3 h - 3 and n - N < 0 there),
+            # so the (2 h - 1)-long kernel needs no further padding (0.44x the FFT area of N = 3 h - 2)
+            self._fshape = (_fast_len(k.shape[0]), _fast_len(k.shape[1]))
             self._spec = _fft.rfft2(k, self._fshape).astype(np.complex64)[:, :, None]  # (Fh, Fw / 2 + 1, 1)
 
     def apply(self, rad: np.ndarray) -> np.ndarray:

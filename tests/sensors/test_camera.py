@@ -244,3 +244,21 @@ def test_flare_psf_conserves_energy_and_lifts_the_neighbourhood_of_a_bright_sour
     assert near > 100 * 1e-3  # its surroundings are washed out ...
     bg = psf.apply(np.full((h, w, 3), 1e-3, np.float32))
     assert out[2, 2, 1] == pytest.approx(bg[2, 2, 1], rel=1e-3)  # ... the far corner (> 20 deg) is not
+
+
+@pytest.mark.parametrize("h, w", [(72, 96), (96, 128), (31, 50)])
+def test_flare_psf_is_the_linear_same_convolution(h, w):
+    """The FFT's period is only 2 h - 1 per axis (FlarePSF): still the linear 'same' convolution with the
+    kernel -- scipy's direct-free reference -- with no wrapped-around light from the far edge."""
+    from scipy.signal import fftconvolve
+
+    cfg = FlareConfig(fraction=0.02, theta_max_deg=100.0, grid_px=max(h, w))
+    f = w / 2 / np.tan(np.deg2rad(FOV / 2))
+    psf = FlarePSF(h, w, f, cfg)
+    rng = np.random.default_rng(3)
+    img = (rng.random((h, w, 3)) ** 8 * 100).astype(np.float32)
+    img[0, 0] = 1e5  # a source in a corner: a circular convolution would throw its halo onto the other corners
+    k = glare_kernel((h, w), f, cfg.theta_max_deg)
+    ref = np.stack([fftconvolve(img[..., c].astype(np.float64), k, mode="same") for c in range(3)], -1)
+    want = (1 - cfg.fraction) * img + cfg.fraction * np.maximum(ref, 0.0)
+    np.testing.assert_allclose(psf.apply(img.copy()), want, rtol=1e-4, atol=1e-3)
