@@ -25,6 +25,12 @@ lateral:
   # the plan's arcs follow the true connectors to 0.2 m median. A/B on all ten town_long routes (issue 13):
   # DS 23.13 vs 11.48, RC 41.6 vs 19.9 %, no route lower (docs/results/ab_controller/README.md).
   route_turns: true
+  # ... and where the waypoints' swept path is blocked but the plan's is clear, check and steer the plan's
+  # (LateralConfig.plan_path): town_short route 1 stood 169 s beside a kerbside parked car (its box tracked to
+  # 0.1 m of the truth, 0.3 m inside the lane) that the corridor of waypoints drifting 0.2-0.5 m right clipped,
+  # while the lane centre passed it. A/B on town_short (issue 13, docs/results/ab_controller/README.md):
+  # DS 68.67 vs 49.31, RC 93.4 vs 57.8 %, 4 of 6 routes completed (none before), 4 red lights (1 before).
+  plan_path: true
 lidar_check:
   # Phantom boxes (a parked car at the kerb where there is none held route 3 under an emergency brake for
   # 100 s) and parked trucks predicted across the lane (route 2, obstacle_false 229 s): keep only the boxes
