@@ -113,6 +113,10 @@ class LateralConfig:
     route_intent_m: float = 2.0        # [m] waypoint 2.5 s ahead this far off the line: the model's intent
     route_bend_max: float = 0.6        # [rad] a plan node turning more is no reference (10 m points: R < 17 m)
     route_lane_change_m: float = 40.0  # [m] no reference this close to a lane-change point of the plan
+    # [m] ... but once past the point (the ego's plan segment beyond it), only this close (ours; None: the
+    # symmetric radius above). town_short route 3: 25-40 m past a CHANGELANERIGHT point, with no reference,
+    # the learned waypoints took the car 9.3 m off the plan in 3 s, over the kerb onto the grass (issue 13)
+    route_lane_change_after_m: float | None = None
     # ... and none through junction turns (plan commands LEFT / RIGHT, their bends) unless route_turns: the
     # arcs through the plan's points follow the true connector to 0.17-0.20 m median, 0.96 m at worst, on the
     # 43 turns of town_long (measured, issue 13), while the learned waypoints cut turns by metres
@@ -143,9 +147,10 @@ class LateralConfig:
         require(self.route_gain > 0 and self.route_soft_speed > 0 and self.route_intent_m > 0
                 and self.route_bend_max > 0 and self.route_lane_change_m >= 0 and self.route_overtake_range_m > 0
                 and self.route_overtake_lane_m > 0 and self.route_overtake_speed > 0
-                and self.route_max_m > self.route_full_m,
-                "lateral: route gain, soft speed, intent, bend and overtake settings must be > 0, lane-change distance "
-                ">= 0, route_max_m > route_full_m")
+                and self.route_max_m > self.route_full_m
+                and (self.route_lane_change_after_m is None or self.route_lane_change_after_m >= 0),
+                "lateral: route gain, soft speed, intent, bend and overtake settings must be > 0, lane-change "
+                "distances >= 0, route_max_m > route_full_m")
 
 
 @dataclass(frozen=True)

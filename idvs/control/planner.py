@@ -178,7 +178,8 @@ class RouteLine:
     STRAIGHT_KAPPA = 1e-4  # [1/m] below this the arc is the chord
 
     def __init__(self, route_xy: np.ndarray, commands: np.ndarray | list[int], bend_max: float = 0.6,
-                 lane_change_m: float = 40.0, turns: bool = False) -> None:
+                 lane_change_m: float = 40.0, turns: bool = False, lane_change_after_m: float | None = None
+                 ) -> None:
         route = np.asarray(route_xy, dtype=np.float64)
         if route.ndim != 2 or route.shape[1] != 2 or len(route) < 2 or not np.all(np.isfinite(route)):
             raise ValueError(f"route_xy must be a finite (N>=2, 2) array, got shape {route.shape}")
@@ -187,6 +188,8 @@ class RouteLine:
             raise ValueError(f"commands must have shape ({len(route)},), got {cmds.shape}")
         if not (bend_max > 0 and lane_change_m >= 0):
             raise ValueError(f"need bend_max > 0 and lane_change_m >= 0, got {bend_max}, {lane_change_m}")
+        if lane_change_after_m is not None and not lane_change_after_m >= 0:
+            raise ValueError(f"need lane_change_after_m >= 0 (or None), got {lane_change_after_m}")
         keep = np.concatenate([[True], np.linalg.norm(np.diff(route, axis=0), axis=1) > 1e-6])
         self._p, self._cmd = route[keep], cmds[keep]  # repeated points dropped
         d = np.diff(self._p, axis=0)
@@ -197,8 +200,12 @@ class RouteLine:
         turn = np.zeros(len(self._p))  # |direction change| at each node
         turn[1:-1] = np.abs(wrap_angle(np.diff(self._yaw)))
         self._turn = turn
-        self._lane_change = self._p[np.isin(self._cmd, (RoadOption.CHANGELANELEFT, RoadOption.CHANGELANERIGHT))]
+        lc = np.isin(self._cmd, (RoadOption.CHANGELANELEFT, RoadOption.CHANGELANERIGHT))
+        self._lane_change, self._lane_change_idx = self._p[lc], np.flatnonzero(lc)
         self.bend_max, self.lane_change_m = float(bend_max), float(lane_change_m)
+        # None: no reference within lane_change_m of a lane-change point on either side (the old rule); a value:
+        # within lane_change_m before it, and only lane_change_after_m once the ego's segment is past it
+        self.lane_change_after_m = None if lane_change_after_m is None else float(lane_change_after_m)
         self.turns = bool(turns)  # junction turns (LEFT / RIGHT and their bends) are a reference too
         self._seg = 0
 
@@ -232,6 +239,16 @@ class RouteLine:
         cte = sigma * (radius - math.hypot(*q))
         return cte, math.atan2(q[1], q[0]) + sigma * math.pi / 2, kappa
 
+    def _near_lane_change(self, p: np.ndarray, k: int) -> bool:
+        """Whether `p` (on segment k) is too near a lane-change point of the plan for the plan to be a reference."""
+        if not len(self._lane_change):
+            return False
+        dist = np.linalg.norm(self._lane_change - p, axis=1)
+        if self.lane_change_after_m is None:
+            return bool(np.min(dist) <= self.lane_change_m)
+        limit = np.where(self._lane_change_idx > k, self.lane_change_m, self.lane_change_after_m)
+        return bool(np.any(dist <= limit))
+
     def offset(self, x: float, y: float, yaw: float, probe: np.ndarray | None = None) -> RouteOffset:
         """The ego pose (x, y, yaw; world frame) against the reference; `probe`, an ego-frame point (x, y),
         is measured against the same reference without moving the tracked segment."""
@@ -258,7 +275,6 @@ class RouteLine:
             reason = "plan bends"
         elif cmd not in (RoadOption.LANEFOLLOW, RoadOption.STRAIGHT) and not (in_turn and cmd in turns):
             reason = f"command {RoadOption.NAMES[cmd]}"
-        elif len(self._lane_change) and float(np.min(np.linalg.norm(self._lane_change - p, axis=1))) \
-                <= self.lane_change_m:
+        elif self._near_lane_change(p, k):
             reason = "lane change near"
         return RouteOffset(cte, he, not reason, reason, kappa, probe_cte, ahead)

@@ -291,3 +291,20 @@ def test_a_car_on_the_plan_blocks_both_paths():
 def test_plan_path_gain_must_not_be_negative():
     with pytest.raises(ConfigError, match="plan_path_gain_m"):
         controller_config_from_dict({"lateral": {"plan_path_gain_m": -1.0}})
+
+
+def test_lane_change_exclusion_can_end_sooner_past_the_point():
+    """route_lane_change_after_m (ours): no reference within lane_change_m *before* a lane-change point, but once
+    the ego's segment is past it only within lane_change_after_m; None keeps the symmetric radius."""
+    pts, cmds = _straight_plan(n=12)
+    cmds[5] = LCL  # the lane-change point at x = 50 m
+    sym = RouteLine(pts, cmds, lane_change_m=40.0)
+    asym = RouteLine(pts, cmds, lane_change_m=40.0, lane_change_after_m=10.0)
+    for x, want_sym, want_asym in ((5.0, True, True), (15.0, False, False), (45.0, False, False),
+                                   (58.0, False, False), (65.0, False, True), (85.0, False, True), (95.0, True, True)):
+        a, b = sym.offset(x, 0.0, 0.0), asym.offset(x, 0.0, 0.0)  # walked forward in order: segments tracked
+        assert (a.usable, b.usable) == (want_sym, want_asym), (x, a.reason, b.reason)
+    with pytest.raises(ValueError, match="lane_change_after_m"):
+        RouteLine(pts, cmds, lane_change_after_m=-1.0)
+    with pytest.raises(ConfigError):
+        controller_config_from_dict({"lateral": {"route_lane_change_after_m": -1.0}})
