@@ -1,0 +1,3 @@
+extends: learned
+lateral:
+  route_lane_change_after_m: 10.0
