@@ -70,15 +70,19 @@ def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records
         say(f"repro all: {name} skipped ({why})")
         parts.append({"part": name, "how": "skipped", "why": why, "wall_s": 0.0, "files": {}})
 
+    def from_records(name: str, tabulate: Callable[..., dict[str, Path]], what: str) -> None:
+        """Part `name` from its committed records (RECORDS[name]), or skipped when there is none."""
+        have, missing = _records(name)
+        if have:
+            part(name, lambda: tabulate([], sources=have, out_dir=out / name, say=say),
+                 f"committed {what}" + (f" (missing: {', '.join(missing)})" if missing else ""))
+        else:
+            skipped(name, f"no committed {what}")
+
     mode = "records" if records else "quick" if quick else "full"
     # Table 2
     if records:
-        have, missing = _records("table2")
-        if have:
-            part("table2", lambda: table2([], sources=have, out_dir=out / "table2", say=say),
-                 "committed records" + (f" (missing: {', '.join(missing)})" if missing else ""))
-        else:
-            skipped("table2", "no committed town_long record")
+        from_records("table2", table2, "town_long records")
     elif quick:
         part("table2", lambda: table2(["interfuser_dvs"], quick=True, workers=workers, out_dir=out / "table2",
                                       progress=progress, say=say), "interfuser_dvs drove town_short")
@@ -87,12 +91,7 @@ def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records
                                       progress=progress, say=say), "interfuser_dvs and expert drove town_long")
     # Table 1
     if records or quick:
-        have, missing = _records("table1")
-        if have:
-            part("table1", lambda: table1([], sources=have, out_dir=out / "table1", say=say),
-                 "committed seed records" + (f" (missing: {', '.join(missing)})" if missing else ""))
-        else:
-            skipped("table1", "no committed seed record")
+        from_records("table1", table1, "seed records")
     else:
         part("table1", lambda: table1(workers=workers, out_dir=out / "table1", progress=progress, say=say),
              "4 agents drove town_long seeds 7001-7003")
