@@ -70,6 +70,11 @@ class AutonomousAgent(ABC):
         yet); the evaluator books stopped time by it (``idvs.eval.stops``)."""
         return None
 
+    def last_perception(self):
+        """The Perception the controller acted on in the last step (None: no step yet, or no such thing);
+        the flight recorder (``idvs.eval.flight``) logs it before infractions."""
+        return None
+
 
 AGENTS: dict[str, str] = {
     "expert": "idvs.control.expert:ExpertAgent",

@@ -81,6 +81,9 @@ class ExpertAgent(AutonomousAgent):
     def controller_debug(self) -> ControllerDebug | None:
         return None if self.last is None else self.last.debug
 
+    def last_perception(self):
+        return None if self.last is None else oracle_perception(self.last.labels)
+
     def step_labels(self) -> StepLabels:
         """The labels, command and target of the last ``run_step``; AgentError before the first step."""
         if self.last is None:

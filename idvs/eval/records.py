@@ -25,6 +25,9 @@ class Infraction:
     t: float  # [s] simulation time
     x: float  # [m] world frame
     y: float  # [m]
+    # the flight recorder's trace of the seconds before it (idvs.eval.flight: {"fields", "rows"}); empty in
+    # records written before it existed and for monitors run without a recorder
+    context: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.type not in INFRACTION_TYPES:

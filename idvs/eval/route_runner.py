@@ -12,6 +12,7 @@ from idvs.configio import read_yaml
 from idvs.control.agent import AutonomousAgent, GlobalPlan, make_agent
 from idvs.eval.delay import ActionDelay, delay_steps
 from idvs.eval.evaluator import RouteCrash
+from idvs.eval.flight import FlightRecorder
 from idvs.eval.infractions import RouteMonitor, load_criteria
 from idvs.eval.reaction import HazardWatch, load_reaction_config, reference_cameras
 from idvs.eval.records import RouteRecord
@@ -116,6 +117,7 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
     reaction = load_reaction_config()
     hazards = HazardWatch(world, reference_cameras(agent, reaction), reaction)
     delay = ActionDelay(delay_steps(job.action_delay_ms))
+    flight = FlightRecorder()  # the seconds before each infraction, into its context (idvs.eval.flight)
     status = ""
     try:
         while not monitor.done:
@@ -125,8 +127,10 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
             control = delay.push(agent.run_step(suite.read(), world.t))  # what acts now
             stops.update(agent, world)
             hazards.update(agent, control)
+            flight.update(agent, world, control)
             world.step(control)
             monitor.update()
+            flight.attach(monitor)
     except Exception as exc:
         rec = _record(job, world, monitor, "Started", wall0, _latency(agent), stops.summary(), hazards.summary())
         raise RouteCrash(f"{type(exc).__name__}: {exc}", partial=rec) from exc

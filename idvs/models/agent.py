@@ -206,6 +206,9 @@ class InterFuserAgent(AutonomousAgent):
     def controller_debug(self):
         return None if self.last is None else self.last.debug
 
+    def last_perception(self):
+        return None if self.last is None else self.last.perception
+
     def latency_summary(self) -> dict[str, dict[str, float]]:
         """Per component: p50 / p95 wall ms over the steps so far."""
         return {k: {"p50": float(np.percentile(v, 50)), "p95": float(np.percentile(v, 95)), "n": len(v)}

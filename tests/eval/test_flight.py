@@ -1,0 +1,81 @@
+"""The flight recorder: the trace before an infraction is attached to it and survives the record's JSON."""
+
+import json
+
+import numpy as np
+
+from idvs.control.perception import Perception
+from idvs.eval.flight import FIELDS, FlightConfig, FlightRecorder, explain, governing_light
+from idvs.eval.infractions import RouteMonitor
+from idvs.eval.records import RouteRecord
+from idvs.sim.signals import RED
+from tests.eval.test_infractions import _cruise, _signal_world
+
+
+class _Blind:
+    """An agent with a perception (nothing seen) but no controller debug."""
+
+    def last_perception(self):
+        return Perception.empty()
+
+
+def test_red_light_infraction_carries_the_seconds_before_it(suites, tmp_path):
+    w = _signal_world(suites, RED)
+    light, dist = governing_light(w)
+    assert light == "R" and 5.0 < dist < 10.0  # placed 10 m before the entry, the front ~2.3 m ahead of it
+    mon = RouteMonitor(w)
+    rec = FlightRecorder(FlightConfig(seconds=1.0, every=5))
+    agent = _Blind()
+    for _ in range(80):
+        c = _cruise(w)
+        rec.update(agent, w, c)
+        w.step(c)
+        mon.update()
+        rec.attach(mon)
+    reds = [i for i in mon.infractions if i.type == "red_light"]
+    assert len(reds) == 1
+    ctx = reds[0].context
+    assert ctx["fields"] == list(FIELDS)
+    rows = [dict(zip(ctx["fields"], r, strict=True)) for r in ctx["rows"]]
+    assert len(rows) == 4  # the last 1 s at one row per 5 steps (the line is crossed at ~1.3 s)
+    ts = [r["t"] for r in rows]
+    assert np.all(np.diff(ts) == 0.25) and ts[-1] <= reds[0].t
+    assert all(r["light"] == "R" for r in rows)
+    assert rows[-1]["light_m"] < rows[0]["light_m"] and rows[-1]["light_m"] < 2.0  # closing on the line
+    assert all(r["p_red"] == 0.0 and r["rule"] is None for r in rows)  # what this agent had: a blank perception
+    assert all(r["speed"] > 3.0 for r in rows)
+    # later infractions do not rewrite the earlier one's context; the record keeps it through JSON
+    back = RouteRecord.from_json(json.loads(json.dumps(RouteRecord("r", 1, 10.0, infractions=[reds[0]]).to_json())))
+    assert back.infractions[0].context == ctx
+    (tmp_path / "routes").mkdir()
+    (tmp_path / "routes" / "r.json").write_text(json.dumps(back.to_json()))
+    (line,) = explain([str(tmp_path)])
+    assert line.startswith("r red_light") and "not seen" in line and "light R" in line
+
+
+def test_records_without_context_still_load():
+    d = RouteRecord("r", 1, 10.0).to_json()
+    d["infractions"] = [{"type": "red_light", "t": 1.0, "x": 0.0, "y": 0.0}]  # a record from before the recorder
+    assert RouteRecord.from_json(d).infractions[0].context == {}
+
+
+def _ctx(rows):
+    keys = ("t", "speed", "rule", "p_red", "light", "light_m")
+    return {"fields": list(FIELDS), "rows": [[dict(zip(keys, r, strict=True)).get(f) for f in FIELDS] for r in rows]}
+
+
+def test_red_light_causes_from_hand_made_traces():
+    from idvs.eval.flight import red_light_cause
+
+    steady = [(t * 0.25, 8.0, "none", 0.1, "R", 16.0 - 2.0 * t) for t in range(9)]  # 16 m -> the line in 2 s
+    assert red_light_cause(_ctx(steady)) == "not seen"
+    seen = [(t, v, rule, 0.9, "R", d) for t, v, rule, _, _, d in steady]
+    assert red_light_cause(_ctx(seen)) == "seen, not enforced"
+    braking = [(t, v, "red_light" if t > 1 else "none", p, light, d) for t, v, _, p, light, d in seen]
+    assert red_light_cause(_ctx(braking)) == "seen, stopped late"
+    released = braking[:-1] + [(2.0, 1.0, "forced_crossover", 0.9, "R", 0.5)]
+    assert red_light_cause(_ctx(released)) == "forced crossover"
+    # green until 0.5 s before the line at 8 m/s, 4 m away: 8 m of braking needed
+    turned = [(t, v, "none", p, "G" if t < 1.5 else "R", d) for t, v, _, p, _, d in seen]
+    assert red_light_cause(_ctx(turned)) == "turned red at the line"
+    assert red_light_cause({}) == "unknown"
