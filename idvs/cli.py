@@ -138,6 +138,17 @@ def cmd_repro(args: argparse.Namespace) -> int:
         table1(agents, args.suite, args.seeds or DEFAULT_SEEDS, args.workers, args.out or "runs/repro/table1",
                args.sources, args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))
         return 0
+    if args.target == "delay":
+        from paper_repro.delay import DEFAULT_AGENTS, DEFAULT_SUITE, delay_sweep
+
+        if args.quick or args.checkpoint or args.sources:
+            raise ConfigError("repro delay: --quick, --checkpoint and --from are not for delay (it drives every "
+                              "agent's shipped checkpoint; default suite town_short)")
+        agents = [a for a in args.agent.split(",") if a] if args.agent is not None else list(DEFAULT_AGENTS)
+        delay_sweep(agents, args.delays, args.suite or DEFAULT_SUITE, args.seeds, args.workers,
+                    args.out or "runs/repro/delay", args.max_routes, args.max_steps, not args.quiet,
+                    command=" ".join(sys.argv))
+        return 0
     if args.target == "all":
         from paper_repro.all import run_all
 
@@ -470,7 +481,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     rp = sub.add_parser("repro", help="the paper's tables from closed-loop runs: table1 (the leaderboard comparison, "
                                       "our agents over seeds), table2 (the detailed results beside the paper's)")
-    rp.add_argument("target", choices=["table1", "table2", "energy", "latency", "attention", "all"])
+    rp.add_argument("target", choices=["table1", "table2", "energy", "latency", "attention", "delay", "all"])
     rp.add_argument("--agent", type=nonempty, default=None,
                     help="comma-separated agents, one column each (default interfuser_dvs, none with --from)")
     rp.add_argument("--suite", type=nonempty, default=None, help="default town_long (--quick: town_short)")
@@ -495,6 +506,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "dataset now instead of reading --profile")
     rp.add_argument("--frames", type=int_at_least(1), default=None,
                     help="energy / latency with --data: frames (default 32); attention: frames (default 512)")
+    rp.add_argument("--delays", type=nonempty, default=None, metavar="MS,...",
+                    help="delay: action delays in ms and/or 'measured' (default 0,50,100,200)")
     rp.add_argument("--quiet", action="store_true", help="no progress bar")
     rp.set_defaults(fn=cmd_repro)
 

@@ -89,30 +89,32 @@ def column_from_results(source: str | Path) -> Column:
 
 
 def run_dir_for(out_dir: str | Path, agent: str, suite: str, seeds: Sequence[int] | None,
-                max_steps: int | None = None) -> Path:
+                max_steps: int | None = None, action_delay_ms: float = 0.0) -> Path:
     """Where `idvs repro table2` keeps an agent's run (so a rerun resumes it, then only tabulates)."""
     from idvs.eval.run import EvalRequest, default_out
 
-    name = Path(default_out(EvalRequest(agent, suite, tuple(seeds) if seeds else None))).name
+    name = Path(default_out(EvalRequest(agent, suite, tuple(seeds) if seeds else None,
+                                        action_delay_ms=action_delay_ms))).name
     return Path(out_dir) / "runs" / (name + (f"_steps{max_steps}" if max_steps else ""))
 
 
 def drive_columns(agents: Sequence[str], suite: str, seeds: Sequence[int] | None, workers: int = 1,
                   out_dir: str | Path = "runs/repro", checkpoint: str | None = None, max_routes: int | None = None,
-                  max_steps: int | None = None, progress: bool = True, say: Callable[[str], Any] = print
-                  ) -> list[Column]:
+                  max_steps: int | None = None, progress: bool = True, say: Callable[[str], Any] = print,
+                  action_delay_ms: float = 0.0) -> list[Column]:
     """Drive each agent on `suite` (on `seeds`) closed loop, each run resumable in ``run_dir_for``; a column
-    each. ``checkpoint`` is for a single agent only."""
+    each. ``checkpoint`` is for a single agent only; ``action_delay_ms`` as ``idvs eval --action-delay-ms``."""
     from idvs.eval.run import EvalRequest, run_eval
 
     if checkpoint is not None and len(agents) != 1:
         raise ConfigError("--checkpoint needs exactly one --agent")
     cols = []
     for agent in agents:
-        run = run_dir_for(out_dir, agent, suite, seeds, max_steps)
-        say(f"{agent} on {suite}{' seeds ' + ','.join(map(str, seeds)) if seeds else ''} -> {run}")
+        run = run_dir_for(out_dir, agent, suite, seeds, max_steps, action_delay_ms)
+        say(f"{agent} on {suite}{' seeds ' + ','.join(map(str, seeds)) if seeds else ''}"
+            f"{f' delay {action_delay_ms:g} ms' if action_delay_ms else ''} -> {run}")
         outcome = run_eval(EvalRequest(agent, suite, tuple(seeds) if seeds else None, workers, str(run),
                                        checkpoint=checkpoint, max_routes=max_routes, max_steps=max_steps,
-                                       progress=progress), say=say)
+                                       progress=progress, action_delay_ms=action_delay_ms), say=say)
         cols.append(column_from_results(outcome.out))
     return cols

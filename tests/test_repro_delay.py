@@ -1,0 +1,57 @@
+"""`idvs repro delay`: real (step-limited) closed-loop cells per (agent, delay), 'measured' from the 0 ms run,
+resumable, and one-line errors for bad delays."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from idvs.cli import main
+from idvs.configio import ConfigError
+from paper_repro.delay import parse_delays
+
+
+@pytest.mark.parametrize("text, want", [("0,50,measured", ["0", "50", "measured"]), ("100.0, 0", ["100", "0"]),
+                                        (None, ["0", "50", "100", "200"])])
+def test_parse_delays(text, want):
+    assert parse_delays(text) == want
+
+
+@pytest.mark.parametrize("text, msg", [("0,-5", "finite delay >= 0"), ("0,x", "expected ms values"),
+                                       ("50,50.0", "given twice"), ("nan", "finite delay")])
+def test_parse_delays_refuses(text, msg):
+    with pytest.raises(ConfigError, match=msg):
+        parse_delays(text)
+
+
+def test_repro_delay_drives_each_cell_and_reads_measured_from_the_zero_run(tmp_path, capsys):
+    out = tmp_path / "d"
+    argv = ["repro", "delay", "--agent", "expert,interfuser", "--delays", "0,200,measured", "--suite",
+            "town_short", "--max-routes", "1", "--max-steps", "60", "--workers", "1", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    d = json.loads((out / "delay.json").read_text())
+    cells = {(c["agent"], c["delay"]): c for c in d["cells"]}
+    # the expert does not time itself: no measured cell; interfuser's comes from its own 0 ms run
+    assert set(cells) == {("expert", "0"), ("expert", "200"), ("interfuser", "0"), ("interfuser", "200"),
+                          ("interfuser", "measured")}
+    base = json.loads((tmp_path / "d" / "runs" / "interfuser_town_short_steps60" / "results.json").read_text())
+    assert cells[("interfuser", "measured")]["delay_ms"] == pytest.approx(base["suite"]["latency_ms"]["step"]["p50"],
+                                                                          abs=0.01)
+    # a 200 ms delay is part of the run's identity and costs route progress in the first 60 steps (3 s)
+    man = json.loads((tmp_path / "d" / "runs" / "expert_town_short_delay200ms_steps60" / "run_manifest.json")
+                     .read_text())
+    assert man["identity"]["action_delay_ms"] == 200.0
+    assert cells[("expert", "200")]["RC"] < cells[("expert", "0")]["RC"]
+    assert (out / "delay.png").stat().st_size > 5000 and "| expert |" in (out / "delay.md").read_text()
+    # a rerun only tabulates: no route record rewritten
+    files = sorted((out / "runs").rglob("routes/*.json"))
+    mtimes = [f.stat().st_mtime_ns for f in files]
+    assert main(argv) == 0
+    assert [f.stat().st_mtime_ns for f in files] == mtimes
+
+
+def test_repro_delay_measured_needs_zero(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "idvs.cli", "repro", "delay", "--agent", "expert", "--delays",
+                        "50,measured", "--out", str(tmp_path)], capture_output=True, text=True)
+    assert p.returncode != 0 and "add 0 to --delays" in p.stderr and "Traceback" not in p.stderr
