@@ -115,14 +115,20 @@ def cmd_routes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _agent_list(args: argparse.Namespace, default) -> list[str]:
+    """--agent a,b -> [a, b]; none given: `default`, or no agent at all when --from supplies the columns."""
+    if args.agent is not None:
+        return [a for a in args.agent.split(",") if a]
+    return [] if args.sources else list(default)
+
+
 def cmd_repro(args: argparse.Namespace) -> int:
     """`idvs repro table1|table2|energy|latency|attention|all`: the paper's tables from closed-loop runs and
     profiles of the shipped checkpoints (paper_repro/)."""
     if args.target == "table2":
         from paper_repro.table2 import table2
 
-        agents = [a for a in (args.agent or "").split(",") if a] if args.agent is not None else (
-            [] if args.sources else ["interfuser_dvs"])
+        agents = _agent_list(args, ["interfuser_dvs"])
         table2(agents, args.suite, args.seeds, args.quick, args.workers, args.out or "runs/repro/table2",
                args.sources, args.checkpoint,
                args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))
@@ -133,8 +139,7 @@ def cmd_repro(args: argparse.Namespace) -> int:
         if args.quick or args.checkpoint:
             raise ConfigError("repro table1: --quick and --checkpoint are for table2 (table1 runs every agent's "
                               "shipped checkpoint on --seeds)")
-        agents = [a for a in args.agent.split(",") if a] if args.agent is not None else (
-            [] if args.sources else list(DEFAULT_AGENTS))
+        agents = _agent_list(args, DEFAULT_AGENTS)
         table1(agents, args.suite, args.seeds or DEFAULT_SEEDS, args.workers, args.out or "runs/repro/table1",
                args.sources, args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))
         return 0
@@ -144,10 +149,20 @@ def cmd_repro(args: argparse.Namespace) -> int:
         if args.quick or args.checkpoint or args.sources:
             raise ConfigError("repro delay: --quick, --checkpoint and --from are not for delay (it drives every "
                               "agent's shipped checkpoint; default suite town_short)")
-        agents = [a for a in args.agent.split(",") if a] if args.agent is not None else list(DEFAULT_AGENTS)
+        agents = _agent_list(args, DEFAULT_AGENTS)
         delay_sweep(agents, args.delays, args.suite or DEFAULT_SUITE, args.seeds, args.workers,
                     args.out or "runs/repro/delay", args.max_routes, args.max_steps, not args.quiet,
                     command=" ".join(sys.argv))
+        return 0
+    if args.target == "scenarios":
+        from paper_repro.scenarios import DEFAULT_AGENTS, scenarios
+
+        if args.quick or args.checkpoint:
+            raise ConfigError("repro scenarios: --quick and --checkpoint are not for scenarios (every agent drives "
+                              "its shipped checkpoint; default suite town_short)")
+        agents = _agent_list(args, DEFAULT_AGENTS)
+        scenarios(agents, args.suite, args.seeds, args.workers, args.out or "runs/repro/scenarios", args.sources,
+                  args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))
         return 0
     if args.target == "all":
         from paper_repro.all import run_all
@@ -481,7 +496,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     rp = sub.add_parser("repro", help="the paper's tables from closed-loop runs: table1 (the leaderboard comparison, "
                                       "our agents over seeds), table2 (the detailed results beside the paper's)")
-    rp.add_argument("target", choices=["table1", "table2", "energy", "latency", "attention", "delay", "all"])
+    rp.add_argument("target", choices=["table1", "table2", "energy", "latency", "attention", "delay", "scenarios",
+                                           "all"])
     rp.add_argument("--agent", type=nonempty, default=None,
                     help="comma-separated agents, one column each (default interfuser_dvs, none with --from)")
     rp.add_argument("--suite", type=nonempty, default=None, help="default town_long (--quick: town_short)")

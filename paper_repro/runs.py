@@ -101,9 +101,10 @@ def run_dir_for(out_dir: str | Path, agent: str, suite: str, seeds: Sequence[int
 def drive_columns(agents: Sequence[str], suite: str, seeds: Sequence[int] | None, workers: int = 1,
                   out_dir: str | Path = "runs/repro", checkpoint: str | None = None, max_routes: int | None = None,
                   max_steps: int | None = None, progress: bool = True, say: Callable[[str], Any] = print,
-                  action_delay_ms: float = 0.0) -> list[Column]:
+                  action_delay_ms: float = 0.0, scenes: bool = False) -> list[Column]:
     """Drive each agent on `suite` (on `seeds`) closed loop, each run resumable in ``run_dir_for``; a column
-    each. ``checkpoint`` is for a single agent only; ``action_delay_ms`` as ``idvs eval --action-delay-ms``."""
+    each. ``checkpoint`` is for a single agent only; ``action_delay_ms`` as ``idvs eval --action-delay-ms``;
+    ``scenes``: figure strips of the scenarios into the run's scenes/ (idvs.eval.casestudy)."""
     from idvs.eval.run import EvalRequest, run_eval
 
     if checkpoint is not None and len(agents) != 1:
@@ -115,6 +116,7 @@ def drive_columns(agents: Sequence[str], suite: str, seeds: Sequence[int] | None
             f"{f' delay {action_delay_ms:g} ms' if action_delay_ms else ''} -> {run}")
         outcome = run_eval(EvalRequest(agent, suite, tuple(seeds) if seeds else None, workers, str(run),
                                        checkpoint=checkpoint, max_routes=max_routes, max_steps=max_steps,
-                                       progress=progress, action_delay_ms=action_delay_ms), say=say)
+                                       progress=progress, action_delay_ms=action_delay_ms, scenes=scenes),
+                           say=say)
         cols.append(column_from_results(outcome.out))
     return cols

@@ -69,6 +69,8 @@ class RouteRecord:
     stopped_s: dict[str, float] = field(default_factory=dict)
     # per scenario-C pedestrian: trigger / visible / detected / brake times and distances (idvs.eval.reaction)
     scenario_c: list[dict] = field(default_factory=list)
+    # per scenario A / B / C of the route: its measures, key moments and timeline (idvs.eval.casestudy)
+    scenarios: list[dict] = field(default_factory=list)
 
     def to_json(self) -> dict:
         return asdict(self)

@@ -10,6 +10,7 @@ import numpy as np
 
 from idvs.configio import read_yaml
 from idvs.control.agent import AutonomousAgent, GlobalPlan, make_agent
+from idvs.eval.casestudy import CaseWatch
 from idvs.eval.delay import ActionDelay, delay_steps
 from idvs.eval.evaluator import RouteCrash
 from idvs.eval.flight import FlightRecorder
@@ -46,6 +47,8 @@ class RouteJob:
     agent_config_hash: str | None = None
     # [ms] latency in the loop: each control acts this long after the readings it came from (idvs.eval.delay)
     action_delay_ms: float = 0.0
+    # write a figure strip per scenario A / B / C here (idvs.eval.casestudy; None: measures only, no pictures)
+    scene_dir: str | None = None
 
 
 def global_plan(route: Route, spacing: float = PLAN_SPACING_M) -> GlobalPlan:
@@ -118,26 +121,31 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
     hazards = HazardWatch(world, reference_cameras(agent, reaction), reaction)
     delay = ActionDelay(delay_steps(job.action_delay_ms))
     flight = FlightRecorder()  # the seconds before each infraction, into its context (idvs.eval.flight)
+    cases = CaseWatch(world, scene_dir=job.scene_dir, hazards=hazards)  # scenarios A / B / C (idvs.eval.casestudy)
     status = ""
     try:
         while not monitor.done:
             if job.max_steps is not None and world.steps >= job.max_steps:
                 status = "Failed - step limit"
                 break
-            control = delay.push(agent.run_step(suite.read(), world.t))  # what acts now
+            readings = suite.read()
+            control = delay.push(agent.run_step(readings, world.t))  # what acts now
             stops.update(agent, world)
             hazards.update(agent, control)
+            cases.update(agent, control, readings)
             flight.update(agent, world, control)
             world.step(control)
             monitor.update()
             flight.attach(monitor)
     except Exception as exc:
-        rec = _record(job, world, monitor, "Started", wall0, _latency(agent), stops.summary(), hazards.summary())
+        rec = _record(job, world, monitor, "Started", wall0, _latency(agent), stops.summary(), hazards.summary(),
+                      cases.summary(hazards.summary()))
         raise RouteCrash(f"{type(exc).__name__}: {exc}", partial=rec) from exc
     finally:
         agent.destroy()
     rec = _record(job, world, monitor, status or monitor.end_reason, wall0, _latency(agent), stops.summary(),
-                  hazards.summary())
+                  hazards.summary(), cases.summary(hazards.summary()))
+    cases.write_strips(job.route_id)
     with open(log_path, "a") as f:
         f.write(f"{job.route_id} seed {job.seed}: {rec.status}, {world.steps} steps, "
                 f"{rec.sim_steps / max(rec.wall_s, 1e-9):.1f} steps/s, completed {rec.completed_m:.1f}/"
@@ -154,7 +162,7 @@ def _latency(agent: AutonomousAgent) -> dict:
 
 def _record(job: RouteJob, world: World, monitor: RouteMonitor, status: str, wall0: float,
             latency: dict | None = None, stopped: dict | None = None,
-            scenario_c: list[dict] | None = None) -> RouteRecord:
+            scenario_c: list[dict] | None = None, scenarios: list[dict] | None = None) -> RouteRecord:
     return RouteRecord(
         route_id=job.route_id, seed=job.seed, length_m=round(world.route.length, 3),
         completed_m=round(monitor.completed_m, 3), driven_km=round(world.ego.odometer / 1000.0, 5),
@@ -162,7 +170,7 @@ def _record(job: RouteJob, world: World, monitor: RouteMonitor, status: str, wal
         infractions=list(monitor.infractions), reached_end=monitor.reached_end, status=status,
         wall_s=round(time.perf_counter() - wall0, 3), sim_steps=world.steps, sim_s=round(world.t, 3),
         agent=job.agent, suite=job.suite, faults=list(job.faults), latency_ms=latency or {},
-        stopped_s=stopped or {}, scenario_c=scenario_c or [])
+        stopped_s=stopped or {}, scenario_c=scenario_c or [], scenarios=scenarios or [])
 
 
 __all__ = ["RouteJob", "run_route", "global_plan", "RoadOption"]

@@ -40,6 +40,7 @@ class EvalRequest:
     action_delay_ms: float = 0.0  # [ms] each control acts this long after its readings (idvs.eval.delay)
     backend: str = "local"  # "ray": each route a Ray task (idvs.eval.ray_backend); same records and resume
     address: str | None = None  # the Ray cluster to join (backend "ray"; default: a local Ray of `workers` CPUs)
+    scenes: bool = False  # write a figure strip per scenario A / B / C into OUT/scenes (idvs.eval.casestudy)
 
 
 @dataclass
@@ -106,7 +107,7 @@ def run_eval(req: EvalRequest, say: Callable[[str], Any] = print) -> EvalOutcome
         say(note)
     jobs = [RouteJob(s.route_id, s.seed, s, req.agent, req.suite, req.world_config, req.agent_config,
                      req.max_steps, tuple(req.faults), agent.checkpoint_path, manifest["identity"]["agent_config"],
-                     req.action_delay_ms)
+                     req.action_delay_ms, str(out / "scenes") if req.scenes else None)
             for s in specs]
     meta = {"agent": req.agent, "suite": req.suite, "seeds_arg": seeds, "run_manifest": "run_manifest.json",
             "action_delay_ms": req.action_delay_ms,
