@@ -11,11 +11,13 @@ What runs (each part in its own sub-folder, its wall time recorded in ``index.js
 | energy    | profiled on --data, else committed| committed profile         | committed profile       |
 | latency   | (the energy part's profile)       | committed profile         | committed profile       |
 | attention | on --data (skipped without)       | on --data                 | on --data               |
+| scenarios | 4 agents, town_short, strips      | skipped                   | skipped                 |
+| delay     | 4 agents x 0/50/100/200 ms        | skipped                   | skipped                 |
 
 The committed records are the results JSONs of ``docs/results/closed_loop/`` (each with its manifest: commit,
 configs, seeds, checkpoint sha256), listed in ``RECORDS``; a part whose record is missing is skipped, and
-the page says so. Not here yet: ``repro ablation`` and ``repro scenarios`` (issue 15: they need the
-camera-only models trained and a recording driver).
+the page says so. ``scenarios`` and ``delay`` (4 agents on town_short each) run in the default mode only. Not
+here yet: ``repro ablation`` (issue 15: it needs the camera-only models trained).
 """
 
 from __future__ import annotations
@@ -105,8 +107,19 @@ def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records
         part("attention", lambda: attention.write(attention.measure(data), out / "attention"), f"measured on {data}")
     else:
         skipped("attention", "needs --data DIR (a collected dataset)")
-    for name in ("ablation", "scenarios"):
-        skipped(name, "not implemented yet (issue 15)")
+    # Case studies and DS vs delay drive town_short (the default mode only: hours on 2 cores)
+    if mode == "full":
+        from paper_repro.delay import delay_sweep
+        from paper_repro.scenarios import scenarios
+
+        part("scenarios", lambda: scenarios(workers=workers, out_dir=out / "scenarios", progress=progress, say=say),
+             "4 agents drove town_short with figure strips")
+        part("delay", lambda: delay_sweep(workers=workers, out_dir=out / "delay", progress=progress, say=say),
+             "4 agents x 0/50/100/200 ms drove town_short")
+    else:
+        for name in ("scenarios", "delay"):
+            skipped(name, f"drives town_short per agent (hours); not in --{mode}: run `idvs repro {name}`")
+    skipped("ablation", "not implemented yet (issue 15: the camera-only rgb / rgb_dvs models are not trained)")
     return write_index(out, parts, mode, time.perf_counter() - t_all)
 
 

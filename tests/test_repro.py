@@ -170,6 +170,8 @@ def test_repro_all_from_the_committed_records(tmp_path, capsys):
         for f in parts[name]["files"].values():
             assert (out / f).is_file(), f
     assert parts["attention"]["how"] == "skipped" and "--data" in parts["attention"]["why"]
+    for name in ("scenarios", "delay"):  # they drive: the default mode only
+        assert parts[name]["how"] == "skipped" and f"idvs repro {name}" in parts[name]["why"]
     page = (out / "index.html").read_text()
     assert 'href="table2/table2.md"' in page and 'src="energy/energy.png"' in page and "Driving Score" in page
     t2 = json.loads((out / "table2" / "table2.json").read_text())

@@ -1,0 +1,114 @@
+"""The traffic-light head open loop: what each model says per true light state, standing vs moving.
+
+    .venv/bin/python -m paper_repro.light_head --data DIR [--checkpoint A.safetensors ...] [--every 4]
+                                               [--split val|train|all] [--json OUT]
+
+Closed loop the learned agents run red lights they approach (P(red) ~0 while moving towards a red) and stand at
+green ones they believe red (P(red) 0.92 for 25 s, the flight recorder of town_long route 0). This measures
+the head on the dataset's frames: per true label (red / yellow / green / none) and ego state (standing:
+speed < 0.5 m/s, moving), the frame count and the mean P(red) + P(yellow) (what §3.7's 0.7 threshold reads),
+the share above 0.7, and the share with P(green) > 0.5 and P(none) > 0.5. The labels are the collector's
+(idvs.data.labels: a light "affects" the ego within LIGHT_RANGE_M = 6 m before its stop line). ``--split val``
+keeps the routes the checkpoint's record lists outside its training routes (its held-out split).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+STATES = ("red", "yellow", "green", "none")
+STAND_MPS = 0.5  # [m/s] (idvs.eval.stops.STOP_SPEED_MPS)
+SHIPPED = ("checkpoints/interfuser_tiny.safetensors", "checkpoints/interfuser_dvs_tiny.safetensors",
+           "checkpoints/snn_aft_tiny.safetensors")
+
+
+def measure(data: str | Path, checkpoint: str | Path, every: int = 4, split: str = "all", batch: int = 16,
+            threads: int = 1) -> dict:
+    """The table (module doc) of one checkpoint on `data`."""
+    import torch
+
+    from idvs.data.dataset import DrivingDataset, collate
+    from idvs.train.trainer import load_checkpoint
+
+    ck = Path(checkpoint)
+    model, _, _ = load_checkpoint(ck)
+    model.eval()
+    rec_path = ck.with_suffix(".json")
+    train = set(json.loads(rec_path.read_text()).get("routes", {}).get("train_routes", [])) \
+        if rec_path.exists() else set()
+    ds = DrivingDataset(data, with_events=True)
+    idx = list(range(0, len(ds), every))
+    if split != "all":
+        if not train:
+            raise SystemExit(f"--split {split}: {rec_path} lists no training routes")
+
+        def route_of(i: int) -> str:  # shard directories are named <route_id>__<lighting>__t<seed>.pNNN.shard
+            return ds.shards[ds.locate(i)[0]].file.split("__")[0]
+
+        idx = [i for i in idx if (route_of(i) in train) == (split == "train")]
+    rows: list[tuple[int, float, np.ndarray]] = []
+    old = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        with torch.no_grad():
+            for k in range(0, len(idx), batch):
+                samples = [ds[i] for i in idx[k:k + batch]]
+                b = collate(samples)
+                if hasattr(model, "prepare_batch"):
+                    b = model.prepare_batch(b)
+                p = torch.softmax(model(b).traffic_light.float(), -1).numpy()
+                rows += [(int(np.argmax(s.traffic_light.numpy())), float(s.speed), p[j]) for j, s in enumerate(samples)]
+    finally:
+        torch.set_num_threads(old)
+    cells = []
+    for c, name in enumerate(STATES):
+        for standing in (True, False):
+            sel = [r for r in rows if r[0] == c and (r[1] < STAND_MPS) == standing]
+            P = np.array([r[2] for r in sel]).reshape(-1, 4)
+            ry = P[:, 0] + P[:, 1]
+            cells.append({"truth": name, "ego": "standing" if standing else "moving", "n": len(sel),
+                          "mean_p_red_yellow": float(ry.mean()) if len(sel) else None,
+                          "share_red_seen": float(np.mean(ry > 0.7)) if len(sel) else None,
+                          "share_green": float(np.mean(P[:, 2] > 0.5)) if len(sel) else None,
+                          "share_none": float(np.mean(P[:, 3] > 0.5)) if len(sel) else None})
+    return {"checkpoint": str(ck), "data": str(data), "every": every, "split": split, "frames": len(rows),
+            "cells": cells}
+
+
+def markdown(results: list[dict]) -> str:
+    lines = []
+    for r in results:
+        lines += [f"{Path(r['checkpoint']).stem} on {r['data']} ({r['frames']} frames, every {r['every']}th, "
+                  f"split {r['split']})", "",
+                  "| truth | ego | n | mean P(R+Y) | P(R+Y) > 0.7 | P(G) > 0.5 | P(none) > 0.5 |",
+                  "|---|---|---:|---:|---:|---:|---:|"]
+        for c in r["cells"]:
+            if not c["n"]:
+                lines.append(f"| {c['truth']} | {c['ego']} | 0 | - | - | - | - |")
+                continue
+            lines.append(f"| {c['truth']} | {c['ego']} | {c['n']} | {c['mean_p_red_yellow']:.2f} | "
+                         f"{c['share_red_seen']:.2f} | {c['share_green']:.2f} | {c['share_none']:.2f} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--checkpoint", nargs="+", default=list(SHIPPED))
+    ap.add_argument("--every", type=int, default=4)
+    ap.add_argument("--split", choices=["all", "train", "val"], default="all")
+    ap.add_argument("--json", default=None)
+    a = ap.parse_args(argv)
+    res = [measure(a.data, c, a.every, a.split) for c in a.checkpoint]
+    print(markdown(res))
+    if a.json:
+        Path(a.json).write_text(json.dumps(res, indent=1))
+
+
+if __name__ == "__main__":
+    main()
