@@ -8,7 +8,8 @@ A  unprotected left turn (the oncoming platoon released as the ego arrives):
    ``wait_s`` below 0.5 m/s between the trigger and the junction entry; ``gap_accepted_s``: at the step the
    ego's route progress passes the junction entry, the least time an oncoming car heading into the junction
    needs to reach the junction centre (distance / speed; None: no oncoming car approaching);
-   ``oncoming_passed``: oncoming cars that had crossed the junction centre before the ego entered;
+   ``oncoming_passed``: at that step, the oncoming cars within 40 m of the centre already past it (moving away:
+   the ones the ego let go first);
    ``min_vehicle_m``: least ego-centre to car-centre distance while in the junction.
 B  double-parked car: ``wait_s`` below 0.5 m/s within 30 m behind it; ``pull_out_gap_m``: the nearest
    oncoming car ahead when the ego first moves > 1 m left of its route line within 30 m before it (None: never
@@ -84,10 +85,10 @@ class CaseWatch:
             kind = it.spec.kind
             if kind == "A":
                 jp = it.data["jp"]
-                self.cases.append(_Case("A", k, it.trigger_s, jp.s_exit + 10.0, {
-                    "jp": jp, "center": np.asarray(world.town.junctions[jp.junction].center, float),
-                    "passed": set()}, metrics={"wait_s": 0.0, "gap_accepted_s": None, "oncoming_passed": None,
-                                               "min_vehicle_m": None}))
+                center = np.asarray(world.town.junctions[jp.junction].center, float)
+                self.cases.append(_Case("A", k, it.trigger_s, jp.s_exit + 10.0, {"jp": jp, "center": center},
+                                        metrics={"wait_s": 0.0, "gap_accepted_s": None, "oncoming_passed": None,
+                                                 "min_vehicle_m": None}))
             elif kind == "B":
                 s_obs = it.trigger_s + B_TRIGGER_M
                 self.cases.append(_Case("B", k, it.trigger_s, s_obs + 20.0, {
@@ -159,9 +160,6 @@ class CaseWatch:
         if s < jp.s_entry:
             if w.ego.speed < STOP_MPS:
                 m["wait_s"] = round(m["wait_s"] + 0.05, 2)
-            # oncoming cars that passed the centre while the ego had not entered
-            for k in np.flatnonzero(~approaching & (np.hypot(*to_center.T) < 30.0)):
-                c.data["passed"].add((round(float(xy[k, 0]) / 50), round(float(xy[k, 1]) / 50)))
         elif "entry" not in c.moments:
             self._moment(c, "entry")
             dist = np.hypot(*to_center[approaching].T)
