@@ -3,6 +3,9 @@
 # shipped interfuser_dvs came from forced crossovers and from stop signs the model saw at signalised junctions
 # (route 3: P(stop sign) at a red light 4 m before the line, the hold over, the car went on red), and 7 of 10
 # routes then stood blocked inside a junction (docs/results/closed_loop/town_long_interfuser_dvs_tiny_diagnosis.md).
+# Session 14, all ten town_long routes on top of today's learned.yaml: DS 44.53 vs 20.35, RC 69.4 vs 54.8 %, 6 vs 2
+# routes completed, 10 vs 18 red lights (docs/results/ab_controller/README.md); the default once the shipped
+# town_short records are re-measured with it.
 extends: learned
 traffic:
   cross_clear_steps: 40        # 2 s with no track crossing the path ahead before a forced crossover / stop-sign go
