@@ -122,6 +122,16 @@ def _agent_list(args: argparse.Namespace, default) -> list[str]:
     return [] if args.sources else list(default)
 
 
+_REPRO_FLAG = {"quick": "--quick", "checkpoint": "--checkpoint", "sources": "--from"}
+
+
+def _refuse(args: argparse.Namespace, target: str, names: tuple[str, ...], why: str) -> None:
+    """ConfigError naming the given repro options (args attributes `names`) that `target` does not take."""
+    given = [_REPRO_FLAG[n] for n in names if getattr(args, n)]
+    if given:
+        raise ConfigError(f"repro {target}: {', '.join(given)} not for {target} ({why})")
+
+
 def cmd_repro(args: argparse.Namespace) -> int:
     """`idvs repro table1|table2|energy|latency|attention|all`: the paper's tables from closed-loop runs and
     profiles of the shipped checkpoints (paper_repro/)."""
@@ -136,9 +146,8 @@ def cmd_repro(args: argparse.Namespace) -> int:
     if args.target == "table1":
         from paper_repro.table1 import DEFAULT_AGENTS, DEFAULT_SEEDS, table1
 
-        if args.quick or args.checkpoint:
-            raise ConfigError("repro table1: --quick and --checkpoint are for table2 (table1 runs every agent's "
-                              "shipped checkpoint on --seeds)")
+        _refuse(args, "table1", ("quick", "checkpoint"), "they are for table2 (table1 runs every agent's shipped "
+                "checkpoint on --seeds)")
         agents = _agent_list(args, DEFAULT_AGENTS)
         table1(agents, args.suite, args.seeds or DEFAULT_SEEDS, args.workers, args.out or "runs/repro/table1",
                args.sources, args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))
@@ -146,9 +155,8 @@ def cmd_repro(args: argparse.Namespace) -> int:
     if args.target == "delay":
         from paper_repro.delay import DEFAULT_AGENTS, DEFAULT_SUITE, delay_sweep
 
-        if args.quick or args.checkpoint or args.sources:
-            raise ConfigError("repro delay: --quick, --checkpoint and --from are not for delay (it drives every "
-                              "agent's shipped checkpoint; default suite town_short)")
+        _refuse(args, "delay", ("quick", "checkpoint", "sources"), "it drives every agent's shipped checkpoint; "
+                "default suite town_short")
         agents = _agent_list(args, DEFAULT_AGENTS)
         delay_sweep(agents, args.delays, args.suite or DEFAULT_SUITE, args.seeds, args.workers,
                     args.out or "runs/repro/delay", args.max_routes, args.max_steps, not args.quiet,
@@ -157,9 +165,8 @@ def cmd_repro(args: argparse.Namespace) -> int:
     if args.target == "scenarios":
         from paper_repro.scenarios import DEFAULT_AGENTS, scenarios
 
-        if args.quick or args.checkpoint:
-            raise ConfigError("repro scenarios: --quick and --checkpoint are not for scenarios (every agent drives "
-                              "its shipped checkpoint; default suite town_short)")
+        _refuse(args, "scenarios", ("quick", "checkpoint"), "every agent drives its shipped checkpoint; default "
+                "suite town_short")
         agents = _agent_list(args, DEFAULT_AGENTS)
         scenarios(agents, args.suite, args.seeds, args.workers, args.out or "runs/repro/scenarios", args.sources,
                   args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))

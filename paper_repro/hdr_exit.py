@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 
 from idvs.sensors.camera import Intrinsics, camera_pose, project
+from idvs.sensors.event_frames import event_picture
 from idvs.sensors.rig import SensorSuite, load_rig
 from idvs.sim.benchmark import follow_route
 from idvs.sim.config import load_world_config
@@ -50,14 +51,6 @@ def _events_in_box(ev: np.ndarray, corners: np.ndarray, o, R, intr: Intrinsics) 
     if c0 >= c1 or r0 >= r1:
         return -1
     return int(np.sum((ev["x"] >= c0) & (ev["x"] < c1) & (ev["y"] >= r0) & (ev["y"] < r1)))
-
-
-def _event_image(ev: np.ndarray, h: int, w: int) -> np.ndarray:
-    img = np.zeros((h, w, 3), np.float32)
-    for pol, ch in ((True, 0), (False, 2)):
-        e = ev[ev["p"] == pol]
-        np.add.at(img[..., ch], (e["y"], e["x"]), 1.0)
-    return np.clip(img * 80, 0, 255).astype(np.uint8)
 
 
 def run_clip(world: World, rig, frames: int, start: float, transition_s: float | None) -> tuple[list, list]:
@@ -92,7 +85,7 @@ def run_clip(world: World, rig, frames: int, start: float, transition_s: float |
         peds = [n for n in peds if n >= 0]
         rows.append((k if k is not None else len(rows), sat, suite.exposure(front.id),
                      len(ev), lead, sum(peds) if peds else -1))
-        pics.append((img, _event_image(ev, dvs.height, dvs.width)))
+        pics.append((img, event_picture(ev, dvs.height, dvs.width)))
         if k is not None:
             k += 1
             if k >= frames:

@@ -55,3 +55,9 @@ def test_repro_delay_measured_needs_zero(tmp_path):
     p = subprocess.run([sys.executable, "-m", "idvs.cli", "repro", "delay", "--agent", "expert", "--delays",
                         "50,measured", "--out", str(tmp_path)], capture_output=True, text=True)
     assert p.returncode != 0 and "add 0 to --delays" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_repro_delay_refuses_options_it_does_not_take(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "idvs.cli", "repro", "delay", "--quick", "--from", str(tmp_path),
+                        "--out", str(tmp_path / "o")], capture_output=True, text=True)
+    assert p.returncode == 2 and "--quick, --from not for delay" in p.stderr and "Traceback" not in p.stderr

@@ -40,13 +40,14 @@ from pathlib import Path
 
 import numpy as np
 
+from idvs.eval.stops import STOP_SPEED_MPS as STOP_MPS  # [m/s] below it the ego is "waiting"
+from idvs.sensors.event_frames import event_picture
 from idvs.sim.scenarios import B_TRIGGER_M, DOUBLE_PARKED
 from idvs.sim.types import Control
 from idvs.sim.types import VehicleCol as V
 
 FIELDS = ("t", "speed", "throttle", "brake", "steer", "hazard_m", "other_m", "lateral_m")
 STRIP_H = 420  # [px] height of a strip's top-down view
-STOP_MPS = 0.5  # [m/s] "waiting" (idvs.eval.stops.STOP_SPEED_MPS)
 ONCOMING_COS = -0.5  # heading dot product below this: oncoming (ours)
 
 
@@ -227,11 +228,10 @@ class CaseWatch:
         top = render_frame(self._td, self.w, agent, control, _NoMonitor(self.w))
         top = cv2.resize(top, (int(top.shape[1] * STRIP_H / top.shape[0]), STRIP_H), interpolation=cv2.INTER_AREA)
         rgb = dvs = None
-        if readings:
-            if "rgb" in readings:
-                rgb = np.asarray(readings["rgb"][1])[..., :3].copy()
-            if "dvs" in readings:
-                dvs = _event_image(readings["dvs"][1], readings["rgb"][1].shape[:2] if "rgb" in readings else None)
+        if readings and "rgb" in readings:
+            rgb = np.asarray(readings["rgb"][1])[..., :3].copy()
+            if "dvs" in readings:  # the rigs' front DVS has the front RGB's size
+                dvs = event_picture(np.asarray(readings["dvs"][1]), *rgb.shape[:2])
         return (round(self.w.t, 2), top, rgb, dvs)
 
     def write_strips(self, route_id: str) -> list[Path]:
@@ -291,21 +291,6 @@ class _NoMonitor:
     def __init__(self, world) -> None:
         self.completed_m = float(world.progress_m)
         self.infractions: list = []
-
-
-def _event_image(events, shape) -> np.ndarray:
-    """One step's events as an RGB picture: grey background, ON white, OFF black."""
-    ev = np.asarray(events)
-    if shape is None:
-        shape = (int(ev["y"].max()) + 1 if len(ev) else 96, int(ev["x"].max()) + 1 if len(ev) else 128)
-    img = np.full((*shape, 3), 128, np.uint8)
-    if len(ev):
-        x = np.clip(ev["x"].astype(int), 0, shape[1] - 1)
-        y = np.clip(ev["y"].astype(int), 0, shape[0] - 1)
-        on = ev["p"] > 0
-        img[y[on], x[on]] = 255
-        img[y[~on], x[~on]] = 0
-    return img
 
 
 __all__ = ["FIELDS", "CaseWatch"]

@@ -30,6 +30,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from idvs.control.config import TrafficRuleConfig
+from idvs.eval.infractions import drives_into
 from idvs.sim.signals import GREEN, RED, YELLOW
 from idvs.sim.types import LINE_A, LINE_B, LightCol
 
@@ -54,8 +55,7 @@ def governing_light(world, gt=None, light_range: float = 60.0) -> tuple[str, flo
     front = e.position + fwd * (e.LENGTH / 2)
     best, best_d = "", None
     for row in gt.lights:
-        arm = world.town.junctions[int(row[LightCol.JUNCTION])].arms[int(row[LightCol.ARM])]
-        if float(np.dot(fwd, -arm.u)) < 0.5:
+        if not drives_into(world.town, int(row[LightCol.JUNCTION]), int(row[LightCol.ARM]), fwd):
             continue
         rel = 0.5 * (row[LINE_A] + row[LINE_B]) - front
         ahead, side = float(np.dot(rel, fwd)), float(fwd[0] * rel[1] - fwd[1] * rel[0])

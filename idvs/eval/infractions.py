@@ -182,8 +182,7 @@ class RouteMonitor:
         town = self.w.town
         for row in gt.lights:
             a, b = row[LINE_A], row[LINE_B]
-            arm = town.junctions[int(row[LightCol.JUNCTION])].arms[int(row[LightCol.ARM])]
-            if float(np.dot(fwd, -arm.u)) < 0.5:
+            if not drives_into(town, int(row[LightCol.JUNCTION]), int(row[LightCol.ARM]), fwd):
                 continue
             if int(row[LightCol.STATE]) == RED and segments_cross(self._prev_front, front, a, b):
                 self._add("red_light")
@@ -191,7 +190,7 @@ class RouteMonitor:
             a, b = row[LINE_A], row[LINE_B]
             key = (int(row[SignCol.JUNCTION]), int(row[SignCol.ARM]))
             arm = town.junctions[key[0]].arms[key[1]]
-            if float(np.dot(fwd, -arm.u)) < 0.5:
+            if not drives_into(town, *key, fwd):
                 continue
             dist = _point_segment_distance(front, a, b)
             before = float(np.dot(front - a, arm.u)) > 0  # still on the approach side
@@ -201,6 +200,12 @@ class RouteMonitor:
                 if self._stop_min_v.get(key, np.inf) > self.cfg.stop_speed_mps:
                     self._add("stop_sign")
                 self._stop_min_v.pop(key, None)
+
+
+def drives_into(town, junction: int, arm: int, fwd: np.ndarray) -> bool:
+    """Whether a car heading `fwd` (unit, world frame) drives into `junction` along its approach `arm` (within
+    60 deg of the arm's inbound direction): the arm's signal or sign governs it."""
+    return float(np.dot(fwd, -town.junctions[junction].arms[arm].u)) >= 0.5
 
 
 def _to_local(pts: np.ndarray, origin: np.ndarray, yaw: float) -> np.ndarray:

@@ -138,13 +138,14 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
             monitor.update()
             flight.attach(monitor)
     except Exception as exc:
-        rec = _record(job, world, monitor, "Started", wall0, _latency(agent), stops.summary(), hazards.summary(),
-                      cases.summary(hazards.summary()))
+        hz = hazards.summary()
+        rec = _record(job, world, monitor, "Started", wall0, _latency(agent), stops.summary(), hz, cases.summary(hz))
         raise RouteCrash(f"{type(exc).__name__}: {exc}", partial=rec) from exc
     finally:
         agent.destroy()
-    rec = _record(job, world, monitor, status or monitor.end_reason, wall0, _latency(agent), stops.summary(),
-                  hazards.summary(), cases.summary(hazards.summary()))
+    hz = hazards.summary()
+    rec = _record(job, world, monitor, status or monitor.end_reason, wall0, _latency(agent), stops.summary(), hz,
+                  cases.summary(hz))
     cases.write_strips(job.route_id)
     with open(log_path, "a") as f:
         f.write(f"{job.route_id} seed {job.seed}: {rec.status}, {world.steps} steps, "

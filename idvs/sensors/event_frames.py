@@ -130,6 +130,14 @@ def polarity_histogram(events: np.ndarray, height: int, width: int) -> np.ndarra
     return np.bincount(key, minlength=2 * hw).astype(np.int32).reshape(2, height, width)
 
 
+def event_picture(events: np.ndarray, height: int, width: int, gain: float = 80.0) -> np.ndarray:
+    """(H, W, 3) uint8 picture of one window's events for people: ON counts red, OFF counts blue, each count x
+    `gain` (clipped at 255); black where nothing happened."""
+    off, on = polarity_histogram(events, height, width).astype(np.float32)
+    img = np.stack([on, np.zeros_like(on), off], axis=-1) * gain
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
 _FRAME_FNS = {
     FrameKind.COUNT: count,
     FrameKind.POLARITY_SUM: polarity_sum,
