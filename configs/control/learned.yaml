@@ -45,6 +45,15 @@ traffic:
   # ... and the crossover comes after 25 s, not 50 s: no light of our town is red for longer than 20 s
   # (configs/town/default.yaml signal: 1.5 all-red + 14 green + 3 yellow + 1.5 all-red of the other group)
   forced_crossover_steps: 500
+  # Junction traffic as evidence for the traffic rules (idvs.control.safety.junction_scene, ours). On town_long,
+  # 9 red-light infractions of the shipped interfuser_dvs came from forced crossovers and from stop signs the
+  # model saw at signalised junctions (route 3: P(stop sign) at a red light 4 m before the line, the hold over,
+  # the car went on red). A/B, issue 13 session 14 (docs/results/ab_controller/README.md, the other arm
+  # configs/control/learned_no_junction.yaml): town_long DS 44.53 vs 20.35, RC 69.4 vs 54.8 %, 6 vs 2 routes
+  # completed, 10 vs 18 red lights; town_short DS 76.59 vs 68.59, RC 91.1 vs 93.3 %.
+  cross_clear_steps: 40        # 2 s with no track crossing the path ahead before a forced crossover / stop-sign go
+  green_evidence_steps: 10     # 0.5 s of a car moving with the light (oncoming, or ahead in lane) ends a red hold ...
+  green_after_steps: 100       # ... once the car has stood 5 s at it (yellow 3 s + all-red 1.5 s are over)
 overtake:
   # Scenario B (a double-parked car on a two-way single-lane road, every town_long route has one) blocked
   # the learned agent for good: it stood 9.3 m behind the car until the 180 s blocked rule (town_long route 0,
