@@ -9,7 +9,9 @@ the head on the dataset's frames: per true label (red / yellow / green / none) a
 speed < 0.5 m/s, moving), the frame count and the mean P(red) + P(yellow) (what §3.7's 0.7 threshold reads),
 the share above 0.7, and the share with P(green) > 0.5 and P(none) > 0.5. The labels are the collector's
 (idvs.data.labels: a light "affects" the ego within LIGHT_RANGE_M = 6 m before its stop line). ``--split val``
-keeps the routes the checkpoint's record lists outside its training routes (its held-out split).
+keeps the routes the checkpoint's record lists outside its training routes (its held-out split); with
+``--split-from RECORD.json`` every checkpoint is measured on the split of that one record (a fine-tuned model
+and its parent on the same held-out frames).
 """
 
 from __future__ import annotations
@@ -27,8 +29,9 @@ SHIPPED = ("checkpoints/interfuser_tiny.safetensors", "checkpoints/interfuser_dv
 
 
 def measure(data: str | Path, checkpoint: str | Path, every: int = 4, split: str = "all", batch: int = 16,
-            threads: int = 1) -> dict:
-    """The table (module doc) of one checkpoint on `data`."""
+            threads: int = 1, split_from: str | Path | None = None) -> dict:
+    """The table (module doc) of one checkpoint on `data`; `split` by the training routes of the record
+    `split_from` (default: the checkpoint's own, <checkpoint>.json)."""
     import torch
 
     from idvs.data.dataset import DrivingDataset, collate
@@ -37,7 +40,7 @@ def measure(data: str | Path, checkpoint: str | Path, every: int = 4, split: str
     ck = Path(checkpoint)
     model, _, _ = load_checkpoint(ck)
     model.eval()
-    rec_path = ck.with_suffix(".json")
+    rec_path = Path(split_from) if split_from else ck.with_suffix(".json")
     train = set(json.loads(rec_path.read_text()).get("routes", {}).get("train_routes", [])) \
         if rec_path.exists() else set()
     ds = DrivingDataset(data, with_events=True)
@@ -76,14 +79,15 @@ def measure(data: str | Path, checkpoint: str | Path, every: int = 4, split: str
                           "share_green": float(np.mean(P[:, 2] > 0.5)) if len(sel) else None,
                           "share_none": float(np.mean(P[:, 3] > 0.5)) if len(sel) else None})
     return {"checkpoint": str(ck), "data": str(data), "every": every, "split": split, "frames": len(rows),
-            "cells": cells}
+            "split_from": str(rec_path) if split != "all" else None, "cells": cells}
 
 
 def markdown(results: list[dict]) -> str:
     lines = []
     for r in results:
+        of = f" of {Path(r['split_from']).name}" if r.get("split_from") else ""
         lines += [f"{Path(r['checkpoint']).stem} on {r['data']} ({r['frames']} frames, every {r['every']}th, "
-                  f"split {r['split']})", "",
+                  f"split {r['split']}{of})", "",
                   "| truth | ego | n | mean P(R+Y) | P(R+Y) > 0.7 | P(G) > 0.5 | P(none) > 0.5 |",
                   "|---|---|---:|---:|---:|---:|---:|"]
         for c in r["cells"]:
@@ -102,9 +106,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--checkpoint", nargs="+", default=list(SHIPPED))
     ap.add_argument("--every", type=int, default=4)
     ap.add_argument("--split", choices=["all", "train", "val"], default="all")
+    ap.add_argument("--split-from", default=None, help="the record (JSON) whose training routes define --split "
+                    "for every checkpoint (default: each checkpoint's own)")
     ap.add_argument("--json", default=None)
     a = ap.parse_args(argv)
-    res = [measure(a.data, c, a.every, a.split) for c in a.checkpoint]
+    res = [measure(a.data, c, a.every, a.split, split_from=a.split_from) for c in a.checkpoint]
     print(markdown(res))
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=1))

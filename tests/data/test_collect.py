@@ -67,6 +67,26 @@ def test_evaluation_suite_refused(tmp_path):
         collect(tmp_path / "x", replace(load_collect_config(), recipe="town_short"), frames=2, progress=False)
 
 
+def test_approach_recipe_gives_short_routes_each_with_a_signal():
+    """configs/data/collect_approach.yaml's recipe: every route 150-350 m long with a signalised junction whose
+    stop line lies within the route, so each episode holds a full approach to a light."""
+    from idvs.sim.config import load_world_config
+    from idvs.sim.routes import interpolate_route
+    from idvs.sim.town import build_town
+    from idvs.sim.world import lanemap_for
+
+    cfg = load_collect_config(Path(__file__).parents[2] / "configs" / "data" / "collect_approach.yaml")
+    assert cfg.recipe == "approach" and cfg.max_frames_per_route * cfg.save_every * 0.05 == 60.0
+    town = build_town(load_world_config(None).town)
+    lanemap = lanemap_for(town)
+    specs = load_recipe_routes(cfg.recipe)
+    assert len(specs) == 32
+    for spec in specs:
+        r = interpolate_route(town, lanemap, spec)
+        assert 150.0 <= r.length <= 350.0
+        assert any(j.kind == "signal" and 0.0 < j.s_entry < r.length for j in r.junctions), spec.route_id
+
+
 def test_resume_skips_finished_routes(tmp_path):
     cfg = replace(load_collect_config(), max_frames_per_route=4)
     root = tmp_path / "ds"
