@@ -5,7 +5,8 @@
 
 Each eval ``--out`` must hold a finished ``results.json`` and its ``run_manifest.json`` (default seeds, no
 ``--max-steps`` / faults). Writes ``docs/results/town_short_shipped.json``: per agent the suite DS / RC / IS,
-the route count, the checkpoint sha256, the commit and the command that made it.
+the route count, the checkpoint sha256, the commit and the command that made it, and the machine's CPU
+fingerprint (``idvs.eval.run_manifest.machine``: the score reproduces only on a CPU with the same one).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ def record(run_dir: Path) -> tuple[str, dict]:
     return ident["agent"], {
         "DS": suite["DS"], "RC": suite["RC"], "IS": suite["IS"], "routes": len(res["routes"]),
         "checkpoint_sha256": ident["checkpoint"], "commit": man["provenance"]["commit"],
-        "command": man["provenance"]["command"],
+        "command": man["provenance"]["command"], "machine": man["provenance"].get("machine"),
     }
 
 

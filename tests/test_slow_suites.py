@@ -28,7 +28,12 @@ SHIPPED = json.loads(SHIPPED_PATH.read_text())
 @pytest.mark.slow
 @pytest.mark.parametrize("agent", sorted(SHIPPED["agents"]))
 def test_shipped_checkpoint_reproduces_town_short(tmp_path, agent):
+    from idvs.eval.run_manifest import machine
+
     doc = SHIPPED["agents"][agent]
+    if doc.get("machine") != machine():
+        pytest.skip(f"recorded on {doc.get('machine')}, this is {machine()}: a closed-loop drive reproduces only "
+                    "on the same CPU fingerprint (idvs.eval.run_manifest.machine)")
     out = tmp_path / agent
     assert main(["eval", "--agent", agent, "--suite", "town_short", "--workers", "2", "--out", str(out),
                  "--quiet"]) == 0

@@ -32,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import platform
 import sys
 import time
 from collections.abc import Sequence
@@ -102,6 +103,32 @@ def _git_commit() -> str:
     from idvs.sensors.provenance import git_commit
 
     return git_commit()
+
+
+def machine() -> dict:
+    """The CPU a run's floating point came from: its model name, widest vector ISA and LLVM's host CPU (numba's
+    code target). A closed-loop drive is chaotic: the last-bit differences between CPUs' kernels (torch's / MKL's
+    ISA dispatch, numba's fastmath renderer) grow into a different drive (measured, session 15: the same commit,
+    configs and checkpoint gave town_short route 0 DS 100.0 on one machine and 70.0 on another), so a recorded
+    score is reproducible only on a machine with the same fingerprint."""
+    model, flags = "", set()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            key, _, val = line.partition(":")
+            if key.strip() == "model name" and not model:
+                model = val.strip()
+            elif key.strip() in ("flags", "Features") and not flags:
+                flags = set(val.split())
+    except OSError:
+        pass
+    isa = next((f for f in ("avx512f", "avx2", "avx", "sve", "asimd") if f in flags), "")
+    try:
+        import llvmlite.binding as llvm
+
+        llvm_cpu = str(llvm.get_host_cpu_name())
+    except Exception:  # noqa: BLE001 -- a fingerprint never fails a run
+        llvm_cpu = ""
+    return {"cpu": model or platform.processor() or platform.machine(), "isa": isa, "llvm_cpu": llvm_cpu}
 
 
 # ----------------------------------------------------------------------------------------------- agent
@@ -204,7 +231,8 @@ def resolved_sensors(sensors: Sequence[SensorSpec], rig: RigConfig | None = None
 def _manifest(kind: str, identity: dict, configs: dict) -> dict:
     identity = {"kind": kind, **identity, "version": idvs.__version__}
     return {"format_version": FORMAT_VERSION, "kind": kind, "identity": identity, "configs": configs,
-            "provenance": {"commit": _git_commit(), "command": " ".join(sys.argv), "created": _now()}}
+            "provenance": {"commit": _git_commit(), "command": " ".join(sys.argv), "created": _now(),
+                           "machine": machine()}}
 
 
 def _now() -> str:

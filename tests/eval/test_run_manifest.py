@@ -45,6 +45,7 @@ def test_manifest_records_every_field_and_resume_checks_them(tmp_path: Path):
     assert doc["configs"]["agent"]["planner"]  # the expert's resolved ControllerConfig
     assert rm.config_hash(doc["configs"]["world"]) == ident["world_config"]
     assert doc["provenance"]["commit"] and len(doc["runs"]) == 1
+    assert doc["provenance"]["machine"] == rm.machine() and set(rm.machine()) == {"cpu", "isa", "llvm_cpu"}
 
     assert rm.open_run(out, _manifest()) == []  # same run: resumes, one more start recorded
     assert len(json.loads((out / rm.RUN_MANIFEST).read_text())["runs"]) == 2
