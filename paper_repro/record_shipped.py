@@ -15,10 +15,14 @@ import argparse
 import json
 from pathlib import Path
 
+from idvs.eval.run_manifest import machine
+
 OUT = Path(__file__).resolve().parents[1] / "docs" / "results" / "town_short_shipped.json"
 
 
-def record(run_dir: Path) -> tuple[str, dict]:
+def record(run_dir: Path, this_machine: bool = False) -> tuple[str, dict]:
+    """One run's entry; `this_machine`: a manifest written before runs recorded their machine gets this
+    machine's fingerprint (only for runs made here)."""
     res = json.loads((run_dir / "results.json").read_text())
     man = json.loads((run_dir / "run_manifest.json").read_text())
     ident = man["identity"]
@@ -30,17 +34,20 @@ def record(run_dir: Path) -> tuple[str, dict]:
     return ident["agent"], {
         "DS": suite["DS"], "RC": suite["RC"], "IS": suite["IS"], "routes": len(res["routes"]),
         "checkpoint_sha256": ident["checkpoint"], "commit": man["provenance"]["commit"],
-        "command": man["provenance"]["command"], "machine": man["provenance"].get("machine"),
+        "command": man["provenance"]["command"],
+        "machine": man["provenance"].get("machine") or (machine() if this_machine else None),
     }
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+", type=Path, help="idvs eval --out directories")
+    ap.add_argument("--this-machine", action="store_true", help="runs whose manifest has no machine fingerprint "
+                    "were made on this machine")
     args = ap.parse_args(argv)
     doc = json.loads(OUT.read_text()) if OUT.exists() else {"agents": {}}
     for run in args.runs:
-        name, rec = record(run)
+        name, rec = record(run, args.this_machine)
         doc["agents"][name] = rec
         print(f"{name}: DS {rec['DS']:.2f}, RC {rec['RC']:.2f}, {rec['routes']} routes")
     OUT.write_text(json.dumps(doc, indent=2, sort_keys=True) + "\n")
