@@ -236,6 +236,8 @@ class FrameBuffer:
         r["stop_sign"].append(lab.stop_sign)
         r["junction"].append(lab.junction)
         r["density"].append(lab.density)
+        r["light_ahead"].append(lab.light_ahead)
+        r["light_dist"].append(lab.light_dist_m)
         if len(self) >= self.cfg.frames_per_part:
             self.flush()
 

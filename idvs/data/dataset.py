@@ -30,13 +30,15 @@ import torch
 from torch.utils.data import Dataset
 from tqdm import tqdm
 
-from idvs.configio import CONFIG_DIR, load, require
+from idvs.configio import CONFIG_DIR, ConfigError, load, require
 from idvs.data import shards as sh
 from idvs.data.density import DENSITY_CHANNELS, DENSITY_R
-from idvs.data.labels import LIGHT_STATES, N_WAYPOINTS
+from idvs.data.labels import LIGHT_STATES, N_WAYPOINTS, braking_light_label
 from idvs.sensors.provenance import check_sensor_hash
 from idvs.sensors.rig import RigConfig
 from idvs.sim.config import DT
+
+LIGHT_LABELS = ("line", "braking")  # DrivingDataset(light_label=...): the traffic-light head's target
 
 
 @dataclass(frozen=True)
@@ -161,9 +163,12 @@ class DrivingDataset(Dataset):
 
     def __init__(self, root: str | Path, verify: bool = True, with_events: bool = False,
                  norm: NormConfig | None = None, max_open: int = 256, rig: str | RigConfig | None = None,
-                 check_sensors: bool = True) -> None:
+                 check_sensors: bool = True, light_label: str = "line", light_brake_decel: float = 2.5) -> None:
         """`rig`: the rig the data must match (default: the manifest's rig name, resolved with today's
-        configs); a dataset whose recorded sensor hash differs is refused unless `check_sensors` is False."""
+        configs); a dataset whose recorded sensor hash differs is refused unless `check_sensors` is False.
+        `light_label`: the traffic-light target, "line" (the stored 6 m label, the oracle's) or "braking"
+        (idvs.data.labels.braking_light_label at `light_brake_decel` m/s^2, from the stored light_ahead /
+        light_dist: datasets collected before those keys existed are refused)."""
         self.root = Path(root)
         self.manifest = sh.read_manifest(self.root)
         if check_sensors:
@@ -172,6 +177,14 @@ class DrivingDataset(Dataset):
         self.schema = sh.manifest_schema(self.manifest)
         self.shards = sh.manifest_shards(self.manifest)
         self.verify, self.with_events = verify, with_events
+        if light_label not in LIGHT_LABELS:
+            raise ConfigError(f"light_label must be one of {LIGHT_LABELS}, got {light_label!r}")
+        missing = [k for k in ("light_ahead", "light_dist") if k not in self.schema]
+        if light_label == "braking" and missing:
+            raise ConfigError(f"{self.root}: light_label 'braking' needs the stored {missing}; this dataset predates "
+                              "them (collect it again)")
+        require(light_brake_decel > 0.0, f"light_brake_decel must be > 0, got {light_brake_decel}")
+        self.light_label, self.light_brake_decel = light_label, float(light_brake_decel)
         self.norm = Normalizer(norm or load_norm_config(), int(self.manifest["rig"]["lidar"]["bev_max_per_cell"]))
         self.starts = np.concatenate([[0], np.cumsum([s.frames for s in self.shards])]).astype(np.int64)
         self.max_open = max_open  # LRU of open shards (memory-mapped: cheap; deflated shards sit in RAM)
@@ -234,7 +247,11 @@ class DrivingDataset(Dataset):
             for v in sh.VIEWS:
                 off = a[f"events_{v}_offsets"]
                 events[v] = events_tensor(a[f"events_{v}"][off[j]:off[j + 1]])
-        return frame_sample(_FrameView(a, j), self.norm, index=int(index), events=events)
+        sample = frame_sample(_FrameView(a, j), self.norm, index=int(index), events=events)
+        if self.light_label == "braking":
+            sample.traffic_light = torch.from_numpy(braking_light_label(
+                a["light_ahead"][j], a["light_dist"][j], a["speed"][j], self.light_brake_decel))
+        return sample
 
 
 class _FrameView(Mapping):

@@ -9,6 +9,11 @@
 - density (R, R, 7): every vehicle and pedestrian whose centre lies in the R x R m grid ahead
   (InterFuser's object density map; idvs.control.perception documents the layout).
 The oracle (idvs.control.oracle) wraps exactly these arrays into a `Perception`.
+
+Stored beside them (not read by the oracle): light_ahead, the state of the next signal on the route however far
+(NONE when the next junction is not signalised), and light_dist_m, the ego centre's distance to its stop line.
+From these a training set may derive another light target than the 6 m one: `braking_light_label` (the light
+affects a car once it must brake for it), the traffic-light head's target under ``train.light_label: braking``.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from idvs.configio import require
 from idvs.data.density import DENSITY_R
 from idvs.sim.geometry import wrap_angle
 from idvs.sim.routes import Route
@@ -30,6 +36,7 @@ WAYPOINT_DT = 0.5  # [s] between waypoints (2 Hz, InterFuser)
 LIGHT_RANGE_M = 6.0  # [m] ego centre to the stop line: the light "affects" the ego (CARLA trigger volume analogue)
 STOP_SIGN_RANGE_M = 8.0  # [m] front bumper to the stop line
 JUNCTION_RANGE_M = 25.0  # [m] ego centre to the next stop line / junction entry
+NO_LIGHT_DIST_M = float("inf")  # light_dist_m when no signalised junction is next on the route
 NONE = 3  # traffic-light class 'none': no signalised approach ahead (0..2 = idvs.sim.signals RED, YELLOW, GREEN)
 
 
@@ -40,6 +47,8 @@ class Labels:
     stop_sign: float
     junction: float
     density: np.ndarray  # (R, R, 7) float32
+    light_ahead: int = NONE  # RED/YELLOW/GREEN of the next signal on the route at any distance, NONE otherwise
+    light_dist_m: float = NO_LIGHT_DIST_M  # [m] ego centre to that signal's stop line
 
 
 @dataclass(frozen=True)
@@ -105,4 +114,22 @@ def make_labels(gt, waypoints_world: np.ndarray, ctx: RouteContext) -> Labels:
     stop = float(ctx.next_kind == "stop" and -0.5 <= front_to_line <= STOP_SIGN_RANGE_M)
     junction = float(ctx.in_junction or (ctx.next_kind != "" and ctx.dist_to_line <= JUNCTION_RANGE_M))
     density = objects_to_density(objects_in_grid(gt, e.x, e.y, e.yaw))
-    return Labels(wp, tl, stop, junction, density)
+    signal = ctx.next_kind == "signal"
+    return Labels(wp, tl, stop, junction, density, int(ctx.next_light) if signal else NONE,
+                  float(ctx.dist_to_line) if signal else NO_LIGHT_DIST_M)
+
+
+def braking_light_label(light_ahead: np.ndarray, light_dist_m: np.ndarray, speed: np.ndarray,
+                        brake_decel: float) -> np.ndarray:
+    """(..., 4) one-hot traffic-light target over the braking distance: the next signal's state while the ego centre
+    is within LIGHT_RANGE_M + v^2 / (2 a) of its stop line (the 6 m zone plus the distance a car at speed v needs
+    to stop at deceleration a), 'none' beyond it or without a signal. Standing (v = 0) it is the 6 m label; at
+    8.3 m/s and a = 2.5 m/s^2 (configs/control/expert.yaml a_dec) it reaches 19.8 m. Ours: the 6 m zone alone
+    shows a red light only to a car that has already stopped (the expert's approach ends inside it)."""
+    require(brake_decel > 0.0, f"braking_light_label: brake_decel must be > 0, got {brake_decel}")
+    ahead = np.asarray(light_ahead, np.int64)
+    v = np.asarray(speed, np.float64)
+    reach = LIGHT_RANGE_M + np.square(v) / (2.0 * brake_decel)
+    on = (ahead != NONE) & (np.asarray(light_dist_m, np.float64) <= reach)
+    cls = np.where(on, ahead, NONE)
+    return np.eye(len(LIGHT_STATES), dtype=np.float32)[cls]

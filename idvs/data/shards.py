@@ -164,6 +164,9 @@ def shard_schema(rig: RigConfig) -> dict[str, ArraySpec]:
         "stop_sign": ArraySpec((), "float32"),
         "junction": ArraySpec((), "float32"),
         "density": ArraySpec((DENSITY_R, DENSITY_R, DENSITY_CHANNELS), "float32"),
+        # the next signal on the route at any distance (idvs.data.labels: light_ahead, light_dist_m)
+        "light_ahead": ArraySpec((), "int8"),  # RED / YELLOW / GREEN, 3 = none
+        "light_dist": ArraySpec((), "float32"),  # [m] ego centre to its stop line (inf: none)
     })
     return sch
 

@@ -544,7 +544,8 @@ def train(model_cfg_name_or_path: str | Path | Any, train_cfg: TrainConfig | str
         raise ConfigError(f"{run}: nothing to resume (no {STATE}); drop --resume to start a new run")
     if not resume and state_path.is_file():
         raise ConfigError(f"{run}: a run exists here ({STATE}); pass --resume to continue it or choose a new --out")
-    ds = DrivingDataset(data_dir)  # data errors first (missing manifest, other sensors)
+    # data errors first (missing manifest, other sensors, a light label the data cannot give)
+    ds = DrivingDataset(data_dir, light_label=tc.light_label, light_brake_decel=tc.light_brake_decel)
     split = split_dataset(ds, tc.split)
     model_factory = model_factory or default_model_factory
     loss_fn = loss_fn or default_loss_fn

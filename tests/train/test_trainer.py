@@ -112,3 +112,29 @@ def test_sampler_skips_to_a_position_and_shards_like_distributed_sampler():
     for x in (r0, r1):
         x.set_epoch(1)
     assert sorted(list(r0)[:2] + list(r1)[:2]) == sorted(full[:4])  # rank batches of 2 = the first global 4
+
+
+def test_light_label_braking_reaches_the_loss(routes_data, tmp_path):
+    """train.light_label 'braking': the batches the loss sees carry the braking-distance light target
+    (idvs.data.labels.braking_light_label of the stored light_ahead / light_dist / speed), not the 6 m label."""
+    from idvs.data.labels import braking_light_label
+
+    seen = []
+
+    def loss(out, b, cfg):
+        seen.append((b.traffic_light.clone(), b.index.clone()))
+        return STANDIN["loss_fn"](out, b, cfg)
+
+    train("standin", tiny_train_config(epochs=1, light_label="braking", light_brake_decel=1.0), routes_data,
+          tmp_path / "braking", max_steps=2, progress=False, **{**STANDIN, "loss_fn": loss})
+    from idvs.data.dataset import DrivingDataset
+
+    ds = DrivingDataset(routes_data)
+    assert seen
+    for tl, idx in seen:
+        for row, i in zip(tl, idx.tolist(), strict=True):
+            raw = ds.raw(i)
+            want = braking_light_label(raw["light_ahead"], raw["light_dist"], raw["speed"], 1.0)
+            assert torch.equal(row, torch.from_numpy(want))
+    with pytest.raises(ValueError, match="light_brake_decel > 0"):
+        tiny_train_config(light_brake_decel=0.0)
