@@ -1,7 +1,7 @@
 """The traffic-light head open loop: what each model says per true light state, standing vs moving.
 
     .venv/bin/python -m paper_repro.light_head --data DIR [--checkpoint A.safetensors ...] [--every 4]
-                                               [--split val|train|all] [--json OUT]
+                                               [--split val|train|all] [--label line|braking] [--json OUT]
 
 Closed loop the learned agents run red lights they approach (P(red) ~0 while moving towards a red) and stand at
 green ones they believe red (P(red) 0.92 for 25 s, the flight recorder of town_long route 0). This measures
@@ -9,7 +9,9 @@ the head on the dataset's frames: per true label (red / yellow / green / none) a
 speed < 0.5 m/s, moving), the frame count and the mean P(red) + P(yellow) (what §3.7's 0.7 threshold reads),
 the share above 0.7, and the share with P(green) > 0.5 and P(none) > 0.5. The labels are the collector's
 (idvs.data.labels: a light "affects" the ego within LIGHT_RANGE_M = 6 m before its stop line). ``--split val``
-keeps the routes the checkpoint's record lists outside its training routes (its held-out split); with
+keeps the routes the checkpoint's record lists outside its training routes (its held-out split); ``--label
+braking`` scores against the braking-distance target instead (the next signal's state within 6 m + v^2 / (2 x
+2.5 m/s^2) of its line, idvs.data.labels.braking_light_label; datasets from session 15 on); with
 ``--split-from RECORD.json`` every checkpoint is measured on the split of that one record (a fine-tuned model
 and its parent on the same held-out frames).
 """
@@ -29,7 +31,7 @@ SHIPPED = ("checkpoints/interfuser_tiny.safetensors", "checkpoints/interfuser_dv
 
 
 def measure(data: str | Path, checkpoint: str | Path, every: int = 4, split: str = "all", batch: int = 16,
-            threads: int = 1, split_from: str | Path | None = None) -> dict:
+            threads: int = 1, split_from: str | Path | None = None, label: str = "line") -> dict:
     """The table (module doc) of one checkpoint on `data`; `split` by the training routes of the record
     `split_from` (default: the checkpoint's own, <checkpoint>.json)."""
     import torch
@@ -43,7 +45,7 @@ def measure(data: str | Path, checkpoint: str | Path, every: int = 4, split: str
     rec_path = Path(split_from) if split_from else ck.with_suffix(".json")
     train = set(json.loads(rec_path.read_text()).get("routes", {}).get("train_routes", [])) \
         if rec_path.exists() else set()
-    ds = DrivingDataset(data, with_events=True)
+    ds = DrivingDataset(data, with_events=True, light_label=label)
     idx = list(range(0, len(ds), every))
     if split != "all":
         if not train:
@@ -78,7 +80,8 @@ def measure(data: str | Path, checkpoint: str | Path, every: int = 4, split: str
                           "share_red_seen": float(np.mean(ry > 0.7)) if len(sel) else None,
                           "share_green": float(np.mean(P[:, 2] > 0.5)) if len(sel) else None,
                           "share_none": float(np.mean(P[:, 3] > 0.5)) if len(sel) else None})
-    return {"checkpoint": str(ck), "data": str(data), "every": every, "split": split, "frames": len(rows),
+    return {"checkpoint": str(ck), "data": str(data), "every": every, "split": split, "label": label,
+            "frames": len(rows),
             "split_from": str(rec_path) if split != "all" else None, "cells": cells}
 
 
@@ -87,7 +90,7 @@ def markdown(results: list[dict]) -> str:
     for r in results:
         of = f" of {Path(r['split_from']).name}" if r.get("split_from") else ""
         lines += [f"{Path(r['checkpoint']).stem} on {r['data']} ({r['frames']} frames, every {r['every']}th, "
-                  f"split {r['split']}{of})", "",
+                  f"split {r['split']}{of}, {r.get('label', 'line')} label)", "",
                   "| truth | ego | n | mean P(R+Y) | P(R+Y) > 0.7 | P(G) > 0.5 | P(none) > 0.5 |",
                   "|---|---|---:|---:|---:|---:|---:|"]
         for c in r["cells"]:
@@ -108,9 +111,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--split", choices=["all", "train", "val"], default="all")
     ap.add_argument("--split-from", default=None, help="the record (JSON) whose training routes define --split "
                     "for every checkpoint (default: each checkpoint's own)")
+    ap.add_argument("--label", choices=["line", "braking"], default="line",
+                    help="the truth: the stored 6 m label (line) or the braking-distance target (braking)")
     ap.add_argument("--json", default=None)
     a = ap.parse_args(argv)
-    res = [measure(a.data, c, a.every, a.split, split_from=a.split_from) for c in a.checkpoint]
+    res = [measure(a.data, c, a.every, a.split, split_from=a.split_from, label=a.label) for c in a.checkpoint]
     print(markdown(res))
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=1))

@@ -35,7 +35,7 @@ def test_table_counts_every_frame_once_and_probabilities_are_shares(tiny, tmp_pa
         else:
             assert c["mean_p_red_yellow"] is None
     md = light_head.markdown([r])
-    assert f"({TINY} frames, every 1th, split all)" in md
+    assert f"({TINY} frames, every 1th, split all, line label)" in md
     assert md.count("\n| ") == 1 + 8  # the header, 4 states x 2 ego states
 
 
@@ -49,3 +49,15 @@ def test_split_from_a_record_selects_its_training_or_held_out_routes(tiny, tmp_p
     rec.write_text(json.dumps({"routes": {}}))
     with pytest.raises(SystemExit, match="lists no training routes"):
         light_head.measure(tiny, CKPT, split="val", split_from=rec)
+
+
+def test_braking_label_is_the_truth_on_request(tiny):
+    line, braking = (light_head.measure(tiny, CKPT, every=1, label=k) for k in ("line", "braking"))
+    assert braking["label"] == "braking" and sum(c["n"] for c in braking["cells"]) == TINY
+
+    def n(r, truth):
+        return sum(c["n"] for c in r["cells"] if c["truth"] == truth)
+
+    # the braking zone holds the 6 m zone: a frame with a light under the line label keeps one under braking
+    assert n(braking, "none") <= n(line, "none")
+    assert "line label)" not in light_head.markdown([braking]) and "braking label)" in light_head.markdown([braking])

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from idvs.configio import CONFIG_DIR, load, named_config, require
+from idvs.configio import CONFIG_DIR, ConfigError, from_dict, named_config, read_extends, require
 
 TRAIN_CONFIG_DIR = CONFIG_DIR / "train"
 
@@ -102,5 +102,9 @@ def train_config_path(name_or_path: str | Path) -> Path:
 
 
 def load_train_config(name_or_path: str | Path = "tiny") -> TrainConfig:
-    """Load a TrainConfig; unknown keys or wrong types raise ConfigError naming the file and field."""
-    return load(TrainConfig, train_config_path(name_or_path), section="train")
+    """Load a TrainConfig (a top-level ``extends: NAME`` lays the file over another train config); unknown keys
+    or wrong types raise ConfigError naming the file and field."""
+    data, where = read_extends(train_config_path(name_or_path), train_config_path)
+    if not isinstance(data, dict) or "train" not in data:
+        raise ConfigError(f"{where}: missing section 'train'")
+    return from_dict(TrainConfig, data["train"], where=f"{where}:train")

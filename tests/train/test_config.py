@@ -40,6 +40,22 @@ def test_unknown_key_and_bad_values_name_file_and_field(tmp_path):
         load_train_config("nope")
 
 
+def test_extends_lays_a_train_config_over_another(tmp_path):
+    base, braking = load_train_config("tiny_dagger"), load_train_config("tiny_braking")
+    assert base.light_label == "line" and braking.light_label == "braking"
+    assert braking == replace(base, light_label="braking", light_brake_decel=2.5)
+    p = tmp_path / "over.yaml"
+    p.write_text("extends: tiny\ntrain:\n  epochs: 3\n  augment:\n    flip_p: 0.0\n")
+    tiny = load_train_config("tiny")
+    assert load_train_config(p) == replace(tiny, epochs=3, augment=replace(tiny.augment, flip_p=0.0))
+    p.write_text("extends: over\ntrain: {}\n")
+    with pytest.raises(ConfigError, match="unknown train config .over."):
+        load_train_config(p)
+    p.write_text("other: 1\n")
+    with pytest.raises(ConfigError, match="missing section 'train'"):
+        load_train_config(p)
+
+
 def test_lr_schedule_warmup_then_cosine():
     s = WarmupCosine(base_lr=1e-3, min_lr=1e-5, warmup_steps=4, total_steps=14)
     assert [s.lr_at(k) for k in range(4)] == pytest.approx([2.5e-4, 5e-4, 7.5e-4, 1e-3])
