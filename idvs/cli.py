@@ -162,6 +162,15 @@ def cmd_repro(args: argparse.Namespace) -> int:
                     args.out or "runs/repro/delay", args.max_routes, args.max_steps, not args.quiet,
                     command=" ".join(sys.argv))
         return 0
+    if args.target == "ablation":
+        from paper_repro.ablation import ablation
+
+        _refuse(args, "ablation", ("quick", "checkpoint", "sources"), "its variants and their checkpoints are in "
+                "--config (default configs/eval/ablation.yaml); --agent replaces them by shipped agents")
+        ablation(args.config, _agent_list(args, []) or None, args.suite, args.seeds, args.workers,
+                 args.out or "runs/repro/ablation", args.max_routes, args.max_steps, not args.quiet,
+                 command=" ".join(sys.argv))
+        return 0
     if args.target == "scenarios":
         from paper_repro.scenarios import DEFAULT_AGENTS, scenarios
 
@@ -504,7 +513,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("repro", help="the paper's tables from closed-loop runs: table1 (the leaderboard comparison, "
                                       "our agents over seeds), table2 (the detailed results beside the paper's)")
     rp.add_argument("target", choices=["table1", "table2", "energy", "latency", "attention", "delay", "scenarios",
-                                           "all"])
+                                           "ablation", "all"])
     rp.add_argument("--agent", type=nonempty, default=None,
                     help="comma-separated agents, one column each (default interfuser_dvs, none with --from)")
     rp.add_argument("--suite", type=nonempty, default=None, help="default town_long (--quick: town_short)")
@@ -531,6 +540,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="energy / latency with --data: frames (default 32); attention: frames (default 512)")
     rp.add_argument("--delays", type=nonempty, default=None, metavar="MS,...",
                     help="delay: action delays in ms and/or 'measured' (default 0,50,100,200)")
+    rp.add_argument("--config", type=nonempty, default=None,
+                    help="ablation: its conditions, faults and variants (default configs/eval/ablation.yaml)")
     rp.add_argument("--quiet", action="store_true", help="no progress bar")
     rp.set_defaults(fn=cmd_repro)
 

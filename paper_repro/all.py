@@ -13,11 +13,12 @@ What runs (each part in its own sub-folder, its wall time recorded in ``index.js
 | attention | on --data (skipped without)       | on --data                 | on --data               |
 | scenarios | 4 agents, town_short, strips      | skipped                   | skipped                 |
 | delay     | 4 agents x 0/50/100/200 ms        | skipped                   | skipped                 |
+| ablation  | 2 variants x 9 conditions         | skipped                   | skipped                 |
 
 The committed records are the results JSONs of ``docs/results/closed_loop/`` (each with its manifest: commit,
 configs, seeds, checkpoint sha256), listed in ``RECORDS``; a part whose record is missing is skipped, and
-the page says so. ``scenarios`` and ``delay`` (4 agents on town_short each) run in the default mode only. Not
-here yet: ``repro ablation`` (issue 15: it needs the camera-only models trained).
+the page says so. ``scenarios``, ``delay`` and ``ablation`` (town_short per agent and condition) run in the
+default mode only; the ablation's camera-only pair is not trained yet (paper_repro.ablation.PENDING).
 """
 
 from __future__ import annotations
@@ -116,10 +117,13 @@ def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records
              "4 agents drove town_short with figure strips")
         part("delay", lambda: delay_sweep(workers=workers, out_dir=out / "delay", progress=progress, say=say),
              "4 agents x 0/50/100/200 ms drove town_short")
+        from paper_repro.ablation import ablation
+
+        part("ablation", lambda: ablation(workers=workers, out_dir=out / "ablation", progress=progress, say=say),
+             "with / without DVS per lighting condition and sensor fault drove town_short")
     else:
-        for name in ("scenarios", "delay"):
+        for name in ("scenarios", "delay", "ablation"):
             skipped(name, f"drives town_short per agent (hours); not in --{mode}: run `idvs repro {name}`")
-    skipped("ablation", "not implemented yet (issue 15: the camera-only rgb / rgb_dvs models are not trained)")
     return write_index(out, parts, mode, time.perf_counter() - t_all)
 
 

@@ -1,0 +1,264 @@
+"""Why DVS matters, measured: ``idvs repro ablation`` (issue 15) -- DS per lighting condition and sensor fault.
+
+    idvs repro ablation [--config configs/eval/ablation.yaml] [--agent interfuser,interfuser_dvs] [--suite S]
+                        [--seeds ...] [--workers 2] [--out runs/repro/ablation] [--max-routes K] [--max-steps N]
+
+Rows are conditions: each lighting condition of the config (noon, dusk, night, glare on the suite's own routes
+through a ``lighting_override`` suite; ``tunnel``: the suite's recipe on the same seeds with every route through
+a tunnel) and each sensor fault (``idvs eval --fault``) on the config's ``fault_condition``. Columns are the
+config's variants (default: ``interfuser`` without DVS, ``interfuser_dvs`` with it; ``--agent`` replaces them
+by agents on their shipped checkpoints). Every cell is one closed-loop run in ``OUT/runs/<variant>_<row>``, so a
+rerun of the same command resumes, then only tabulates; a fault on a sensor the agent does not have (a DVS fault
+for ``interfuser``) is no cell, with the reason in the table.
+
+Writes ``ablation.md``, ``ablation.csv``, ``ablation.json`` (every cell's DS / RC / IS with their std over the
+routes, its run directory, commit, checkpoint and fault) and ``ablation.png`` (DS per row, one bar per variant),
+and the generated suites under ``OUT/suites/``. Not yet here (their models are not trained): the DVS branch
+initialised from RGB vs from scratch, and the camera-only ``rgb`` / ``rgb_dvs`` pair (``PENDING``); a variant
+with its own checkpoint in the config measures the first once it exists.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from idvs.configio import CONFIG_DIR, ConfigError, from_dict, read_yaml, require
+
+DEFAULT_CONFIG = CONFIG_DIR / "eval" / "ablation.yaml"
+LIGHTING_CONDITIONS = ("noon", "dusk", "night", "glare")  # idvs.sim.routes.LIGHTING_PRESETS
+TUNNEL = "tunnel"
+PENDING = ("DVS branch initialised from RGB (§3.7) vs from scratch: no from-scratch interfuser_dvs checkpoint yet",
+           "camera-only pair (rgb / rgb_dvs, no LiDAR, same recipe): not trained yet")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One column: an agent on its shipped checkpoint or on `checkpoint`."""
+
+    name: str
+    agent: str
+    checkpoint: str | None = None
+
+
+@dataclass(frozen=True)
+class AblationConfig:
+    suite: str = "town_short"
+    conditions: list[str] = field(default_factory=lambda: [*LIGHTING_CONDITIONS, TUNNEL])
+    fault_condition: str = "noon"
+    faults: list[str] = field(default_factory=list)  # idvs.sensors.faults.parse_fault strings
+    variants: list[Variant] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        known = (*LIGHTING_CONDITIONS, TUNNEL)
+        for c in self.conditions:
+            require(c in known, f"ablation: condition {c!r} not in {known}")
+        require(len(set(self.conditions)) == len(self.conditions), "ablation: a condition is listed twice")
+        require(self.fault_condition in LIGHTING_CONDITIONS,
+                f"ablation: fault_condition {self.fault_condition!r} not in {LIGHTING_CONDITIONS}")
+        names = [v.name for v in self.variants]
+        require(len(set(names)) == len(names), f"ablation: variant names repeat: {names}")
+        require(bool(self.conditions) or bool(self.faults), "ablation: no condition and no fault")
+
+
+def load_ablation_config(path: str | Path | None = None) -> AblationConfig:
+    """The ``ablation:`` section of `path` (default configs/eval/ablation.yaml); faults parsed to check them."""
+    from idvs.sensors.faults import parse_fault
+
+    p = Path(path) if path else DEFAULT_CONFIG
+    data = read_yaml(p)
+    if not isinstance(data, dict) or "ablation" not in data:
+        raise ConfigError(f"{p}: missing section 'ablation'")
+    cfg = from_dict(AblationConfig, data["ablation"], where=f"{p}:ablation")
+    for f in cfg.faults:
+        parse_fault(f)
+    return cfg
+
+
+def condition_suite(base: str, condition: str, folder: str | Path) -> Path:
+    """Write the suite of one condition into `folder`: `base`'s routes under one lighting preset, or (tunnel)
+    `base`'s recipe on its seeds with every route through a tunnel. Returns the YAML's path."""
+    from idvs.sim.routegen import load_suite_file, suite_path
+
+    sf, path = load_suite_file(base)
+    if sf.base_suite or sf.routes or sf.lighting_override:
+        raise ConfigError(f"repro ablation: suite {base} must be a plain recipe suite (no base_suite, routes or "
+                          f"lighting_override), like town_short")
+    stem = f"{sf.suite}_{condition}"
+    if condition == TUNNEL:
+        raw = read_yaml(path)
+        doc = {"suite": stem, "recipe": {**raw.get("recipe", {}), "require_tunnel": True},
+               "seeds": list(raw.get("seeds", []))}
+    elif condition in LIGHTING_CONDITIONS:
+        doc = {"suite": stem, "base_suite": str(suite_path(base).resolve()), "lighting_override": [condition]}
+    else:
+        raise ConfigError(f"repro ablation: unknown condition {condition!r}")
+    out = Path(folder) / f"{stem}.yaml"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    import yaml
+
+    text = f"# generated by idvs repro ablation (paper_repro/ablation.py) from {path}\n" + yaml.safe_dump(doc)
+    if not out.exists() or out.read_text() != text:
+        out.write_text(text)
+    return out
+
+
+@dataclass(frozen=True)
+class Row:
+    """One table row: a condition's suite, with at most one fault."""
+
+    name: str  # "night", "rgb_black"
+    condition: str
+    fault: str | None = None
+
+
+def rows_of(cfg: AblationConfig) -> list[Row]:
+    from idvs.sensors.faults import parse_fault
+
+    rows = [Row(c, c) for c in cfg.conditions]
+    names = set(cfg.conditions)
+    for f in cfg.faults:
+        name = parse_fault(f).kind
+        name = name if name not in names else f.replace(":", "-")
+        names.add(name)
+        rows.append(Row(name, cfg.fault_condition, f))
+    return rows
+
+
+def _cell(variant: Variant, row: Row, run: Path, col) -> dict:
+    return {"row": row.name, "condition": row.condition, "fault": row.fault, "variant": variant.name,
+            "agent": variant.agent, "DS": col.DS, "DS_std": col.DS_std, "RC": col.RC, "RC_std": col.RC_std,
+            "IS": col.IS, "IS_std": col.IS_std, "n_routes": col.n_routes, "run": str(run), "source": col.source,
+            "commit": col.provenance.get("commit"), "checkpoint": col.provenance.get("checkpoint"), "skipped": None}
+
+
+def markdown(cells: list[dict], suite: str) -> str:
+    variants = list(dict.fromkeys(c["variant"] for c in cells))
+    rows = list(dict.fromkeys(c["row"] for c in cells))
+    by = {(c["row"], c["variant"]): c for c in cells}
+    diff = len(variants) >= 2
+    head = ["condition", *variants] + ([f"{variants[-1]} - {variants[0]}"] if diff else [])
+    lines = [f"DS +- std over routes per condition, ours: {suite} (idvs repro ablation)", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        first = next(c for c in cells if c["row"] == r)
+        label = r if first["fault"] is None else f"{r} ({first['fault']}, {first['condition']})"
+        out = []
+        for v in variants:
+            c = by.get((r, v))
+            if c is None:
+                out.append("-")
+            elif c["skipped"]:
+                out.append(f"n/a ({c['skipped']})")
+            else:
+                out.append(f"{c['DS']:.1f}" + (f" +- {c['DS_std']:.1f}" if c["DS_std"] is not None else ""))
+        if diff:
+            a, b = by.get((r, variants[-1])), by.get((r, variants[0]))
+            ok = a and b and not a["skipped"] and not b["skipped"]
+            out.append(f"{a['DS'] - b['DS']:+.1f}" if ok else "-")
+        lines.append(f"| {label} | " + " | ".join(out) + " |")
+    lines += ["", "RC % / IS per cell: ablation.csv. The tunnel row drives other routes (each through a tunnel) than "
+              "the lighting rows; faults act from onset for the given seconds (idvs.sensors.faults).",
+              "Not yet measured: " + "; ".join(PENDING) + "."]
+    return "\n".join(lines) + "\n"
+
+
+def csv_text(cells: list[dict]) -> str:
+    buf = io.StringIO()
+    keys = ["row", "condition", "fault", "variant", "agent", "DS", "DS_std", "RC", "RC_std", "IS", "IS_std",
+            "n_routes", "skipped", "source"]
+    w = csv.DictWriter(buf, keys, extrasaction="ignore")
+    w.writeheader()
+    w.writerows(cells)
+    return buf.getvalue()
+
+
+def plot(cells: list[dict], path: Path, suite: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    variants = list(dict.fromkeys(c["variant"] for c in cells))
+    rows = list(dict.fromkeys(c["row"] for c in cells))
+    by = {(c["row"], c["variant"]): c for c in cells if not c["skipped"]}
+    x = np.arange(len(rows))
+    w = 0.8 / max(len(variants), 1)
+    fig, ax = plt.subplots(figsize=(max(6.4, 0.9 * len(rows) + 2), 4.0), dpi=110)
+    for k, v in enumerate(variants):
+        ds = [by[(r, v)]["DS"] if (r, v) in by else np.nan for r in rows]
+        err = [(by[(r, v)]["DS_std"] or 0.0) if (r, v) in by else 0.0 for r in rows]
+        ax.bar(x + (k - (len(variants) - 1) / 2) * w, ds, w, yerr=err, capsize=2, label=v)
+    ax.set_xticks(x, rows, rotation=20, ha="right")
+    ax.set_ylabel("driving score (mean +- std over routes)")
+    ax.set_ylim(0, 105)
+    ax.set_title(f"DS per lighting condition and sensor fault, {suite}")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def ablation(config: str | Path | None = None, agents: Sequence[str] | None = None, suite: str | None = None,
+             seeds: Sequence[int] | None = None, workers: int = 2, out_dir: str | Path = "runs/repro/ablation",
+             max_routes: int | None = None, max_steps: int | None = None, progress: bool = True,
+             command: str | None = None, say=print) -> dict[str, Path]:
+    """Drive every (variant, row) cell (module doc); write the table, CSV, JSON and plot; their paths."""
+    from idvs.eval.run import EvalRequest, run_eval
+    from idvs.sensors.faults import parse_fault
+    from paper_repro.runs import column_from_results
+
+    cfg = load_ablation_config(config)
+    variants = [Variant(a, a) for a in agents] if agents else list(cfg.variants)
+    if not variants:
+        raise ConfigError("repro ablation: no variant (the config's `variants` or --agent)")
+    base = suite or cfg.suite
+    out = Path(out_dir)
+    suites = {c: condition_suite(base, c, out / "suites") for c in dict.fromkeys(
+        [*cfg.conditions, *([cfg.fault_condition] if cfg.faults else [])])}
+    cells: list[dict] = []
+    for row in rows_of(cfg):
+        for v in variants:
+            run = out / "runs" / f"{v.name}_{row.name}"
+            faults = (parse_fault(row.fault),) if row.fault else ()
+            say(f"{v.name} ({v.agent}) on {suites[row.condition].stem}"
+                f"{' with ' + row.fault if row.fault else ''} -> {run}")
+            try:
+                outcome = run_eval(EvalRequest(v.agent, str(suites[row.condition]), tuple(seeds) if seeds else None,
+                                               workers, str(run), checkpoint=v.checkpoint, max_routes=max_routes,
+                                               max_steps=max_steps, faults=faults, progress=progress), say=say)
+            except ConfigError as e:
+                if not row.fault or "has no sensor" not in str(e):
+                    raise
+                say(f"  no cell: {e}")
+                cells.append({"row": row.name, "condition": row.condition, "fault": row.fault, "variant": v.name,
+                              "agent": v.agent, "skipped": f"no sensor {faults[0].sensor}"})
+                continue
+            cells.append(_cell(v, row, run, column_from_results(outcome.out)))
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"md": out / "ablation.md", "csv": out / "ablation.csv", "json": out / "ablation.json",
+             "png": out / "ablation.png"}
+    paths["md"].write_text(markdown(cells, base))
+    paths["csv"].write_text(csv_text(cells))
+    from idvs.eval.run_manifest import _git_commit
+
+    paths["json"].write_text(json.dumps({
+        "suite": base, "seeds": list(seeds) if seeds else None, "config": str(Path(config) if config else
+                                                                               DEFAULT_CONFIG),
+        "variants": [vars(v) for v in variants], "cells": cells, "pending": list(PENDING),
+        "generated": {"commit": _git_commit(), "command": command, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}},
+        indent=1))
+    plot(cells, paths["png"], base)
+    say(paths["md"].read_text())
+    return paths
+
+
+__all__ = ["AblationConfig", "PENDING", "Variant", "ablation", "condition_suite", "load_ablation_config", "rows_of"]
+

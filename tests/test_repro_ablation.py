@@ -1,0 +1,86 @@
+"""`idvs repro ablation`: the condition suites (same routes under another light; every route through a tunnel),
+strict config, and real (step-limited) closed-loop cells -- a fault on a sensor the agent lacks is no cell."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from idvs.cli import main
+from idvs.configio import ConfigError
+from paper_repro.ablation import condition_suite, load_ablation_config, rows_of
+
+
+def _specs(suite):
+    from idvs.sim.config import load_world_config
+    from idvs.sim.routegen import load_suite
+    from idvs.sim.routes import interpolate_route
+    from idvs.sim.town import build_town
+    from idvs.sim.world import lanemap_for
+
+    town = build_town(load_world_config().town)
+    lanemap = lanemap_for(town)
+    specs = load_suite(town, lanemap, str(suite))
+    return specs, [interpolate_route(town, lanemap, s) for s in specs]
+
+
+def test_condition_suites_relight_the_same_routes_or_pass_a_tunnel(tmp_path):
+    base, _ = _specs("town_short")
+    night, _ = _specs(condition_suite("town_short", "night", tmp_path))
+    assert [s.keypoints for s in night] == [s.keypoints for s in base]
+    assert [s.scenarios for s in night] == [s.scenarios for s in base]
+    assert {seg.preset for s in night for seg in s.lighting} == {"night"}
+    assert all(s.route_id.startswith("town_short_night_") for s in night)
+    tunnel, routes = _specs(condition_suite("town_short", "tunnel", tmp_path))
+    assert [s.seed for s in tunnel] == [s.seed for s in base] and all(r.tunnels for r in routes)
+    with pytest.raises(ConfigError, match="plain recipe suite"):
+        condition_suite("adverse", "night", tmp_path)
+
+
+def test_default_config_rows_and_refusals(tmp_path):
+    cfg = load_ablation_config()
+    assert [v.agent for v in cfg.variants] == ["interfuser", "interfuser_dvs"]
+    rows = rows_of(cfg)
+    assert [r.name for r in rows] == ["noon", "dusk", "night", "glare", "tunnel", "rgb_black", "rgb_frozen",
+                                      "dvs_noise", "lidar_dropout"]
+    assert {r.condition for r in rows if r.fault} == {"noon"}
+    p = tmp_path / "a.yaml"
+    for body, msg in [("conditions: [fog]", "condition 'fog'"), ("faults: ['rgb_black:rgb:0']", "--fault"),
+                      ("fault_condition: tunnel", "fault_condition"), ("bogus: 1", "bogus"),
+                      ("variants: [{name: a, agent: expert}, {name: a, agent: expert}]", "variant names repeat")]:
+        p.write_text(f"ablation:\n  {body}\n")
+        with pytest.raises(ConfigError, match=msg):
+            load_ablation_config(p)
+
+
+def test_repro_ablation_drives_each_cell_and_skips_faults_on_missing_sensors(tmp_path):
+    cfg = tmp_path / "abl.yaml"
+    cfg.write_text("ablation:\n  suite: town_short\n  conditions: [night]\n  faults: [rgb_black:rgb:0:5]\n"
+                   "  variants:\n    - {name: priv, agent: expert}\n    - {name: rgb, agent: interfuser}\n")
+    out = tmp_path / "o"
+    argv = ["repro", "ablation", "--config", str(cfg), "--max-routes", "1", "--max-steps", "30", "--workers", "1",
+            "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    d = json.loads((out / "ablation.json").read_text())
+    cells = {(c["row"], c["variant"]): c for c in d["cells"]}
+    assert set(cells) == {("night", "priv"), ("night", "rgb"), ("rgb_black", "priv"), ("rgb_black", "rgb")}
+    assert cells[("rgb_black", "priv")]["skipped"] == "no sensor rgb"  # the expert has no camera
+    assert cells[("night", "rgb")]["skipped"] is None and cells[("night", "rgb")]["n_routes"] == 1
+    rec = json.loads(next((out / "runs" / "rgb_night" / "routes").glob("*.json")).read_text())
+    assert "town_short_night_00" in json.dumps(rec)
+    man = json.loads((out / "runs" / "rgb_rgb_black" / "run_manifest.json").read_text())
+    assert "rgb_black:rgb:0:5" in json.dumps(man["identity"]["faults"])
+    md = (out / "ablation.md").read_text()
+    assert "| rgb_black (rgb_black:rgb:0:5, noon) | n/a (no sensor rgb) |" in md and "rgb - priv" in md
+    assert "Not yet measured" in md and (out / "ablation.png").stat().st_size > 5000
+    files = sorted((out / "runs").rglob("routes/*.json"))
+    mtimes = [f.stat().st_mtime_ns for f in files]
+    assert main(argv) == 0  # a rerun only tabulates
+    assert [f.stat().st_mtime_ns for f in files] == mtimes
+
+
+def test_repro_ablation_refuses_options_it_does_not_take(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "idvs.cli", "repro", "ablation", "--checkpoint", "x.safetensors",
+                        "--out", str(tmp_path / "o")], capture_output=True, text=True)
+    assert p.returncode == 2 and "--checkpoint not for ablation" in p.stderr and "Traceback" not in p.stderr
