@@ -20,8 +20,6 @@ with its own checkpoint in the config measures the first once it exists.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import time
 from collections.abc import Sequence
@@ -29,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from idvs.configio import CONFIG_DIR, ConfigError, from_dict, read_yaml, require
+from paper_repro.runs import dict_csv
 
 DEFAULT_CONFIG = CONFIG_DIR / "eval" / "ablation.yaml"
 LIGHTING_CONDITIONS = ("noon", "dusk", "night", "glare")  # idvs.sim.routes.LIGHTING_PRESETS
@@ -169,13 +168,8 @@ def markdown(cells: list[dict], suite: str) -> str:
 
 
 def csv_text(cells: list[dict]) -> str:
-    buf = io.StringIO()
-    keys = ["row", "condition", "fault", "variant", "agent", "DS", "DS_std", "RC", "RC_std", "IS", "IS_std",
-            "n_routes", "skipped", "source"]
-    w = csv.DictWriter(buf, keys, extrasaction="ignore")
-    w.writeheader()
-    w.writerows(cells)
-    return buf.getvalue()
+    return dict_csv(cells, ["row", "condition", "fault", "variant", "agent", "DS", "DS_std", "RC", "RC_std", "IS",
+                            "IS_std", "n_routes", "skipped", "source"])
 
 
 def plot(cells: list[dict], path: Path, suite: str) -> None:

@@ -18,8 +18,6 @@ Writes ``attention.md``, ``attention.csv``, ``attention.json`` and ``attention.p
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 from pathlib import Path
@@ -27,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from idvs.configio import ConfigError
+from paper_repro.runs import dict_csv
 
 DEFAULT_CHECKPOINT = "checkpoints/interfuser_dvs_tiny.safetensors"
 TURN_DEG = 20.0  # [deg] the labelled path's heading change over its waypoints that makes a frame a manoeuvre (ours)
@@ -167,12 +166,8 @@ def write(d: dict, out_dir: str | Path) -> dict[str, Path]:
     paths = {"md": out / "attention.md", "csv": out / "attention.csv", "json": out / "attention.json",
              "png": out / "attention.png"}
     atomic_write_text(paths["md"], markdown(d))
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=["map", "sensor", "uniform", "steady", "dynamic", "dynamic_over_steady"],
-                       lineterminator="\n")
-    w.writeheader()
-    w.writerows(rows(d))
-    atomic_write_text(paths["csv"], buf.getvalue())
+    atomic_write_text(paths["csv"], dict_csv(rows(d), ["map", "sensor", "uniform", "steady", "dynamic",
+                                                       "dynamic_over_steady"]))
     atomic_write_text(paths["json"], json.dumps(d, indent=1) + "\n")
     figure(d, paths["png"])
     return paths

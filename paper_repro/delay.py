@@ -16,15 +16,13 @@ routes, its run directory, commit and config hashes) and ``delay.png`` (DS vs de
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
 from idvs.configio import ConfigError
-from paper_repro.runs import Column, drive_columns, run_dir_for
+from paper_repro.runs import Column, dict_csv, drive_columns, run_dir_for
 
 DEFAULT_AGENTS = ("expert", "interfuser", "interfuser_dvs", "snn_aft")
 DEFAULT_DELAYS = ("0", "50", "100", "200")  # [ms] issue 15
@@ -82,12 +80,8 @@ def markdown(rows: list[dict], suite: str) -> str:
 
 
 def csv_text(rows: list[dict]) -> str:
-    buf = io.StringIO()
-    keys = ["agent", "delay", "delay_ms", "DS", "DS_std", "RC", "RC_std", "IS", "IS_std", "n_routes", "source"]
-    w = csv.DictWriter(buf, keys, extrasaction="ignore")
-    w.writeheader()
-    w.writerows(rows)
-    return buf.getvalue()
+    return dict_csv(rows, ["agent", "delay", "delay_ms", "DS", "DS_std", "RC", "RC_std", "IS", "IS_std", "n_routes",
+                           "source"])
 
 
 def plot(rows: list[dict], path: Path, suite: str) -> None:

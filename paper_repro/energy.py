@@ -15,12 +15,11 @@ itself as ``profile.json``.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 from pathlib import Path
 
 from idvs.configio import ConfigError
+from paper_repro.runs import dict_csv
 
 DEFAULT_PROFILE = Path(__file__).resolve().parents[1] / "docs" / "results" / "energy_tiny.json"
 MODELS = ("interfuser", "interfuser_dvs", "snn_aft")
@@ -102,11 +101,7 @@ def latency_markdown(d: dict) -> str:
 
 
 def _csv(rows: list[dict]) -> str:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    w.writeheader()
-    w.writerows(rows)
-    return buf.getvalue()
+    return dict_csv(rows)
 
 
 def energy_figure(d: dict, path: Path) -> None:

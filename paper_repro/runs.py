@@ -10,6 +10,8 @@ or, for the records committed under docs/results, ``<name>.manifest.json``); a d
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -86,6 +88,16 @@ def column_from_results(source: str | Path) -> Column:
         per_km={k: float(s["per_km"].get(k, 0.0)) for _, k in TABLE2_INFRACTION_ROWS},
         counts={k: int(s.get("counts", {}).get(k, 0)) for _, k in TABLE2_INFRACTION_ROWS},
         source=str(path), provenance=prov)
+
+
+def dict_csv(rows: Sequence[dict], keys: Sequence[str] | None = None) -> str:
+    """CSV text of `rows` (a header of `keys`, default the first row's; other keys of a row ignored)."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, list(keys) if keys is not None else list(rows[0]), extrasaction="ignore",
+                       lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
 
 
 def run_dir_for(out_dir: str | Path, agent: str, suite: str, seeds: Sequence[int] | None,
