@@ -1,7 +1,7 @@
 """The traffic-light head open loop: what each model says per true light state, standing vs moving.
 
     .venv/bin/python -m paper_repro.light_head --data DIR [--checkpoint A.safetensors ...] [--every 4]
-                                               [--split val|train|all] [--label line|braking] [--json OUT]
+                                               [--split val|train|all] [--label line|braking|range] [--json OUT]
 
 Closed loop the learned agents run red lights they approach (P(red) ~0 while moving towards a red) and stand at
 green ones they believe red (P(red) 0.92 for 25 s, the flight recorder of town_long route 0). This measures
@@ -10,8 +10,9 @@ speed < 0.5 m/s, moving), the frame count and the mean P(red) + P(yellow) (what 
 the share above 0.7, and the share with P(green) > 0.5 and P(none) > 0.5. The labels are the collector's
 (idvs.data.labels: a light "affects" the ego within LIGHT_RANGE_M = 6 m before its stop line). ``--split val``
 keeps the routes the checkpoint's record lists outside its training routes (its held-out split); ``--label
-braking`` scores against the braking-distance target instead (the next signal's state within 6 m + v^2 / (2 x
-2.5 m/s^2) of its line, idvs.data.labels.braking_light_label; datasets from session 15 on); with
+braking`` / ``range`` score against another target (idvs.data.labels.braking_light_label: the next signal's
+state within 6 m + v^2 / (2 x 2.5 m/s^2) of its line; range_light_label: within 25 m; datasets from session 15
+on); with
 ``--split-from RECORD.json`` every checkpoint is measured on the split of that one record (a fine-tuned model
 and its parent on the same held-out frames).
 """
@@ -111,8 +112,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--split", choices=["all", "train", "val"], default="all")
     ap.add_argument("--split-from", default=None, help="the record (JSON) whose training routes define --split "
                     "for every checkpoint (default: each checkpoint's own)")
-    ap.add_argument("--label", choices=["line", "braking"], default="line",
-                    help="the truth: the stored 6 m label (line) or the braking-distance target (braking)")
+    ap.add_argument("--label", choices=["line", "braking", "range"], default="line",
+                    help="the truth: the stored 6 m label (line), the braking-distance target (braking) or the "
+                         "state within 25 m of the line (range)")
     ap.add_argument("--json", default=None)
     a = ap.parse_args(argv)
     res = [measure(a.data, c, a.every, a.split, split_from=a.split_from, label=a.label) for c in a.checkpoint]

@@ -33,12 +33,19 @@ from tqdm import tqdm
 from idvs.configio import CONFIG_DIR, ConfigError, load, require
 from idvs.data import shards as sh
 from idvs.data.density import DENSITY_CHANNELS, DENSITY_R
-from idvs.data.labels import LIGHT_STATES, N_WAYPOINTS, braking_light_label
+from idvs.data.labels import (
+    JUNCTION_RANGE_M,
+    LIGHT_RANGE_M,
+    LIGHT_STATES,
+    N_WAYPOINTS,
+    braking_light_label,
+    range_light_label,
+)
 from idvs.sensors.provenance import check_sensor_hash
 from idvs.sensors.rig import RigConfig
 from idvs.sim.config import DT
 
-LIGHT_LABELS = ("line", "braking")  # DrivingDataset(light_label=...): the traffic-light head's target
+LIGHT_LABELS = ("line", "braking", "range")  # DrivingDataset(light_label=...): the traffic-light head's target
 
 
 @dataclass(frozen=True)
@@ -163,12 +170,14 @@ class DrivingDataset(Dataset):
 
     def __init__(self, root: str | Path, verify: bool = True, with_events: bool = False,
                  norm: NormConfig | None = None, max_open: int = 256, rig: str | RigConfig | None = None,
-                 check_sensors: bool = True, light_label: str = "line", light_brake_decel: float = 2.5) -> None:
+                 check_sensors: bool = True, light_label: str = "line", light_brake_decel: float = 2.5,
+                 light_range_m: float = JUNCTION_RANGE_M) -> None:
         """`rig`: the rig the data must match (default: the manifest's rig name, resolved with today's
         configs); a dataset whose recorded sensor hash differs is refused unless `check_sensors` is False.
-        `light_label`: the traffic-light target, "line" (the stored 6 m label, the oracle's) or "braking"
-        (idvs.data.labels.braking_light_label at `light_brake_decel` m/s^2, from the stored light_ahead /
-        light_dist: datasets collected before those keys existed are refused)."""
+        `light_label`: the traffic-light target, "line" (the stored 6 m label, the oracle's), "braking"
+        (idvs.data.labels.braking_light_label at `light_brake_decel` m/s^2) or "range" (range_light_label within
+        `light_range_m`), both from the stored light_ahead / light_dist: datasets collected before those keys
+        existed are refused for them."""
         self.root = Path(root)
         self.manifest = sh.read_manifest(self.root)
         if check_sensors:
@@ -180,11 +189,14 @@ class DrivingDataset(Dataset):
         if light_label not in LIGHT_LABELS:
             raise ConfigError(f"light_label must be one of {LIGHT_LABELS}, got {light_label!r}")
         missing = [k for k in ("light_ahead", "light_dist") if k not in self.schema]
-        if light_label == "braking" and missing:
-            raise ConfigError(f"{self.root}: light_label 'braking' needs the stored {missing}; this dataset predates "
-                              "them (collect it again)")
+        if light_label != "line" and missing:
+            raise ConfigError(f"{self.root}: light_label {light_label!r} needs the stored {missing}; this dataset "
+                              "predates them (collect it again)")
         require(light_brake_decel > 0.0, f"light_brake_decel must be > 0, got {light_brake_decel}")
+        require(light_range_m >= LIGHT_RANGE_M, f"light_range_m must be >= {LIGHT_RANGE_M} m (the line label's zone), "
+                                                f"got {light_range_m}")
         self.light_label, self.light_brake_decel = light_label, float(light_brake_decel)
+        self.light_range_m = float(light_range_m)
         self.norm = Normalizer(norm or load_norm_config(), int(self.manifest["rig"]["lidar"]["bev_max_per_cell"]))
         self.starts = np.concatenate([[0], np.cumsum([s.frames for s in self.shards])]).astype(np.int64)
         self.max_open = max_open  # LRU of open shards (memory-mapped: cheap; deflated shards sit in RAM)
@@ -251,6 +263,9 @@ class DrivingDataset(Dataset):
         if self.light_label == "braking":
             sample.traffic_light = torch.from_numpy(braking_light_label(
                 a["light_ahead"][j], a["light_dist"][j], a["speed"][j], self.light_brake_decel))
+        elif self.light_label == "range":
+            sample.traffic_light = torch.from_numpy(range_light_label(a["light_ahead"][j], a["light_dist"][j],
+                                                                      self.light_range_m))
         return sample
 
 

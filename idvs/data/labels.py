@@ -13,7 +13,9 @@ The oracle (idvs.control.oracle) wraps exactly these arrays into a `Perception`.
 Stored beside them (not read by the oracle): light_ahead, the state of the next signal on the route however far
 (NONE when the next junction is not signalised), and light_dist_m, the ego centre's distance to its stop line.
 From these a training set may derive another light target than the 6 m one: `braking_light_label` (the light
-affects a car once it must brake for it), the traffic-light head's target under ``train.light_label: braking``.
+affects a car once it must brake for it; ``train.light_label: braking``) or `range_light_label` (the light's
+state within a fixed distance of its line, by default the junction head's JUNCTION_RANGE_M; ``train.light_label:
+range``).
 """
 
 from __future__ import annotations
@@ -133,3 +135,17 @@ def braking_light_label(light_ahead: np.ndarray, light_dist_m: np.ndarray, speed
     on = (ahead != NONE) & (np.asarray(light_dist_m, np.float64) <= reach)
     cls = np.where(on, ahead, NONE)
     return np.eye(len(LIGHT_STATES), dtype=np.float32)[cls]
+
+
+def range_light_label(light_ahead: np.ndarray, light_dist_m: np.ndarray,
+                      range_m: float = JUNCTION_RANGE_M) -> np.ndarray:
+    """(..., 4) one-hot traffic-light target: the next signal's state while the ego centre is within `range_m` of its
+    stop line, whatever the speed, 'none' beyond it or without a signal. At the default JUNCTION_RANGE_M (25 m) the
+    light is seen over the same stretch as the junction head's label, the one the controller's red-light rule
+    requires with it (idvs.control.safety). Ours: the expert slows for a red from the 45 m of its junction rules, so
+    at the speeds it drives the braking distance (`braking_light_label`) seldom reaches it -- of 37 390 frames of
+    data/breadth + data/approach, 59 show a moving car a red light under that target and 931 under this one."""
+    require(range_m >= LIGHT_RANGE_M, f"range_light_label: range_m must be >= {LIGHT_RANGE_M} m, got {range_m}")
+    ahead = np.asarray(light_ahead, np.int64)
+    on = (ahead != NONE) & (np.asarray(light_dist_m, np.float64) <= range_m)
+    return np.eye(len(LIGHT_STATES), dtype=np.float32)[np.where(on, ahead, NONE)]

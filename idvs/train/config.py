@@ -81,12 +81,15 @@ class TrainConfig:
     augment: AugmentConfig = field(default_factory=AugmentConfig)
     # the traffic-light head's target (ours; idvs.data.dataset.DrivingDataset): "line" = the stored 6 m label the
     # oracle uses, "braking" = the next signal's state within 6 m + v^2 / (2 light_brake_decel) of its line
-    # (idvs.data.labels.braking_light_label; needs a dataset with light_ahead / light_dist)
-    light_label: Literal["line", "braking"] = "line"
+    # (idvs.data.labels.braking_light_label), "range" = its state within light_range_m of the line
+    # (range_light_label); both need a dataset with light_ahead / light_dist
+    light_label: Literal["line", "braking", "range"] = "line"
     light_brake_decel: float = 2.5  # [m/s2] the expert's comfortable deceleration (configs/control/expert.yaml a_dec)
+    light_range_m: float = 25.0  # [m] idvs.data.labels.JUNCTION_RANGE_M: the junction head's range
 
     def __post_init__(self) -> None:
         require(self.light_brake_decel > 0.0, "train: need light_brake_decel > 0")
+        require(self.light_range_m >= 6.0, "train: need light_range_m >= 6 (the line label's zone)")
         require(self.batch_size >= 1 and self.epochs >= 1, "train: need batch_size >= 1 and epochs >= 1")
         require(self.lr > 0.0 and 0.0 <= self.min_lr <= self.lr, "train: need lr > 0 and 0 <= min_lr <= lr")
         require(0.0 <= self.warmup_epochs <= self.epochs, "train: need 0 <= warmup_epochs <= epochs")

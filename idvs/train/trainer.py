@@ -545,7 +545,8 @@ def train(model_cfg_name_or_path: str | Path | Any, train_cfg: TrainConfig | str
     if not resume and state_path.is_file():
         raise ConfigError(f"{run}: a run exists here ({STATE}); pass --resume to continue it or choose a new --out")
     # data errors first (missing manifest, other sensors, a light label the data cannot give)
-    ds = DrivingDataset(data_dir, light_label=tc.light_label, light_brake_decel=tc.light_brake_decel)
+    ds = DrivingDataset(data_dir, light_label=tc.light_label, light_brake_decel=tc.light_brake_decel,
+                        light_range_m=tc.light_range_m)
     split = split_dataset(ds, tc.split)
     model_factory = model_factory or default_model_factory
     loss_fn = loss_fn or default_loss_fn

@@ -14,7 +14,16 @@ import torch
 
 from idvs.configio import ConfigError
 from idvs.data.dataset import DrivingDataset
-from idvs.data.labels import LIGHT_RANGE_M, NO_LIGHT_DIST_M, NONE, RouteContext, braking_light_label, make_labels
+from idvs.data.labels import (
+    JUNCTION_RANGE_M,
+    LIGHT_RANGE_M,
+    NO_LIGHT_DIST_M,
+    NONE,
+    RouteContext,
+    braking_light_label,
+    make_labels,
+    range_light_label,
+)
 from idvs.sim.signals import GREEN, RED, YELLOW
 from tests.data.test_collect import TINY, make_tiny_dataset
 
@@ -37,6 +46,18 @@ def test_braking_label_reaches_6_m_plus_the_stopping_distance():
         braking_light_label(ahead, dist, speed, 0.0)
 
 
+def test_range_label_is_the_state_within_a_fixed_distance_at_any_speed():
+    ahead = np.array([RED, RED, GREEN, YELLOW, NONE, RED])
+    dist = np.array([25.0, 25.1, 0.0, 12.0, 3.0, np.inf])
+    got = range_light_label(ahead, dist)  # default: the junction head's 25 m
+    assert JUNCTION_RANGE_M == 25.0 and got.dtype == np.float32 and got.shape == (6, 4)
+    assert got.argmax(1).tolist() == [RED, NONE, GREEN, YELLOW, NONE, NONE]
+    assert range_light_label(np.array(RED), np.array(12.0), 10.0).argmax() == NONE
+    assert (range_light_label(ahead, dist, LIGHT_RANGE_M).argmax(1) == [NONE, NONE, GREEN, NONE, NONE, NONE]).all()
+    with pytest.raises(ValueError, match="range_m must be >= 6"):
+        range_light_label(ahead, dist, 5.0)
+
+
 def _gt():
     return SimpleNamespace(ego=SimpleNamespace(x=0.0, y=0.0, yaw=0.0), ego_size=(4.8, 2.0),
                            vehicles=np.zeros((0, 9)), pedestrians=np.zeros((0, 9)))
@@ -53,9 +74,10 @@ def test_make_labels_stores_the_next_signal_at_any_distance():
     assert stop.light_ahead == NONE and stop.light_dist_m == NO_LIGHT_DIST_M
 
 
-def test_collected_frames_carry_the_light_ahead_and_the_braking_target(tiny_dataset):
+def test_collected_frames_carry_the_light_ahead_and_the_derived_targets(tiny_dataset):
     line = DrivingDataset(tiny_dataset)
     braking = DrivingDataset(tiny_dataset, light_label="braking", light_brake_decel=2.5)
+    ranged = DrivingDataset(tiny_dataset, light_label="range", light_range_m=20.0)
     for i in range(TINY):
         raw = line.raw(i)
         ahead, dist = int(raw["light_ahead"]), float(raw["light_dist"])
@@ -65,6 +87,7 @@ def test_collected_frames_carry_the_light_ahead_and_the_braking_target(tiny_data
         want = braking_light_label(ahead, dist, float(raw["speed"]), 2.5)
         assert torch.equal(braking[i].traffic_light, torch.from_numpy(want))
         assert torch.equal(braking[i].waypoints, line[i].waypoints)  # only the light target differs
+        assert torch.equal(ranged[i].traffic_light, torch.from_numpy(range_light_label(ahead, dist, 20.0)))
 
 
 def test_braking_label_refuses_a_dataset_without_the_stored_light(tiny_dataset, tmp_path):
@@ -77,5 +100,7 @@ def test_braking_label_refuses_a_dataset_without_the_stored_light(tiny_dataset, 
     DrivingDataset(old, verify=False)  # the 6 m label still loads
     with pytest.raises(ConfigError, match="needs the stored"):
         DrivingDataset(old, verify=False, light_label="braking")
+    with pytest.raises(ConfigError, match="'range' needs the stored"):
+        DrivingDataset(old, verify=False, light_label="range")
     with pytest.raises(ConfigError, match="light_label must be one of"):
         DrivingDataset(tiny_dataset, light_label="far")

@@ -41,9 +41,9 @@ def test_unknown_key_and_bad_values_name_file_and_field(tmp_path):
 
 
 def test_extends_lays_a_train_config_over_another(tmp_path):
-    base, braking = load_train_config("tiny_dagger"), load_train_config("tiny_braking")
-    assert base.light_label == "line" and braking.light_label == "braking"
-    assert braking == replace(base, light_label="braking", light_brake_decel=2.5)
+    base, ranged = load_train_config("tiny_dagger"), load_train_config("tiny_range")
+    assert base.light_label == "line" and ranged.light_label == "range"
+    assert ranged == replace(base, light_label="range", light_range_m=25.0)
     p = tmp_path / "over.yaml"
     p.write_text("extends: tiny\ntrain:\n  epochs: 3\n  augment:\n    flip_p: 0.0\n")
     tiny = load_train_config("tiny")
