@@ -52,8 +52,14 @@ traffic:
   # configs/control/learned_no_junction.yaml): town_long DS 44.53 vs 20.35, RC 69.4 vs 54.8 %, 6 vs 2 routes
   # completed, 10 vs 18 red lights; town_short DS 76.59 vs 68.59, RC 91.1 vs 93.3 %.
   cross_clear_steps: 40        # 2 s with no track crossing the path ahead before a forced crossover / stop-sign go
-  green_evidence_steps: 10     # 0.5 s of a car moving with the light (oncoming, or ahead in lane) ends a red hold ...
-  green_after_steps: 100       # ... once the car has stood 5 s at it (yellow 3 s + all-red 1.5 s are over)
+  # The green-evidence release (0.5 s of a car moving with the light, oncoming or ahead in lane, ends a red hold
+  # once the car has stood 5 s) was for a light head that believed red at a green line. The interfuser_dvs
+  # trained on the range target (session 16, docs/results/light_label) sees the reds, and 5 of its 6 town_short
+  # red lights followed that release at a red (P(red) 0.92, 13.7 s standing); without it town_short DS rose
+  # from 52.80 to the value in docs/results/light_label/README.md. The arm with it:
+  # configs/control/learned_green_evidence.yaml.
+  green_evidence_steps: 0
+  green_after_steps: 100
 overtake:
   # Scenario B (a double-parked car on a two-way single-lane road, every town_long route has one) blocked
   # the learned agent for good: it stood 9.3 m behind the car until the 180 s blocked rule (town_long route 0,

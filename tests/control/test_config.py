@@ -91,12 +91,14 @@ def test_learned_agents_config_overrides_only_what_it_says():
                         route_turns=True, plan_path=True),
         lidar_check=replace(base.lidar_check, enabled=True),
         traffic=replace(base.traffic, red_release_steps=20, forced_crossover_steps=500, cross_clear_steps=40,
-                        green_evidence_steps=10, green_after_steps=100),
+                        green_evidence_steps=0, green_after_steps=100),
         overtake=replace(base.overtake, enabled=True))
     # the A/B baseline arm is learned.yaml without junction traffic as evidence
     no_junction = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_no_junction.yaml")
     assert no_junction == replace(learned, traffic=replace(learned.traffic, cross_clear_steps=0,
                                                            green_evidence_steps=0))
+    green = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_green_evidence.yaml")
+    assert green == replace(learned, traffic=replace(learned.traffic, green_evidence_steps=10))
 
 
 def test_a_controller_yaml_extends_another(tmp_path):
