@@ -100,17 +100,21 @@ def suite_clips(specs: Sequence[RouteSpec]) -> list[Clip]:
 
 
 def shipped_val_routes(checkpoints: dict[str, str]) -> list[str]:
-    """The validation routes recorded with the checkpoints (``<name>.json`` beside each); all must agree."""
-    seen: dict[tuple[str, ...], list[str]] = {}
+    """The validation routes every checkpoint held out (``<name>.json`` beside each): the intersection of their
+    recorded splits, in the first one's order -- a fine-tuned model's own split may hold more routes (session 16's
+    interfuser_dvs: the 13 of the others plus 6 of data/approach). ConfigError when no route is common to all."""
+    splits: dict[str, list[str]] = {}
     for name, ck in checkpoints.items():
         rec = Path(ck).with_suffix(".json")
         if not rec.is_file():
             raise ConfigError(f"{ck}: no training record {rec.name} beside it to name its validation routes")
-        routes = tuple(json.loads(rec.read_text()).get("routes", {}).get("val_routes", []))
-        seen.setdefault(routes, []).append(name)
-    if len(seen) != 1 or not next(iter(seen)):
-        raise ConfigError(f"the checkpoints do not share one validation split: {list(seen.values())}")
-    return list(next(iter(seen)))
+        splits[name] = list(json.loads(rec.read_text()).get("routes", {}).get("val_routes", []))
+    first = next(iter(splits.values()), [])
+    common = [r for r in first if all(r in v for v in splits.values())]
+    if not common:
+        raise ConfigError(f"the checkpoints share no validation route: {({k: len(v) for k, v in splits.items()})} "
+                          f"held-out routes, none common to all")
+    return common
 
 
 @dataclass

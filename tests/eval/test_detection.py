@@ -88,13 +88,15 @@ def test_validation_clips_come_from_the_manifest(tmp_path: Path):
         D.validation_clips(tmp_path / "nowhere", ["x"])
 
 
-def test_shipped_checkpoints_share_one_validation_split(tmp_path: Path):
+def test_shipped_checkpoints_held_out_routes_are_the_common_ones(tmp_path: Path):
     val = D.shipped_val_routes(dict(SHIPPED))
     assert len(val) >= 3 and all(v.startswith("train_") for v in val)
     fake = tmp_path / "other.safetensors"
     (tmp_path / "other.json").write_text(json.dumps({"routes": {"val_routes": ["train_99_s1"]}}))
-    with pytest.raises(ConfigError, match="do not share one validation split"):
+    with pytest.raises(ConfigError, match="share no validation route"):
         D.shipped_val_routes({"interfuser": SHIPPED["interfuser"], "other": str(fake)})
+    (tmp_path / "other.json").write_text(json.dumps({"routes": {"val_routes": ["train_99_s1", *val[:2]]}}))
+    assert D.shipped_val_routes({"other": str(fake), "interfuser": SHIPPED["interfuser"]}) == val[:2]
     with pytest.raises(ConfigError, match="no training record"):
         D.shipped_val_routes({"x": str(tmp_path / "missing.safetensors")})
 
