@@ -56,7 +56,8 @@ traffic:
   # once the car has stood 5 s) was for a light head that believed red at a green line. The interfuser_dvs
   # trained on the range target (session 16, docs/results/light_label) sees the reds, and 5 of its 6 town_short
   # red lights followed that release at a red (P(red) 0.92, 13.7 s standing); without it town_short DS rose
-  # from 52.80 to the value in docs/results/light_label/README.md. The arm with it:
+  # from 52.80 to 75.29 (RC 90.2 %, 1 red light, 3 of 6 routes completed; the session-13 checkpoint with the
+  # release: 69.76, 4 red lights; docs/results/light_label/README.md). The arm with it:
   # configs/control/learned_green_evidence.yaml.
   green_evidence_steps: 0
   green_after_steps: 100
