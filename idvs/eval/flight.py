@@ -113,12 +113,14 @@ def rows_of(context: dict) -> list[dict]:
 
 
 def red_light_cause(context: dict, stop_decel: float = 4.0,
-                    seen_above: float = TrafficRuleConfig.light_threshold) -> str:
+                    seen_above: float = TrafficRuleConfig.light_threshold, crossover_s: float = 10.0) -> str:
     """A first-pass verdict on one red-light infraction from its context (ours; the categories issue 13 asks
     the notes to name):
 
-    - ``forced crossover``: the rules' Forced Crossover was active in the last second (the car had stood at a
-      light it believed red and was released on to the actual red);
+    - ``forced crossover``: the rules' Forced Crossover was active within the last `crossover_s` seconds and
+      the red-light rule did not hold the car again after it (the car had stood at a light it believed red and
+      was released on to the actual red; town_long route 1, session 17: released 5 s before the line, stopped
+      by the collision check in between, then over at 0.9 m/s with P(red) 0.1);
     - ``turned red at the line``: the truth was not red until < 1 s before the crossing, with the car too close
       to stop at ``stop_decel`` m/s^2 when it turned (v^2 / 2a > distance);
     - ``not seen``: red in truth for >= 1 s before the crossing, P(red)+P(yellow) never above `seen_above`
@@ -132,8 +134,8 @@ def red_light_cause(context: dict, stop_decel: float = 4.0,
     if not rows:
         return "unknown"
     t_end = rows[-1]["t"]
-    last_s = [r for r in rows if t_end - r["t"] <= 1.0]
-    if any(r["rule"] == "forced_crossover" for r in last_s):
+    crossed = [k for k, r in enumerate(rows) if r["rule"] == "forced_crossover" and t_end - r["t"] <= crossover_s]
+    if crossed and not any(r["rule"] == "red_light" for r in rows[crossed[-1]:]):
         return "forced crossover"
     red = [r for r in rows if r["light"] == "R"]
     first_red = None

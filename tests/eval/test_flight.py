@@ -75,6 +75,13 @@ def test_red_light_causes_from_hand_made_traces():
     assert red_light_cause(_ctx(braking)) == "seen, stopped late"
     released = braking[:-1] + [(2.0, 1.0, "forced_crossover", 0.9, "R", 0.5)]
     assert red_light_cause(_ctx(released)) == "forced crossover"
+    # released 1.5 s before the line, held by something else in between, then over: still the crossover's ...
+    late = braking[:2] + [(0.5, 1.0, "forced_crossover", 0.9, "R", 3.0), (0.75, 0.0, "emergency_brake", 0.2, "R", 2.5)]
+    late += [(1.0 + 0.25 * k, 0.9, "none", 0.1, "R", 2.0 - 0.5 * k) for k in range(5)]
+    assert red_light_cause(_ctx(late)) == "forced crossover"
+    # ... unless the red-light rule held the car again after the release
+    held = late[:4] + [(1.0, 0.5, "red_light", 0.9, "R", 2.0)] + late[5:]
+    assert red_light_cause(_ctx(held)) == "seen, stopped late"
     # green until 0.5 s before the line at 8 m/s, 4 m away: 8 m of braking needed
     turned = [(t, v, "none", p, "G" if t < 1.5 else "R", d) for t, v, _, p, _, d in seen]
     assert red_light_cause(_ctx(turned)) == "turned red at the line"
