@@ -117,10 +117,11 @@ def red_light_cause(context: dict, stop_decel: float = 4.0,
     """A first-pass verdict on one red-light infraction from its context (ours; the categories issue 13 asks
     the notes to name):
 
-    - ``forced crossover``: the rules' Forced Crossover was active within the last `crossover_s` seconds and
-      the red-light rule did not hold the car again after it (the car had stood at a light it believed red and
-      was released on to the actual red; town_long route 1, session 17: released 5 s before the line, stopped
-      by the collision check in between, then over at 0.9 m/s with P(red) 0.1);
+    - ``forced crossover``: the rules' Forced Crossover (or a green-evidence release, which starts one: tell
+      them apart by ``red_steps`` before it against ``forced_crossover_steps``) was active within the last
+      `crossover_s` seconds and the red-light rule did not hold the car again after it (the car had stood at a
+      light it believed red and was released on to the actual red; town_long route 1, session 17: released 5 s
+      before the line, stopped by the collision check in between, then over at 0.9 m/s with P(red) 0.1);
     - ``turned red at the line``: the truth was not red until < 1 s before the crossing, with the car too close
       to stop at ``stop_decel`` m/s^2 when it turned (v^2 / 2a > distance);
     - ``not seen``: red in truth for >= 1 s before the crossing, P(red)+P(yellow) never above `seen_above`
