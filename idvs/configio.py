@@ -151,7 +151,8 @@ def named_config(name_or_path: str | Path, folder: Path, what: str) -> Path:
 
 def read_extends(path: Path, resolve: Callable[[str], Path], _seen: tuple[Path, ...] = ()) -> tuple[Any, str]:
     """The YAML at `path` with a top-level ``extends: NAME`` resolved: the data of ``resolve(NAME)`` (itself
-    possibly extending another) with this file's keys laid over it (``deep_merge``). Returns (data, where); a
+    possibly extending another) with this file's keys laid over it (``deep_merge``). A relative ``.yaml`` path is
+    read beside the extending file when it is there (an A/B arm next to its base). Returns (data, where); a
     file that is not a mapping comes back as read, for the caller to reject with what it expected."""
     if path.resolve() in _seen:
         raise ConfigError(f"{path}: 'extends' loops back to itself ({' -> '.join(str(q) for q in _seen)})")
@@ -159,7 +160,11 @@ def read_extends(path: Path, resolve: Callable[[str], Path], _seen: tuple[Path, 
     if not isinstance(data, dict) or "extends" not in data:
         return data, str(path)
     data = dict(data)
-    base_data, where = read_extends(resolve(data.pop("extends")), resolve, (*_seen, path.resolve()))
+    parent = str(data.pop("extends"))
+    beside = path.parent / parent
+    base = beside if Path(parent).suffix in (".yaml", ".yml") and not Path(parent).is_absolute() \
+        and beside.is_file() else resolve(parent)
+    base_data, where = read_extends(base, resolve, (*_seen, path.resolve()))
     if not isinstance(base_data, dict):
         raise ConfigError(f"{where}: expected a mapping (extended by {path})")
     return deep_merge(base_data, data), f"{where} + {path.name}"

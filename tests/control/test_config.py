@@ -114,6 +114,10 @@ def test_a_controller_yaml_extends_another(tmp_path):
     (tmp_path / "grand.yaml").write_text(f"extends: {child}\nlateral:\n  route_keeping: false\n")
     g = load_controller_config(tmp_path / "grand.yaml")
     assert not g.lateral.route_keeping and g.traffic.cross_clear_steps == 7
+    (tmp_path / "arm").mkdir()  # a relative path is read beside the extending file, wherever the cwd is
+    (tmp_path / "arm" / "rel.yaml").write_text("extends: ../grand.yaml\ntraffic:\n  cross_clear_steps: 9\n")
+    r = load_controller_config(tmp_path / "arm" / "rel.yaml")
+    assert not r.lateral.route_keeping and r.traffic.cross_clear_steps == 9
     (tmp_path / "bad.yaml").write_text("extends: nowhere\n")
     with pytest.raises(ConfigError, match="unknown controller config 'nowhere'"):
         load_controller_config(tmp_path / "bad.yaml")
