@@ -20,6 +20,12 @@ lateral:
   # ... but not from beyond 2 m off the plan: after a junction turn the waypoints missed (route 0, 11 m off)
   # a full-weight pull back swept across the pavement into a pedestrian (measured, issue 13)
   route_max_m: 2.0
+  # ... and past a lane-change point the plan is a reference again after 10 m (LateralConfig, 40 m before): with
+  # none for 40 m past a CHANGELANERIGHT point the waypoints took town_short route 3 1.9 m and then 7.2 m off the
+  # plan, over the kerb twice. A/B, session 17 (docs/results/ab_controller/README.md, the range-target
+  # interfuser_dvs): town_short DS 85.05 vs 75.29 (route 3 86.2 vs 27.7, the other five identical), town_long
+  # in the same README.
+  route_lane_change_after_m: 10.0
   # ... and through junction turns too (LateralConfig.route_turns): 7 of 10 town_long routes ended blocked
   # inside a junction after the waypoints cut the turn (route 3: 4 m right of its lane, 25 deg off the plan);
   # the plan's arcs follow the true connectors to 0.2 m median. A/B on all ten town_long routes (issue 13):
