@@ -88,7 +88,7 @@ def test_learned_agents_config_overrides_only_what_it_says():
         base,
         tracker=replace(base.tracker, velocity_source="window", velocity_window_s=0.5, heading_from_velocity_above=2.0),
         lateral=replace(base.lateral, aim_fallback="far_waypoint", route_keeping=True, route_max_m=2.0,
-                        route_turns=True, plan_path=True),
+                        route_turns=True, plan_path=True, route_lane_change_after_m=10.0),
         lidar_check=replace(base.lidar_check, enabled=True),
         traffic=replace(base.traffic, red_release_steps=20, forced_crossover_steps=500, cross_clear_steps=40,
                         green_evidence_steps=0, green_after_steps=100),
