@@ -161,9 +161,8 @@ def read_extends(path: Path, resolve: Callable[[str], Path], _seen: tuple[Path, 
         return data, str(path)
     data = dict(data)
     parent = str(data.pop("extends"))
-    beside = path.parent / parent
-    base = beside if Path(parent).suffix in (".yaml", ".yml") and not Path(parent).is_absolute() \
-        and beside.is_file() else resolve(parent)
+    beside = path.parent / parent  # an absolute `parent` stays itself
+    base = beside if beside.suffix in (".yaml", ".yml") and beside.is_file() else resolve(parent)
     base_data, where = read_extends(base, resolve, (*_seen, path.resolve()))
     if not isinstance(base_data, dict):
         raise ConfigError(f"{where}: expected a mapping (extended by {path})")

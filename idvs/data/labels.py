@@ -129,12 +129,8 @@ def braking_light_label(light_ahead: np.ndarray, light_dist_m: np.ndarray, speed
     8.3 m/s and a = 2.5 m/s^2 (configs/control/expert.yaml a_dec) it reaches 19.8 m. Ours: the 6 m zone alone
     shows a red light only to a car that has already stopped (the expert's approach ends inside it)."""
     require(brake_decel > 0.0, f"braking_light_label: brake_decel must be > 0, got {brake_decel}")
-    ahead = np.asarray(light_ahead, np.int64)
-    v = np.asarray(speed, np.float64)
-    reach = LIGHT_RANGE_M + np.square(v) / (2.0 * brake_decel)
-    on = (ahead != NONE) & (np.asarray(light_dist_m, np.float64) <= reach)
-    cls = np.where(on, ahead, NONE)
-    return np.eye(len(LIGHT_STATES), dtype=np.float32)[cls]
+    return _light_within(light_ahead, light_dist_m, LIGHT_RANGE_M + np.square(np.asarray(speed, np.float64))
+                         / (2.0 * brake_decel))
 
 
 def range_light_label(light_ahead: np.ndarray, light_dist_m: np.ndarray,
@@ -146,6 +142,12 @@ def range_light_label(light_ahead: np.ndarray, light_dist_m: np.ndarray,
     at the speeds it drives the braking distance (`braking_light_label`) seldom reaches it -- of 37 390 frames of
     data/breadth + data/approach, 59 show a moving car a red light under that target and 931 under this one."""
     require(range_m >= LIGHT_RANGE_M, f"range_light_label: range_m must be >= {LIGHT_RANGE_M} m, got {range_m}")
+    return _light_within(light_ahead, light_dist_m, range_m)
+
+
+def _light_within(light_ahead: np.ndarray, light_dist_m: np.ndarray, reach_m) -> np.ndarray:
+    """(..., 4) one-hot: the stored next signal's state where its line is within `reach_m` (scalar or per frame),
+    'none' elsewhere."""
     ahead = np.asarray(light_ahead, np.int64)
-    on = (ahead != NONE) & (np.asarray(light_dist_m, np.float64) <= range_m)
+    on = (ahead != NONE) & (np.asarray(light_dist_m, np.float64) <= reach_m)
     return np.eye(len(LIGHT_STATES), dtype=np.float32)[np.where(on, ahead, NONE)]

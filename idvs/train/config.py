@@ -85,7 +85,9 @@ class TrainConfig:
     # (range_light_label); both need a dataset with light_ahead / light_dist
     light_label: Literal["line", "braking", "range"] = "line"
     light_brake_decel: float = 2.5  # [m/s2] the expert's comfortable deceleration (configs/control/expert.yaml a_dec)
-    light_range_m: float = 25.0  # [m] idvs.data.labels.JUNCTION_RANGE_M: the junction head's range
+    # [m] idvs.data.labels.JUNCTION_RANGE_M, the junction head's range (>= its LIGHT_RANGE_M; not imported here:
+    # labels pulls in the town and highway-env; tests/train/test_config.py ties the two)
+    light_range_m: float = 25.0
 
     def __post_init__(self) -> None:
         require(self.light_brake_decel > 0.0, "train: need light_brake_decel > 0")

@@ -44,6 +44,11 @@ def test_extends_lays_a_train_config_over_another(tmp_path):
     base, ranged = load_train_config("tiny_dagger"), load_train_config("tiny_range")
     assert base.light_label == "line" and ranged.light_label == "range"
     assert ranged == replace(base, light_label="range", light_range_m=25.0)
+    from idvs.data.labels import JUNCTION_RANGE_M, LIGHT_RANGE_M  # the defaults and bound are the labels' constants
+    assert TrainConfig().light_range_m == JUNCTION_RANGE_M
+    assert TrainConfig(light_range_m=LIGHT_RANGE_M).light_range_m == LIGHT_RANGE_M
+    with pytest.raises(ConfigError):
+        TrainConfig(light_range_m=LIGHT_RANGE_M - 0.1)
     p = tmp_path / "over.yaml"
     p.write_text("extends: tiny\ntrain:\n  epochs: 3\n  augment:\n    flip_p: 0.0\n")
     tiny = load_train_config("tiny")
