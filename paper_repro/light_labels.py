@@ -1,0 +1,83 @@
+"""What the traffic-light head is shown: frames per target state, standing vs moving, per driver.
+
+    .venv/bin/python -m paper_repro.light_labels DATA [DATA ...] [--label line|braking|range] [--json OUT]
+
+For each dataset (a collection or a union of them) and the target `--label` (idvs.train.config.TrainConfig
+light_label: ``line`` = the stored 6 m label, ``braking`` / ``range`` from ``light_ahead`` / ``light_dist``),
+the frame count per true state (red / yellow / green / none) x ego state (standing: speed < 0.5 m/s, moving),
+split by who drove the frame: ``expert`` where the executed control is the expert's, ``agent`` where a DAgger
+collection's learned driver's differed (`idvs collect --agent`; an expert collection has only expert frames).
+Reads only the small per-frame arrays of each shard (no images).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+STATES = ("red", "yellow", "green", "none")
+STAND_MPS = 0.5  # [m/s] (idvs.eval.stops.STOP_SPEED_MPS)
+
+
+def _targets(shard: Path, label: str, range_m: float, brake_decel: float) -> np.ndarray:
+    from idvs.data.labels import braking_light_label, range_light_label
+
+    if label == "line":
+        return np.load(shard / "traffic_light.npy")
+    ahead, dist = np.load(shard / "light_ahead.npy"), np.load(shard / "light_dist.npy")
+    if label == "range":
+        return range_light_label(ahead, dist, range_m)
+    return braking_light_label(ahead, dist, np.load(shard / "speed.npy"), brake_decel)
+
+
+def count(data: str | Path, label: str = "range", range_m: float = 25.0, brake_decel: float = 2.5) -> dict:
+    """{"expert" | "agent": {state: {"standing": n, "moving": n}}, "frames": n} over every shard of `data`."""
+    data = Path(data)
+    manifest = json.loads((data / "manifest.json").read_text())
+    out = {d: {s: {"standing": 0, "moving": 0} for s in STATES} for d in ("expert", "agent")}
+    frames = 0
+    for ep in manifest["episodes"].values():
+        for sh in ep.get("shards", []):
+            p = (data / sh["file"]).resolve()
+            state = np.argmax(_targets(p, label, range_m, brake_decel), axis=-1)
+            stand = np.load(p / "speed.npy") < STAND_MPS
+            agent = np.any(np.load(p / "control_executed.npy") != np.load(p / "control_expert.npy"), axis=-1) \
+                if (p / "control_executed.npy").exists() else np.zeros(len(state), bool)
+            for drv, m in (("expert", ~agent), ("agent", agent)):
+                for k, s in enumerate(STATES):
+                    sel = m & (state == k)
+                    out[drv][s]["standing"] += int((sel & stand).sum())
+                    out[drv][s]["moving"] += int((sel & ~stand).sum())
+            frames += len(state)
+    return {"data": str(data), "label": label, "frames": frames, **out}
+
+
+def markdown(rows: list[dict]) -> str:
+    lines = ["| data | driver | " + " | ".join(STATES) + " |", "|---|---|" + "---:|" * len(STATES)]
+    for r in rows:
+        for drv in ("expert", "agent"):
+            if any(v["standing"] + v["moving"] for v in r[drv].values()):
+                cells = [f"{r[drv][s]['standing']:,} / {r[drv][s]['moving']:,}".replace(",", " ") for s in STATES]
+                lines.append(f"| {Path(r['data']).name} ({r['frames']} frames, {r['label']}) | {drv} | "
+                             + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n\ncells: standing / moving frames per true state of the target\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("data", nargs="+")
+    ap.add_argument("--label", choices=["line", "braking", "range"], default="range")
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    rows = [count(d, args.label) for d in args.data]
+    print(markdown(rows))
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
