@@ -43,6 +43,13 @@ lidar_check:
   # the LiDAR returns confirm, refit vehicle headings by the L-shape of the returns
   # (idvs.control.lidar_check).
   enabled: true
+  # ... by the closeness criterion of the L-shape fit (Zhang et al. 2017), not the minimum-area rectangle: a long
+  # vehicle's corner clipped by the 3 m refit radius is a right triangle, which the area criterion fits along its
+  # hypotenuse -- scenario C's 8 m truck took a box at 30 deg into the lane and held town_long routes 5, 7 and 9
+  # under an emergency brake for 184-351 s (obstacle_false). A/B on those three routes (session 18,
+  # docs/results/ab_controller/README.md; the other arm configs/control/learned_lshape_area.yaml): DS 41.11 vs
+  # 20.77, RC 68.8 vs 27.7 %; route 7 completed (98.7 vs 26.5), route 9 past the truck (RC 79.2 vs 13.9 %).
+  fit: closeness
 traffic:
   # The learned light classifier holds P(red) ~0.87 at a line whose light is green (route 5, causal
   # confusion: in the expert's data a car stands at a line only at red), and single-frame dips below 0.7

@@ -261,14 +261,18 @@ class LidarCheckConfig:
     refit_radius_m: float = 3.0    # [m] returns this close to the box centre are fitted
     refit_min_points: int = 10
     angle_step_deg: float = 5.0    # [deg]
+    # the L-shape criterion (idvs.control.lidar_check): "closeness" (Zhang et al. IV 2017) or "area" (the
+    # minimum-area rectangle, which takes a long vehicle's clipped corner along its hypotenuse)
+    fit: Literal["closeness", "area"] = "closeness"
+    closeness_d0_m: float = 0.01   # [m] Zhang et al.'s d0: nearer than this to an edge counts as on it
     elongation: float = 1.5        # the longer rectangle side is the length axis when this much longer
 
     def __post_init__(self) -> None:
         require(self.range_m > 0 and self.min_points >= 1 and self.margin_m >= 0 and self.z_min < self.z_max,
                 "lidar_check: need range_m > 0, min_points >= 1, margin_m >= 0, z_min < z_max")
         require(self.refit_radius_m > 0 and self.refit_min_points >= 3 and 0 < self.angle_step_deg < 90
-                and self.elongation >= 1, "lidar_check: need refit_radius_m > 0, refit_min_points >= 3, "
-                "0 < angle_step_deg < 90, elongation >= 1")
+                and self.elongation >= 1 and self.closeness_d0_m > 0, "lidar_check: need refit_radius_m > 0, "
+                "refit_min_points >= 3, 0 < angle_step_deg < 90, elongation >= 1, closeness_d0_m > 0")
 
 
 @dataclass(frozen=True)

@@ -8,10 +8,17 @@ centre lies within ``range_m`` of the ego (ego frame, ``idvs.control.perception`
 1. evidence: the obstacle returns (``z_min <= z <= z_max`` above the ground) inside the box footprint grown
    by ``margin_m`` on each side; fewer than ``min_points`` -> the detection is dropped;
 2. heading refit (``refit_heading``, vehicles only: length >= ``vehicle_min_length``): the returns within
-   ``refit_radius_m`` of the box centre define the orientation of their minimum-area bounding rectangle
-   (the usual L-shape fit, searched over [0, pi/2) in ``angle_step_deg``); the box takes the rectangle axis
-   along the longer side when one side is ``elongation`` times the other, else the axis nearer its own
-   heading; of the two directions along that axis it keeps the one nearer its own heading.
+   ``refit_radius_m`` of the box centre define the orientation of a rectangle around them, searched over
+   [0, pi/2) in ``angle_step_deg`` (the L-shape fit of Zhang et al., "Efficient L-Shape Fitting for Vehicle
+   Detection Using Laser Scanners", IV 2017). ``fit: closeness`` (their closeness criterion): the angle whose
+   rectangle edges the points hug, score = sum over points of 1 / max(d, ``closeness_d0_m``), d = a point's
+   distance to the nearest edge; ``fit: area``: the minimum-area rectangle. The area criterion cannot tell
+   an L from its hypotenuse: the visible corner of a long vehicle clipped by the radius is a right triangle,
+   whose rectangle along the hypotenuse has the same area as the one along its legs (measured, session 18:
+   scenario C's 8 m truck fitted at 30 deg, its box swung into the lane and held town_long route 9 under an
+   emergency brake for 242 s). The box takes the rectangle axis along the longer side when one side is
+   ``elongation`` times the other, else the axis nearer its own heading; of the two directions along that
+   axis it keeps the one nearer its own heading.
 
 Detections beyond ``range_m`` (sparse returns) and every detection when no point cloud is given pass
 unchanged. Pedestrians (shorter boxes) are verified but never refitted.
@@ -56,21 +63,37 @@ def points_in_box(xy: np.ndarray, box: np.ndarray, margin: float) -> np.ndarray:
     return (np.abs(along) <= box[OBJ_LENGTH] / 2 + margin) & (np.abs(across) <= box[OBJ_WIDTH] / 2 + margin)
 
 
+def _candidate_axes(xy: np.ndarray, step_deg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(angles (A,), u (K, A), v (K, A)): the points' coordinates along and across each candidate axis."""
+    ang = np.deg2rad(np.arange(0.0, 90.0, step_deg))
+    c, s = np.cos(ang), np.sin(ang)
+    return ang, xy[:, 0:1] * c + xy[:, 1:2] * s, -xy[:, 0:1] * s + xy[:, 1:2] * c
+
+
 def min_area_axes(xy: np.ndarray, step_deg: float) -> tuple[float, float, float]:
     """(angle in [0, pi/2), extent along it, extent across it) of the minimum-area rectangle around `xy`
     over the angles k * step_deg."""
-    ang = np.deg2rad(np.arange(0.0, 90.0, step_deg))
-    c, s = np.cos(ang), np.sin(ang)
-    u = xy[:, 0:1] * c + xy[:, 1:2] * s  # (K, A) coordinate along each candidate axis
-    v = -xy[:, 0:1] * s + xy[:, 1:2] * c
+    ang, u, v = _candidate_axes(xy, step_deg)
     ext_u, ext_v = u.max(0) - u.min(0), v.max(0) - v.min(0)
     k = int(np.argmin(ext_u * ext_v))
     return float(ang[k]), float(ext_u[k]), float(ext_v[k])
 
 
+def closeness_axes(xy: np.ndarray, step_deg: float, d0: float) -> tuple[float, float, float]:
+    """(angle, extent along it, extent across it) of the rectangle whose edges the points of `xy` lie
+    closest to (Zhang et al. 2017's closeness criterion, module docstring) over the angles k * step_deg."""
+    ang, u, v = _candidate_axes(xy, step_deg)
+    du = np.minimum(u - u.min(0), u.max(0) - u)  # (K, A) distance to the nearer edge across u
+    dv = np.minimum(v - v.min(0), v.max(0) - v)
+    score = (1.0 / np.maximum(np.minimum(du, dv), d0)).sum(0)
+    k = int(np.argmax(score))
+    return float(ang[k]), float(u[:, k].max() - u[:, k].min()), float(v[:, k].max() - v[:, k].min())
+
+
 def refit_heading(heading: float, xy: np.ndarray, cfg: LidarCheckConfig) -> float:
     """The box heading after the L-shape fit of `xy` (module docstring, step 2)."""
-    a, eu, ev = min_area_axes(xy, cfg.angle_step_deg)
+    a, eu, ev = closeness_axes(xy, cfg.angle_step_deg, cfg.closeness_d0_m) if cfg.fit == "closeness" \
+        else min_area_axes(xy, cfg.angle_step_deg)
     axes = (a, a + math.pi / 2)
     if max(eu, ev) >= cfg.elongation * max(min(eu, ev), 1e-6):
         axis = axes[0] if eu >= ev else axes[1]
@@ -106,5 +129,5 @@ def check_detections(objects: np.ndarray, points: np.ndarray | None,
     return out[keep], LidarCheckReport(checked, int((~keep).sum()), refitted)
 
 
-__all__ = ["LidarCheckReport", "check_detections", "min_area_axes", "obstacle_points", "points_in_box",
-           "refit_heading"]
+__all__ = ["LidarCheckReport", "check_detections", "closeness_axes", "min_area_axes", "obstacle_points",
+           "points_in_box", "refit_heading"]

@@ -1,6 +1,7 @@
 """LiDAR check of the density map's boxes (idvs.control.lidar_check): against a real sweep of a parked car,
 a phantom box on empty road is dropped, the real box is kept, a box beyond range passes, a box turned
-across the car's axis is turned back; the L-shape fit by hand; bad input and bad config."""
+across the car's axis is turned back; the L-shape fit by hand (both criteria, and the clipped corner of a long
+vehicle where only closeness finds the legs); bad input and bad config."""
 
 import math
 from types import SimpleNamespace
@@ -11,7 +12,7 @@ import pytest
 from idvs.configio import ConfigError
 from idvs.control.config import ControllerConfig, LidarCheckConfig, controller_config_from_dict
 from idvs.control.controller import HybridController
-from idvs.control.lidar_check import check_detections, min_area_axes, obstacle_points, refit_heading
+from idvs.control.lidar_check import check_detections, closeness_axes, min_area_axes, obstacle_points, refit_heading
 from idvs.control.perception import OBJ_HEADING, Perception, objects_to_density
 from idvs.sensors.lidar import Lidar, LidarConfig
 from idvs.sensors.render import MAT, Scene, make_boxes
@@ -70,11 +71,35 @@ def test_l_shape_fit_by_hand():
     u, v = np.linspace(-2, 2, 41), np.linspace(-1, 1, 21)
     pts = np.concatenate([np.stack([u, np.full_like(u, -1.0)], 1), np.stack([np.full_like(v, -2.0), v], 1)])
     xy = pts @ np.array([[math.cos(a), math.sin(a)], [-math.sin(a), math.cos(a)]])
-    ang, eu, ev = min_area_axes(xy, 5.0)
-    assert ang == pytest.approx(a) and (eu, ev) == pytest.approx((4.0, 2.0))
+    for ang, eu, ev in (min_area_axes(xy, 5.0), closeness_axes(xy, 5.0, 0.01)):
+        assert ang == pytest.approx(a) and (eu, ev) == pytest.approx((4.0, 2.0))
     cfg = LidarCheckConfig()
     assert refit_heading(a + 0.4, xy, cfg) == pytest.approx(a)
     assert refit_heading(a + math.pi - 0.3, xy, cfg) == pytest.approx(a + math.pi)
+
+
+def test_clipped_corner_of_a_long_vehicle_takes_its_legs_not_the_hypotenuse():
+    # scenario C's 8 x 2.5 m truck seen from behind-left inside the 3 m refit radius (session 18, town_long
+    # route 9): its left side (4.13 m of it) and rear face, an L whose hull is a right triangle. A rectangle
+    # along the hypotenuse has the same area as the one along the legs, so the minimum-area fit is decided by
+    # how the 5 deg grid meets the two: here the truck stands 1 deg off the ego's axis and its hypotenuse at
+    # 29 deg to the side (30 deg on the grid) -> area takes 30 deg (the route's box swung into the lane); the
+    # closeness criterion puts every point within a.sin(1 deg) = 7 cm of an edge at 0 deg.
+    a = 4.13
+    b = a * math.tan(math.radians(29.0))
+    side = np.stack([np.linspace(0.0, a, 60), np.zeros(60)], 1)
+    rear = np.stack([np.zeros(30), np.linspace(0.0, -b, 30)], 1)
+    xy = np.concatenate([side, rear])
+    xy -= xy.mean(0)
+    e = math.radians(1.0)
+    xy = xy @ np.array([[math.cos(e), math.sin(e)], [-math.sin(e), math.cos(e)]])
+    ang, eu, ev = min_area_axes(xy, 5.0)
+    assert ang == pytest.approx(math.radians(30.0))  # the failure
+    ang, eu, ev = closeness_axes(xy, 5.0, 0.01)
+    assert ang == 0.0 and (eu, ev) == pytest.approx((a, b), abs=0.08)
+    # a box on the truck predicted 10 deg off is turned back to the road, not swung 30 deg into the lane
+    assert refit_heading(math.pi - 0.17, xy, LidarCheckConfig()) == pytest.approx(math.pi)
+    assert refit_heading(math.pi - 0.17, xy, LidarCheckConfig(fit="area")) == pytest.approx(math.radians(210.0))
 
 
 def test_controller_drops_the_phantom_that_would_brake(sweep):
@@ -100,3 +125,7 @@ def test_bad_input_and_config():
         controller_config_from_dict({"lidar_check": {"z_min": 3.0, "z_max": 2.0}})
     with pytest.raises(ConfigError):
         controller_config_from_dict({"lidar_check": {"min_points": 0}})
+    with pytest.raises(ConfigError):
+        controller_config_from_dict({"lidar_check": {"fit": "hull"}})
+    with pytest.raises(ConfigError):
+        controller_config_from_dict({"lidar_check": {"closeness_d0_m": 0.0}})
