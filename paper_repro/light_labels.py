@@ -5,8 +5,9 @@
 For each dataset (a collection or a union of them) and the target `--label` (idvs.train.config.TrainConfig
 light_label: ``line`` = the stored 6 m label, ``braking`` / ``range`` from ``light_ahead`` / ``light_dist``),
 the frame count per true state (red / yellow / green / none) x ego state (standing: speed < 0.5 m/s, moving),
-split by who drove the frame: ``expert`` where the executed control is the expert's, ``agent`` where a DAgger
-collection's learned driver's differed (`idvs collect --agent`; an expert collection has only expert frames).
+split by who drove the frame: ``agent`` in a DAgger episode (`idvs collect --agent`, the episode id carries
+idvs.data.collect.DAGGER_TAG) where the executed control differs from the expert's and no steering noise was
+injected, ``expert`` everywhere else (an expert collection's noise frames included).
 Reads only the small per-frame arrays of each shard (no images).
 """
 
@@ -39,13 +40,17 @@ def count(data: str | Path, label: str = "range", range_m: float = 25.0, brake_d
     manifest = json.loads((data / "manifest.json").read_text())
     out = {d: {s: {"standing": 0, "moving": 0} for s in STATES} for d in ("expert", "agent")}
     frames = 0
-    for ep in manifest["episodes"].values():
+    from idvs.data.collect import DAGGER_TAG
+
+    for ep_id, ep in manifest["episodes"].items():
         for sh in ep.get("shards", []):
             p = (data / sh["file"]).resolve()
             state = np.argmax(_targets(p, label, range_m, brake_decel), axis=-1)
             stand = np.load(p / "speed.npy") < STAND_MPS
-            agent = np.any(np.load(p / "control_executed.npy") != np.load(p / "control_expert.npy"), axis=-1) \
-                if (p / "control_executed.npy").exists() else np.zeros(len(state), bool)
+            agent = np.zeros(len(state), bool)
+            if DAGGER_TAG in ep_id:
+                agent = np.any(np.load(p / "control_executed.npy") != np.load(p / "control_expert.npy"), axis=-1) \
+                    & ~np.load(p / "noise_active.npy").astype(bool)
             for drv, m in (("expert", ~agent), ("agent", agent)):
                 for k, s in enumerate(STATES):
                     sel = m & (state == k)

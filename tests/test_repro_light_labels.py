@@ -1,6 +1,6 @@
 """paper_repro.light_labels: frames per target state, standing vs moving, per driver -- on a real tiny
 collection (every frame counted once, all the expert's) and on a copy whose per-frame arrays are set by hand
-(the counts by hand, a DAgger driver told apart by its executed control)."""
+(the counts by hand, a DAgger driver told apart by its executed control, an expert's noise frames not)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import json
 import numpy as np
 import pytest
 
+from idvs.data.collect import DAGGER_TAG
 from paper_repro import light_labels
 from tests.data.test_collect import TINY, copy_dataset, make_tiny_dataset
 
@@ -31,7 +32,8 @@ def test_expert_collection_counts_every_frame_once(tiny):
 
 def test_counts_by_hand_and_agent_frames(tiny, tmp_path):
     ds = copy_dataset(tiny, tmp_path / "hand")
-    (ep,) = json.loads((ds / "manifest.json").read_text())["episodes"].values()
+    m = json.loads((ds / "manifest.json").read_text())
+    ((ep_id, ep),) = m["episodes"].items()
     (sh,) = ep["shards"]
     p = ds / sh["file"]
     n = TINY
@@ -45,6 +47,11 @@ def test_counts_by_hand_and_agent_frames(tiny, tmp_path):
     run = ex.copy()
     run[[1, 4], 1] += 0.5  # frames 1 and 4 driven by a learned agent (its throttle differs)
     np.save(p / "control_executed.npy", run)
+    np.save(p / "noise_active.npy", np.zeros_like(np.load(p / "noise_active.npy")))
+    expert_only = light_labels.count(ds, "range")  # not a DAgger episode: a differing control is the expert's noise
+    assert all(c["standing"] + c["moving"] == 0 for c in expert_only["agent"].values())
+    m["episodes"] = {ep_id + DAGGER_TAG + "interfuser_dvs": ep}
+    (ds / "manifest.json").write_text(json.dumps(m))
     r = light_labels.count(ds, "range")  # within 25 m: frames 0, 1 red, 3, 4 green, 5 yellow; frame 2 (30 m) none
     assert r["expert"]["red"] == {"standing": 1, "moving": 0}
     assert r["agent"]["red"] == {"standing": 1, "moving": 0}

@@ -98,7 +98,7 @@ def test_clipped_corner_of_a_long_vehicle_takes_its_legs_not_the_hypotenuse():
     ang, eu, ev = closeness_axes(xy, 5.0, 0.01)
     assert ang == 0.0 and (eu, ev) == pytest.approx((a, b), abs=0.08)
     # a box on the truck predicted 10 deg off is turned back to the road, not swung 30 deg into the lane
-    assert refit_heading(math.pi - 0.17, xy, LidarCheckConfig()) == pytest.approx(math.pi)
+    assert refit_heading(math.pi - 0.17, xy, LidarCheckConfig(fit="closeness")) == pytest.approx(math.pi)
     assert refit_heading(math.pi - 0.17, xy, LidarCheckConfig(fit="area")) == pytest.approx(math.radians(210.0))
 
 
