@@ -19,29 +19,29 @@ from pathlib import Path
 
 import numpy as np
 
-STATES = ("red", "yellow", "green", "none")
-STAND_MPS = 0.5  # [m/s] (idvs.eval.stops.STOP_SPEED_MPS)
+from idvs.data.collect import DAGGER_TAG
+from idvs.data.labels import LIGHT_STATES as STATES
+from idvs.data.labels import derived_light_label
+from idvs.train.config import TrainConfig
+from paper_repro.light_head import STAND_MPS
+
+_TRAIN = TrainConfig()  # the targets' default reach: the trainer's
 
 
 def _targets(shard: Path, label: str, range_m: float, brake_decel: float) -> np.ndarray:
-    from idvs.data.labels import braking_light_label, range_light_label
-
     if label == "line":
         return np.load(shard / "traffic_light.npy")
-    ahead, dist = np.load(shard / "light_ahead.npy"), np.load(shard / "light_dist.npy")
-    if label == "range":
-        return range_light_label(ahead, dist, range_m)
-    return braking_light_label(ahead, dist, np.load(shard / "speed.npy"), brake_decel)
+    return derived_light_label(label, np.load(shard / "light_ahead.npy"), np.load(shard / "light_dist.npy"),
+                               np.load(shard / "speed.npy"), brake_decel, range_m)
 
 
-def count(data: str | Path, label: str = "range", range_m: float = 25.0, brake_decel: float = 2.5) -> dict:
+def count(data: str | Path, label: str = "range", range_m: float = _TRAIN.light_range_m,
+          brake_decel: float = _TRAIN.light_brake_decel) -> dict:
     """{"expert" | "agent": {state: {"standing": n, "moving": n}}, "frames": n} over every shard of `data`."""
     data = Path(data)
     manifest = json.loads((data / "manifest.json").read_text())
     out = {d: {s: {"standing": 0, "moving": 0} for s in STATES} for d in ("expert", "agent")}
     frames = 0
-    from idvs.data.collect import DAGGER_TAG
-
     for ep_id, ep in manifest["episodes"].items():
         for sh in ep.get("shards", []):
             p = (data / sh["file"]).resolve()

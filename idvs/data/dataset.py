@@ -38,8 +38,7 @@ from idvs.data.labels import (
     LIGHT_RANGE_M,
     LIGHT_STATES,
     N_WAYPOINTS,
-    braking_light_label,
-    range_light_label,
+    derived_light_label,
 )
 from idvs.sensors.provenance import check_sensor_hash
 from idvs.sensors.rig import RigConfig
@@ -260,12 +259,10 @@ class DrivingDataset(Dataset):
                 off = a[f"events_{v}_offsets"]
                 events[v] = events_tensor(a[f"events_{v}"][off[j]:off[j + 1]])
         sample = frame_sample(_FrameView(a, j), self.norm, index=int(index), events=events)
-        if self.light_label == "braking":
-            sample.traffic_light = torch.from_numpy(braking_light_label(
-                a["light_ahead"][j], a["light_dist"][j], a["speed"][j], self.light_brake_decel))
-        elif self.light_label == "range":
-            sample.traffic_light = torch.from_numpy(range_light_label(a["light_ahead"][j], a["light_dist"][j],
-                                                                      self.light_range_m))
+        if self.light_label != "line":
+            sample.traffic_light = torch.from_numpy(derived_light_label(
+                self.light_label, a["light_ahead"][j], a["light_dist"][j], a["speed"][j], self.light_brake_decel,
+                self.light_range_m))
         return sample
 
 

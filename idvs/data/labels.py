@@ -145,6 +145,18 @@ def range_light_label(light_ahead: np.ndarray, light_dist_m: np.ndarray,
     return _light_within(light_ahead, light_dist_m, range_m)
 
 
+def derived_light_label(label: str, light_ahead: np.ndarray, light_dist_m: np.ndarray, speed: np.ndarray,
+                        brake_decel: float, range_m: float) -> np.ndarray:
+    """(..., 4) the traffic-light target ``label`` computes from the stored next signal: "braking"
+    (`braking_light_label` at `brake_decel`) or "range" (`range_light_label` within `range_m`); the "line" target
+    is the stored label itself (idvs.train.config.TrainConfig.light_label)."""
+    if label == "braking":
+        return braking_light_label(light_ahead, light_dist_m, speed, brake_decel)
+    if label == "range":
+        return range_light_label(light_ahead, light_dist_m, range_m)
+    raise ValueError(f"derived_light_label: label must be 'braking' or 'range', got {label!r}")
+
+
 def _light_within(light_ahead: np.ndarray, light_dist_m: np.ndarray, reach_m) -> np.ndarray:
     """(..., 4) one-hot: the stored next signal's state where its line is within `reach_m` (scalar or per frame),
     'none' elsewhere."""

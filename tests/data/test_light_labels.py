@@ -21,6 +21,7 @@ from idvs.data.labels import (
     NONE,
     RouteContext,
     braking_light_label,
+    derived_light_label,
     make_labels,
     range_light_label,
 )
@@ -56,6 +57,16 @@ def test_range_label_is_the_state_within_a_fixed_distance_at_any_speed():
     assert (range_light_label(ahead, dist, LIGHT_RANGE_M).argmax(1) == [NONE, NONE, GREEN, NONE, NONE, NONE]).all()
     with pytest.raises(ValueError, match="range_m must be >= 6"):
         range_light_label(ahead, dist, 5.0)
+
+
+def test_derived_label_dispatches_to_the_two_targets():
+    ahead, dist, speed = np.array([RED, GREEN]), np.array([20.0, 8.0]), np.array([10.0, 0.0])
+    np.testing.assert_array_equal(derived_light_label("braking", ahead, dist, speed, 2.5, 25.0),
+                                  braking_light_label(ahead, dist, speed, 2.5))
+    np.testing.assert_array_equal(derived_light_label("range", ahead, dist, speed, 2.5, 10.0),
+                                  range_light_label(ahead, dist, 10.0))
+    with pytest.raises(ValueError, match="'braking' or 'range'"):
+        derived_light_label("line", ahead, dist, speed, 2.5, 25.0)
 
 
 def _gt():
