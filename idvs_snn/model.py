@@ -22,7 +22,7 @@ from torch import nn
 from idvs.configio import ConfigError
 from idvs.data.collect import load_collect_config
 from idvs.data.dataset import Sample
-from idvs.data.shards import camera_roles
+from idvs.data.shards import camera_roles, focus_camera
 from idvs.models.backbones import (
     DVS_CHANNELS,
     LIDAR_CHANNELS,
@@ -77,10 +77,11 @@ class SnnAft(nn.Module):
         self.init_log: list[str] = []
 
     def _poses(self, rig) -> dict[str, torch.Tensor]:
-        """Source -> pose features of the sensor that feeds it (the focus view is the front camera's crop)."""
+        """Source -> pose features of the sensor that feeds it (the focus view: the focus camera, or the
+        front camera whose crop it is)."""
         cams = {**{f"rgb_{r}": s for r, s in camera_roles(rig, RGB).items()},
                 **{f"dvs_{r}": s for r, s in camera_roles(rig, DVS).items()}}
-        cams["rgb_focus"] = cams["rgb_front"]
+        cams["rgb_focus"] = focus_camera(rig) or cams["rgb_front"]
         lidar = next(s for s in rig.sensors if s.id == "lidar")
         cams["lidar"] = lidar
         return {k: pose_features(s.x, s.y, s.z, getattr(s, "yaw", 0.0)) for k, s in cams.items()

@@ -80,12 +80,14 @@ def frame_features(input_data: dict[str, tuple[int, Any]], rig: RigConfig,
     """The model's view of one step: `input_data` as `SensorSuite.read` gives it (sensor id -> (frame,
     reading)), `event_reads` each DVS role's reads over the window (`EventWindow.reads`)."""
     rgb_ids = {role: s.id for role, s in camera_roles(rig, RGB).items()}
-    for sid in [*rgb_ids.values(), "lidar"]:
+    fc = rig.views.focus_camera
+    for sid in [*rgb_ids.values(), *([fc] if fc else []), "lidar"]:
         if sid not in input_data:
             raise KeyError(f"frame features: no reading of sensor '{sid}' in input_data (rig {rig.name})")
     v = rig.views
     views = make_views(input_data[rgb_ids["front"]][1], input_data[rgb_ids["left"]][1],
-                       input_data[rgb_ids["right"]][1], v.front, v.side, v.focus_crop, v.focus)
+                       input_data[rgb_ids["right"]][1], v.front, v.side, v.focus_crop, v.focus,
+                       input_data[fc][1] if fc else None)
     bev = bev_from_config(input_data["lidar"][1], rig.lidar)  # (2, B, B) in [0, 1] = count / max_per_cell
     lidar_bev = np.rint(bev * rig.lidar.bev_max_per_cell).astype(np.uint8)
     dvs, events = {}, {}

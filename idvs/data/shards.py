@@ -114,10 +114,11 @@ class ShardInfo:
 
 # ------------------------------------------------------------------------------------------- schema
 def camera_roles(rig: RigConfig, sensor_type: str) -> dict[str, Any]:
-    """{"front" | "left" | "right": SensorSpec} of the rig's cameras of `sensor_type`, by yaw sign."""
+    """{"front" | "left" | "right": SensorSpec} of the rig's cameras of `sensor_type`, by yaw sign (the
+    focus camera, ``rig.views.focus_camera``, is not one of them: ``focus_camera``)."""
     out: dict[str, Any] = {}
     for s in rig.sensors:
-        if s.type != sensor_type:
+        if s.type != sensor_type or s.id == rig.views.focus_camera:
             continue
         role = "front" if abs(s.yaw) < 1e-6 else ("left" if s.yaw > 0 else "right")
         if role in out:
@@ -127,6 +128,11 @@ def camera_roles(rig: RigConfig, sensor_type: str) -> dict[str, Any]:
     if missing:
         raise ShardError(f"rig {rig.name}: no {sensor_type} camera for view(s) {missing}")
     return out
+
+
+def focus_camera(rig: RigConfig) -> Any:
+    """The SensorSpec of the rig's focus camera, or None when the focus view is a crop of the front."""
+    return next((s for s in rig.sensors if s.id == rig.views.focus_camera), None) if rig.views.focus_camera else None
 
 
 def shard_schema(rig: RigConfig) -> dict[str, ArraySpec]:

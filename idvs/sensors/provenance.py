@@ -3,7 +3,9 @@
 ``sensor_hash(rig)`` is the sha256 (first 16 hex digits) of the canonical JSON of every config that
 changes what the sensors output: the rig (poses, sizes, views, LiDAR, DVS sub-steps; not its faults,
 which are recorded on their own), the resolved camera and DVS presets, and the world's lighting
-presets. A dataset records it in its manifest; a loader asked to serve a rig refuses data whose hash
+presets. A field added later at a default that changes no output is left out of the hash while it has that
+default (``NOOP_DEFAULTS``), so data and checkpoints recorded before it existed stay valid. A dataset records
+it in its manifest; a loader asked to serve a rig refuses data whose hash
 differs (``check_sensor_hash``), so a model never trains on sensors it will not drive with.
 """
 
@@ -20,12 +22,18 @@ from idvs.sensors.dvs import load_dvs_config
 from idvs.sensors.rig import RigConfig, load_rig
 from idvs.sim.lighting import load_lighting_config
 
+# (section, field) -> the default at which a later-added rig field changes nothing (left out of the hash then)
+NOOP_DEFAULTS = {("views", "focus_camera"): ""}  # session 19: the focus view from a crop of the front
+
 
 def resolved_sensor_configs(rig: RigConfig | str | Path, lighting_path: str | Path | None = None) -> dict:
     """Plain dict of every sensor-relevant config, resolved (presets laid over their defaults)."""
     rig = load_rig(rig) if isinstance(rig, str | Path) else rig
     r = to_dict(rig)
     r.pop("faults", None)
+    for (section, name), default in NOOP_DEFAULTS.items():
+        if r.get(section, {}).get(name) == default:
+            del r[section][name]
     return {"rig": r, "camera": to_dict(load_camera_config(rig.camera)), "dvs": to_dict(load_dvs_config(rig.dvs)),
             "lighting": to_dict(load_lighting_config(lighting_path))}
 

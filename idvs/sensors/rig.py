@@ -53,6 +53,7 @@ class ViewConfig:
     side: int = 128  # left / right cameras, same recipe
     focus_crop: int = 128  # centre crop of the raw front image ...
     focus: int = 128  # ... resized to this (InterFuser: 128 crop, no resize)
+    focus_camera: str = ""  # id of an RGB camera rendered for the focus view instead of the crop ("" = crop)
 
 
 @dataclass(frozen=True)
@@ -99,6 +100,10 @@ def load_rig(name: str | Path) -> RigConfig:
         check_rig(rig.sensors, str(path))
     except SensorError as e:
         raise ConfigError(str(e)) from None
+    fc = rig.views.focus_camera
+    if fc and not any(s.id == fc and s.type == RGB for s in rig.sensors):
+        raise ConfigError(f"{path}: views.focus_camera '{fc}' is not the id of an RGB camera of the rig "
+                          f"(RGB ids: {[s.id for s in rig.sensors if s.type == RGB]})")
     if rig.dvs_substeps < 0:
         raise ConfigError(f"{path}: dvs_substeps must be >= 0, got {rig.dvs_substeps}")
     return rig

@@ -108,13 +108,18 @@ class ViewGeometry:
 
         Camera intrinsics ``f = (W / 2) / tan(fov / 2)`` (horizontal fov, square pixels). RGB front / side
         views are centre squares of the shorter side: ``tan = min(W, H) / (2 f)``; the focus view is the
-        ``focus_crop`` centre of the raw front: ``tan = focus_crop / (2 f)``; DVS frames are at sensor
-        resolution: ``tan = tan(fov / 2)``.
+        ``focus_crop`` centre of the raw front: ``tan = focus_crop / (2 f)``, or, with a focus camera
+        (``views.focus_camera``), that camera's centre square; DVS frames are at sensor resolution:
+        ``tan = tan(fov / 2)``.
         """
         try:
             cams: dict[str, dict] = {}
+            fc = rig["views"].get("focus_camera", "")
             for s in rig["sensors"]:
                 if s["type"] not in (RGB, DVS):
+                    continue
+                if fc and s["id"] == fc:
+                    cams["rgb_focus"] = s
                     continue
                 role = "front" if abs(float(s["yaw"])) < 1e-6 else ("left" if float(s["yaw"]) > 0 else "right")
                 cams[f"{'rgb' if s['type'] == RGB else 'dvs'}_{role}"] = s
@@ -122,9 +127,10 @@ class ViewGeometry:
             for key, s in cams.items():
                 w, h, t = float(s["width"]), float(s["height"]), math.tan(math.radians(float(s["fov"])) / 2)
                 out[key] = t if key.startswith("dvs") else min(w, h) / w * t
-            front = cams["rgb_front"]
-            out["rgb_focus"] = float(rig["views"]["focus_crop"]) / float(front["width"]) \
-                * math.tan(math.radians(float(front["fov"])) / 2)
+            if not fc:
+                front = cams["rgb_front"]
+                out["rgb_focus"] = float(rig["views"]["focus_crop"]) / float(front["width"]) \
+                    * math.tan(math.radians(float(front["fov"])) / 2)
             lid = rig["lidar"]
             return ViewGeometry(out, int(lid["bev_size"]), float(lid["bev_px_per_m"]), float(lid["bev_back_m"]))
         except (KeyError, TypeError, ValueError) as e:
