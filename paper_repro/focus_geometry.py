@@ -1,11 +1,11 @@
-"""Can the focus view see a signal lamp? The geometry of every signal arm, and the lamp colour in stored views.
+"""Can the focus view see a signal lamp? The geometry of every signal arm, and the lit lamp's colour, rendered.
 
-    .venv/bin/python -m paper_repro.focus_geometry [--data DATA ...] [--json OUT]
+    .venv/bin/python -m paper_repro.focus_geometry [--render SUITE ...] [--lighting PRESET ...] [--json OUT]
 
 1. Geometry (no rendering): for every signal arm of the town (``build_town(WorldConfig().town)``) and every
    incoming lane, a camera at the rig's pose on the lane centre, 1 / 6 / 16 m behind the stop line (a car with
    its nose on the line, 5 m short, 15 m short): the distance to the signal head, its azimuth right of the
-   lane and its elevation, and the size in px of the 0.26 m lamp (``idvs.sensors.render.signal_boxes``) for
+   lane and its elevation, and the size in px of the lamp (``idvs.sensors.render.LAMP_SIZE_M``) for
    the focus view of each rig, in RENDERED pixels (one ray per pixel: what the view is made of): the front
    camera's ``(W / 2) / tan(fov / 2)`` for a crop (its upsampling adds no samples), the focus camera's own
    otherwise. Below one rendered pixel the lamp is hit by a ray or missed, by chance.
@@ -29,6 +29,7 @@ import numpy as np
 
 from idvs.data.shards import camera_roles, focus_camera
 from idvs.sensors.camera import Intrinsics, camera_pose, project
+from idvs.sensors.render import LAMP_DZ_M, LAMP_FACE_M, LAMP_SIZE_M
 from idvs.sensors.rig import RGB, RigConfig, SensorSuite, load_rig
 from idvs.sensors.spec import SensorSpec
 from idvs.sensors.views import focus_view
@@ -41,7 +42,6 @@ from idvs.sim.town import CONTROL_SIGNAL, build_town, right_normal
 from idvs.sim.types import Control, LightCol
 from idvs.sim.world import World, lanemap_for
 
-LAMP_M = 0.26  # [m] lamp face (idvs.sensors.render.signal_boxes: 0.26 x 0.26)
 BACKS_M = (1.0, 6.0, 16.0)  # [m] camera behind the stop line
 
 
@@ -85,10 +85,6 @@ def focus_focal_px(rig_name: str) -> tuple[float, float, float]:
     return f, fv, math.degrees(math.atan(v.focus / 2 / fv))
 
 
-LAMP_DZ = {RED: 0.33, YELLOW: 0.0, GREEN: -0.33}  # [m] lamp centre above the head centre (render.signal_boxes)
-LAMP_FACE_M = 0.19  # [m] lamp boxes' offset from the head centre towards the traffic they face
-
-
 def colour_margin(px: np.ndarray, state: int) -> float:
     """How much the lit lamp's colour dominates a pixel: red R - max(G, B), green G - R, yellow min(R, G) - B."""
     r, g, b = (float(c) for c in px)
@@ -101,13 +97,9 @@ def lamp_view_px(rig: RigConfig, ego_pose: tuple[float, float, float], lamp: np.
     cam = fc or camera_roles(rig, RGB)["front"]
     o, R = camera_pose(ego_pose, cam)
     u, v, _ = project(np.asarray(lamp, float)[None], o, R, Intrinsics(cam.width, cam.height, cam.fov))
-    vw = rig.views
-    if fc is None:  # the crop of the front, resized
-        k = vw.focus / vw.focus_crop
-        return float((u[0] - (cam.width - vw.focus_crop) / 2) * k), float((v[0] - (cam.height - vw.focus_crop) / 2) * k)
-    k = vw.focus / min(cam.width, cam.height)
-    return float((u[0] - (cam.width - min(cam.width, cam.height)) / 2) * k), \
-        float((v[0] - (cam.height - min(cam.width, cam.height)) / 2) * k)
+    side = rig.views.focus_crop if fc is None else min(cam.width, cam.height)  # the centre square the view is of
+    k = rig.views.focus / side
+    return float((u[0] - (cam.width - side) / 2) * k), float((v[0] - (cam.height - side) / 2) * k)
 
 
 def lit_lamp(light_row: np.ndarray) -> tuple[np.ndarray, int]:
@@ -115,7 +107,7 @@ def lit_lamp(light_row: np.ndarray) -> tuple[np.ndarray, int]:
     u = DIRS[int(light_row[LightCol.ARM])]
     state = int(light_row[LightCol.STATE])
     hx, hy, hz = (float(light_row[c]) for c in (LightCol.HEAD_X, LightCol.HEAD_Y, LightCol.HEAD_Z))
-    return np.array([hx + LAMP_FACE_M * u[0], hy + LAMP_FACE_M * u[1], hz + LAMP_DZ[state]]), state
+    return np.array([hx + LAMP_FACE_M * u[0], hy + LAMP_FACE_M * u[1], hz + LAMP_DZ_M[state]]), state
 
 
 def lamp_margin(rig: RigConfig, world: World, focus_view: np.ndarray, light_row: np.ndarray) -> float:
@@ -143,13 +135,14 @@ def line_margins(specs: list, rigs: dict[str, RigConfig], before_m: float = 3.5,
             for name, rig in rigs.items():
                 world.reset()
                 world.place_ego(jp.s_entry - before_m)
-                cam = focus_camera(rig) or camera_roles(rig, RGB)["front"]
+                fc = focus_camera(rig)
+                cam = fc or camera_roles(rig, RGB)["front"]
                 suite = SensorSuite.from_rig(replace(rig, sensors=[cam], faults=[]), world)
                 for _ in range(settle_steps):
                     suite.read()
                     world.step(Control(brake=1.0))
                 img = suite.read()[cam.id][1]
-                view = focus_view(img, rig.views.focus_crop, rig.views.focus, img if focus_camera(rig) else None)
+                view = focus_view(img, rig.views.focus_crop, rig.views.focus, img if fc else None)
                 gt = world.ground_truth()
                 mine = (gt.lights[:, LightCol.JUNCTION] == jp.junction) & (gt.lights[:, LightCol.ARM] == jp.arm_in)
                 out[name].append(lamp_margin(rig, world, view, gt.lights[mine][0]))
@@ -178,7 +171,7 @@ def main(argv: list[str] | None = None) -> None:
     az_max = float(np.abs(g["azimuth_deg"]).max())
     for rig in args.rigs:
         f, fv, half = focus_focal_px(rig)
-        lamp = [LAMP_M * f / float(d) for d in (near.min(), np.median(near))]
+        lamp = [LAMP_SIZE_M * f / float(d) for d in (near.min(), np.median(near))]
         res["rigs"][rig] = {"rendered_focal_px": round(f, 1), "view_focal_px": round(fv, 1),
                             "half_fov_deg": round(half, 1), "covers_worst_azimuth": bool(half >= az_max),
                             "lamp_rendered_px_at_line": [round(x, 2) for x in lamp]}

@@ -27,19 +27,26 @@ from pathlib import Path
 
 import numpy as np
 
+from idvs.configio import require
 from idvs.data.labels import derived_light_label
-from idvs.data.shards import SHARD_SUFFIX
+from idvs.data.shards import SHARD_SUFFIX, camera_roles
+from idvs.sensors.rig import RGB, load_rig
 from idvs.sim.signals import GREEN, RED, YELLOW
+from idvs.train.config import TrainConfig
 from paper_repro.light_head import STAND_MPS
 
-RANGE_M = 25.0  # [m] the range target's reach (configs/train/tiny_range.yaml light_range_m)
-CROP = 32  # [px] the tiny rig's focus_crop
+RANGE_M = TrainConfig().light_range_m  # [m] the range target's reach (configs/train/tiny_range.yaml: the same 25)
 NEAR_M = 10.0  # [m] ego centre to the line: the head <= ~30 m away, the lamp >= 1.3 rendered px in the focus camera
 
 
 def load(data: str | Path, routes: set[str]) -> dict[str, np.ndarray]:
     """Frames of `routes` with a signal within RANGE_M: focus (n, 64, 64, 3) / crop (n, 32, 32, 3) uint8 views, go
     (n,) bool, speed [m/s], dist [m] to the line."""
+    crop_rig = load_rig("tiny")
+    raw = camera_roles(crop_rig, RGB)["front"]
+    side, n_crop = crop_rig.views.front, crop_rig.views.focus_crop
+    require(side == min(raw.width, raw.height), f"focus probe: rig tiny's front view ({side} px) is not its raw "
+            f"front's centre square at scale 1 ({raw.width} x {raw.height}): the crop cannot be cut from it")
     out: dict[str, list] = {"focus": [], "crop": [], "go": [], "speed": [], "dist": []}
     for shard in sorted(Path(data).glob(f"*{SHARD_SUFFIX}")):
         route = shard.name.split("__")[0]
@@ -53,8 +60,8 @@ def load(data: str | Path, routes: set[str]) -> dict[str, np.ndarray]:
             continue
         focus = np.load(shard / "rgb_focus.npy", mmap_mode="r")[keep]
         front = np.load(shard / "rgb_front.npy", mmap_mode="r")[keep]
-        c0 = (front.shape[1] - CROP) // 2
-        crop = front[:, c0:c0 + CROP, c0:c0 + CROP]
+        c0 = (front.shape[1] - n_crop) // 2
+        crop = front[:, c0:c0 + n_crop, c0:c0 + n_crop]
         out["focus"].append(np.asarray(focus))
         out["crop"].append(np.asarray(crop))
         out["go"].append(state[keep] == GREEN)
@@ -72,12 +79,12 @@ def _net():
                          nn.AdaptiveMaxPool2d(1), nn.Flatten(), nn.Linear(64, 2))
 
 
-def _tensor(img: np.ndarray, size: int = 64):
+def _tensor(img: np.ndarray, size: int):
     import torch
     import torch.nn.functional as F
 
     x = torch.from_numpy(np.ascontiguousarray(img)).permute(0, 3, 1, 2).float() / 255.0
-    if x.shape[-1] != size:  # the crop: upsampled as make_views does (bilinear)
+    if x.shape[-1] != size:  # the crop: upsampled to the view size as make_views does (bilinear)
         x = F.interpolate(x, size=(size, size), mode="bilinear", align_corners=False)
     return x
 
@@ -92,14 +99,15 @@ def fit_and_score(train: dict, val: dict, view: str, epochs: int, seed: int = 0,
     w = torch.tensor([1.0 / max(1, int((y == 0).sum())), 1.0 / max(1, int((y == 1).sum()))]) * len(y) / 2
     loss_fn = torch.nn.CrossEntropyLoss(weight=w)
     rng = np.random.default_rng(seed)
+    size = train["focus"].shape[1]  # the focus view's size; the crop is upsampled to it
     for _ in range(epochs):
         for idx in np.array_split(rng.permutation(len(y)), max(1, len(y) // batch)):
             opt.zero_grad()
-            loss_fn(net(_tensor(train[view][idx])), y[idx]).backward()
+            loss_fn(net(_tensor(train[view][idx], size)), y[idx]).backward()
             opt.step()
     net.eval()
     with torch.no_grad():
-        pred = np.concatenate([net(_tensor(val[view][i:i + 256])).argmax(1).numpy()
+        pred = np.concatenate([net(_tensor(val[view][i:i + 256], size)).argmax(1).numpy()
                                for i in range(0, len(val["go"]), 256)]).astype(bool)
     right = pred == val["go"]
     standing = val["speed"] < STAND_MPS

@@ -575,6 +575,9 @@ def pedestrian_boxes(p: np.ndarray) -> Boxes:
 
 
 LAMP_RGB = {0: (1.0, 0.06, 0.02), 1: (1.0, 0.55, 0.0), 2: (0.1, 1.0, 0.35)}  # red, yellow, green
+LAMP_DZ_M = {0: 0.33, 1: 0.0, 2: -0.33}  # [m] each lamp's centre above the signal head's centre
+LAMP_SIZE_M = 0.26  # [m] side of a lamp's square face
+LAMP_FACE_M = 0.19  # [m] lamps' offset from the head's centre towards the traffic they face
 
 
 def signal_boxes(lights: np.ndarray, signs: np.ndarray, lamp: float) -> Boxes:
@@ -588,9 +591,10 @@ def signal_boxes(lights: np.ndarray, signs: np.ndarray, lamp: float) -> Boxes:
         state = lights[:, LightCol.STATE].astype(int)
         parts.append(make_boxes(hx - 0.3 * u[:, 0], hy - 0.3 * u[:, 1], 0.0, yaw, 0.18, 0.18, hz + 0.6, (0.2,) * 3))
         parts.append(make_boxes(hx, hy, 0.0, yaw, 0.35, 0.4, 1.1, (0.03,) * 3, zc=hz))
-        for st, dz in ((0, 0.33), (1, 0.0), (2, -0.33)):
+        for st, dz in LAMP_DZ_M.items():
             rgb = np.array(LAMP_RGB[st], np.float32)
-            bx = make_boxes(hx + 0.19 * u[:, 0], hy + 0.19 * u[:, 1], 0.0, yaw, 0.04, 0.26, 0.26, rgb * 0.15,
+            bx = make_boxes(hx + LAMP_FACE_M * u[:, 0], hy + LAMP_FACE_M * u[:, 1], 0.0, yaw, 0.04, LAMP_SIZE_M,
+                            LAMP_SIZE_M, rgb * 0.15,
                             zc=hz + dz, refl=0.9)
             bx.emit[:] = (state == st)[:, None] * rgb * lamp
             parts.append(bx)

@@ -1,16 +1,18 @@
 """The focus camera (rig_tiny_focus.yaml): a narrow-FOV render for InterFuser's focus view instead of a crop."""
 
 import math
+from dataclasses import asdict
 
 import numpy as np
 import pytest
 
 from idvs.configio import ConfigError
 from idvs.data.shards import camera_roles, focus_camera
-from idvs.sensors.rig import RGB, load_rig
+from idvs.sensors.render import LAMP_SIZE_M
+from idvs.sensors.rig import RGB, load_rig, rig_path
 from idvs.sensors.views import make_views
 from idvs.train.augment import ViewGeometry
-from paper_repro.focus_geometry import LAMP_M, focus_focal_px, head_geometry, line_margins
+from paper_repro.focus_geometry import focus_focal_px, head_geometry, line_margins
 
 
 def test_the_focus_camera_is_not_a_view_role_and_its_fov_is_the_views():
@@ -20,7 +22,6 @@ def test_the_focus_camera_is_not_a_view_role_and_its_fov_is_the_views():
     roles = camera_roles(rig, RGB)
     assert {r: s.id for r, s in roles.items()} == {"front": "rgb", "left": "rgb_left", "right": "rgb_right"}
     assert focus_camera(load_rig("tiny")) is None
-    from dataclasses import asdict
     g = ViewGeometry.from_rig(asdict(rig))
     assert g.tan_half_fov["rgb_focus"] == pytest.approx(math.tan(math.radians(18.0)))
     tiny = ViewGeometry.from_rig(asdict(load_rig("tiny")))  # the crop: 32 of the 128 px front at 100 deg
@@ -29,7 +30,7 @@ def test_the_focus_camera_is_not_a_view_role_and_its_fov_is_the_views():
 
 
 def test_a_focus_camera_that_is_not_an_rgb_camera_is_refused(tmp_path):
-    text = (load_rig.__globals__["rig_path"]("tiny_focus")).read_text()
+    text = rig_path("tiny_focus").read_text()
     for bad in ("focus_camera: nope", "focus_camera: dvs"):
         p = tmp_path / "rig_bad.yaml"
         p.write_text(text.replace("focus_camera: rgb_focus", bad))
@@ -57,9 +58,9 @@ def test_every_signal_head_at_the_line_is_in_the_focus_view_and_its_lamp_spans_a
     worst = float(np.abs(g["azimuth_deg"][at_line]).max())
     f, _, half = focus_focal_px("tiny_focus")
     assert half >= worst and half >= float(g["elevation_deg"].max())
-    assert LAMP_M * f / float(g["dist_m"][at_line].max()) >= 1.0  # every lamp at the line spans >= 1 ray
+    assert LAMP_SIZE_M * f / float(g["dist_m"][at_line].max()) >= 1.0  # every lamp at the line spans >= 1 ray
     f_crop, _, _ = focus_focal_px("tiny")
-    assert LAMP_M * f_crop / float(g["dist_m"][at_line].min()) < 1.0  # the crop: < 1 ray even at the nearest
+    assert LAMP_SIZE_M * f_crop / float(g["dist_m"][at_line].min()) < 1.0  # the crop: < 1 ray even at the nearest
 
 
 def test_the_focus_view_shows_the_lit_lamp_from_the_stop_line(suites):
@@ -70,8 +71,8 @@ def test_the_focus_view_shows_the_lit_lamp_from_the_stop_line(suites):
     m = line_margins(suites["town_short"][:4], rigs)
     focus, crop = np.array(m["tiny_focus"]), np.array(m["tiny"])
     assert len(focus) >= 5 and not np.isnan(focus).any()
-    assert focus.min() > 30.0, (focus, crop)  # uint8 levels; measured 39-158: the lit colour stands out at every line
-    assert focus.mean() > crop.mean() + 30.0, (focus, crop)  # measured: 87.4 vs 17.6 (the crop: 1 line of 5)
+    assert focus.min() > 30.0, (focus, crop)  # uint8 levels; measured 59-159: the lit colour stands out at every line
+    assert focus.mean() > crop.mean() + 30.0, (focus, crop)  # measured: 92.4 vs 34.2 (the crop: 2 lines of 5 over 30)
 
 
 def test_every_shipped_checkpoint_matches_its_rig_and_the_crop_default_is_not_hashed():
