@@ -52,6 +52,14 @@ class AutonomousAgent(ABC):
     def sensors(self) -> list[SensorSpec]:
         return []
 
+    def frozen_config(self) -> Any:
+        """After ``setup``: the config it resolved, self-contained (plain YAML-able data that names no other config
+        file), such that ``setup`` of a YAML file holding it resolves the same config; None (the default): the
+        agent's config is handed on as given. The evaluator and the collector write it once at the start of a run
+        and set every route's / episode's agent up from that file (``idvs.eval.run_manifest.freeze_agent_config``),
+        so a config file edited while a run goes on never reaches it."""
+        return None
+
     def set_global_plan(self, plan: GlobalPlan) -> None:
         self.plan = plan
 

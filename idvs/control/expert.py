@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from idvs.configio import to_dict
 from idvs.control.agent import AgentError, AutonomousAgent, GlobalPlan, SensorSpec
 from idvs.control.config import load_controller_config
 from idvs.control.controller import ControllerDebug, HybridController
@@ -52,6 +53,10 @@ class ExpertAgent(AutonomousAgent):
         self.controller = HybridController(self.cfg)
         self.world = None
         self.last: ExpertStep | None = None
+
+    def frozen_config(self) -> dict:
+        """The resolved controller config (its YAML is what ``setup`` reads)."""
+        return to_dict(self.cfg)
 
     def sensors(self) -> list[SensorSpec]:
         return [SensorSpec("sensor.other.gnss", "gps"), SensorSpec("sensor.other.imu", "imu"),

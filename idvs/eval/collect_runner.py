@@ -75,7 +75,7 @@ from idvs.eval.infractions import RouteMonitor, load_criteria
 from idvs.eval.pool import WorkerDeath, append_log, run_isolated
 from idvs.eval.preflight import check_out_path, load_world_checked, make_out_dir
 from idvs.eval.route_runner import check_agent_config, global_plan, start_agent
-from idvs.eval.run_manifest import check_identity, collect_run, inspect_agent
+from idvs.eval.run_manifest import check_identity, collect_run, freeze_agent_config, freeze_world_config, inspect_agent
 from idvs.fsio import atomic_write_text
 from idvs.sensors.faults import FaultSpec, check_faults
 from idvs.sensors.provenance import sensor_hash
@@ -171,23 +171,27 @@ def _refund(budget, n: int) -> None:
 
 
 @dataclass(frozen=True)
-class ConfigHashes:
-    """The run manifest's config hashes an episode's agents must resolve to (None: not checked)."""
+class RunConfigs:
+    """What a collection resolved once at its start, for its episodes: the config files their agents are set up
+    from (``root/frozen/``, ``run_manifest.freeze_agent_config``; None: the defaults) and the run manifest's
+    hashes those must resolve to (None: not checked)."""
 
-    expert: str | None = None
+    expert: str | None = None  # hashes
     driver: str | None = None
+    expert_config: str | None = None  # files
+    driver_config: str | None = None
 
 
 def run_episode(ep: Episode, root: Path, cfg: CollectConfig, world_config: str | None = None,
                 budget=None, progress: Callable[[int], None] | None = None,
-                rig: RigConfig | None = None, config_hashes: ConfigHashes | None = None) -> EpisodeResult:
+                rig: RigConfig | None = None, config_hashes: RunConfigs | None = None) -> EpisodeResult:
     """Drive one episode with the expert and write its shards (stale parts of an earlier try are removed).
 
     budget: the shared frame budget (``multiprocessing.Value``, UNLIMITED = no cap) or None. progress(1)
     is called per saved frame. rig: the resolved rig, faults included (default ``load_rig(cfg.rig)``);
-    its faults are seeded by the episode's traffic seed. config_hashes: the run manifest's expert / driver
-    config hashes; an agent that resolves another config (a controller YAML edited while the collection goes
-    on) raises ConfigChanged before the episode drives.
+    its faults are seeded by the episode's traffic seed. config_hashes: the expert / driver config files the
+    collection froze at its start and the run manifest's hashes of them; an agent that resolves another config
+    (a frozen file altered by hand) raises ConfigChanged before the episode drives.
     """
     wall0 = time.perf_counter()
     if budget is not None and budget.value == 0:  # the --frames cap is reached: nothing to build
@@ -196,16 +200,17 @@ def run_episode(ep: Episode, root: Path, cfg: CollectConfig, world_config: str |
     rig = rig or load_rig(cfg.rig)
     world = World(ep.spec, load_world_config(world_config), where=f"episode {ep.episode_id}")
     sensors = SensorSuite.from_rig(rig, world, fault_seed=ep.traffic_seed)
+    hashes = config_hashes or RunConfigs()
     agent = make_agent("expert")
-    agent.setup()
-    hashes = config_hashes or ConfigHashes()
-    check_agent_config(agent, None, hashes.expert, "expert")
+    agent.setup(hashes.expert_config)
+    check_agent_config(agent, hashes.expert_config, hashes.expert, "expert")
     agent.set_privileged(world)
     agent.set_global_plan(global_plan(world.route))
     dc = cfg.driver
-    driver = start_agent(world, dc.agent, dc.agent_config, dc.checkpoint) if dc.dagger else None
+    driver_config = hashes.driver_config or dc.agent_config
+    driver = start_agent(world, dc.agent, driver_config, dc.checkpoint) if dc.dagger else None
     if driver is not None:
-        check_agent_config(driver, dc.agent_config, hashes.driver, "driver")
+        check_agent_config(driver, driver_config, hashes.driver, "driver")
         check_driver_rig(driver, rig)
     schedule = DriverSchedule(dc, np.random.default_rng(np.random.SeedSequence([ep.traffic_seed, 0xDA6])))
     monitor = RouteMonitor(world, load_criteria())
@@ -266,7 +271,7 @@ def log_path(root: Path, episode_id: str) -> Path:
 
 def run_episode_guarded(ep: Episode, root: Path, cfg: CollectConfig, world_config: str | None, budget,
                         progress: Callable[[int], None] | None, rig: RigConfig,
-                        config_hashes: ConfigHashes | None = None) -> EpisodeResult | EpisodeFailure:
+                        config_hashes: RunConfigs | None = None) -> EpisodeResult | EpisodeFailure:
     """``run_episode``, an exception (or SystemExit) turned into an EpisodeFailure (traceback -> its log)."""
     t0 = time.perf_counter()
     try:
@@ -287,7 +292,7 @@ class _EpisodeJob:
 
 
 def _episode_worker(root: Path, cfg: CollectConfig, world_config: str | None, rig: RigConfig, budget,
-                    config_hashes: ConfigHashes, job: _EpisodeJob) -> EpisodeResult | EpisodeFailure:
+                    config_hashes: RunConfigs, job: _EpisodeJob) -> EpisodeResult | EpisodeFailure:
     """Worker process body (output already redirected to the episode's log); one thread per process."""
     import cv2
 
@@ -318,8 +323,8 @@ def collect(root: Path, cfg: CollectConfig, workers: int = 1, frames: int | None
     specs = load_recipe_routes(cfg.recipe, seeds, world_config)
     dc = cfg.driver
     driver = inspect_agent(dc.agent, dc.agent_config, dc.checkpoint) if dc.dagger else None
-    run = collect_run(inspect_agent("expert"), world, cfg.recipe, specs, seeds, load_criteria(), driver)
-    hashes = ConfigHashes(run["identity"]["agent_config"], run["identity"].get("driver_config"))
+    expert = inspect_agent("expert")
+    run = collect_run(expert, world, cfg.recipe, specs, seeds, load_criteria(), driver)
     if max_routes:
         specs = specs[:max_routes]
     episodes = make_episodes(specs, cfg)
@@ -344,6 +349,11 @@ def collect(root: Path, cfg: CollectConfig, workers: int = 1, frames: int | None
     make_out_dir(root)
     sh.remove_temporaries(root)
     sh.write_manifest(root, manifest)  # the run's identity is on disk before any episode runs
+    # the configs resolved above, written once: every episode's worker reads these, never the files they came from
+    hashes = RunConfigs(run["identity"]["agent_config"], run["identity"].get("driver_config"),
+                        freeze_agent_config(expert, root, "expert"),
+                        freeze_agent_config(driver, root, "driver") if driver is not None else None)
+    world_config = freeze_world_config(world, root)
     atomic_write_text(root / "collect_config.yaml", yaml.safe_dump({"collect": to_dict(cfg), "rig": cfg.rig,
                                                                    "faults": to_dict(rig.faults)}))
     done = set(manifest["episodes"])

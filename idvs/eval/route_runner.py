@@ -42,8 +42,9 @@ class RouteJob:
     max_steps: int | None = None  # cut the run short (tests); the record says "Failed - step limit"
     faults: tuple[FaultSpec, ...] = ()  # sensor faults injected into the agent's readings (seeded by `seed`)
     checkpoint: str | None = None  # a learned agent's weights (set as its checkpoint_path before setup)
-    # the run manifest's agent_config hash: a worker whose agent resolves another config (a controller YAML
-    # edited while the run goes on) refuses to drive, so one run never mixes two configs
+    # the run manifest's agent_config hash: a worker whose agent resolves another config refuses to drive, so one
+    # run never mixes two configs (the evaluator hands the workers the config it froze at the start,
+    # run_manifest.freeze_agent_config; this catches an agent without a frozen form whose YAML was edited)
     agent_config_hash: str | None = None
     # [ms] latency in the loop: each control acts this long after the readings it came from (idvs.eval.delay)
     action_delay_ms: float = 0.0
@@ -94,7 +95,7 @@ class ConfigChanged(RuntimeError):
 def check_agent_config(agent: AutonomousAgent, agent_config: str | None, expected: str | None,
                        role: str = "agent") -> None:
     """ConfigChanged (the agent destroyed) unless the set-up agent's resolved config hashes to `expected`, the
-    run manifest's (None: no check): a controller YAML edited while a run goes on never mixes into it."""
+    run manifest's (None: no check): a config that changed since the run started never mixes into it."""
     if expected is None:
         return
     from idvs.eval.run_manifest import agent_resolved_config, config_hash

@@ -82,7 +82,7 @@ def run_eval(req: EvalRequest, say: Callable[[str], Any] = print) -> EvalOutcome
     from idvs.eval.preflight import check_out_path
     from idvs.eval.results import load_route_records
     from idvs.eval.route_runner import RouteJob, run_route
-    from idvs.eval.run_manifest import eval_manifest, inspect_agent, open_run
+    from idvs.eval.run_manifest import eval_manifest, freeze_agent_config, freeze_world_config, inspect_agent, open_run
     from idvs.eval.scoring import load_scoring_config
     from idvs.sensors.faults import check_faults
 
@@ -105,7 +105,9 @@ def run_eval(req: EvalRequest, say: Callable[[str], Any] = print) -> EvalOutcome
                              scoring, req.action_delay_ms)
     for note in open_run(out, manifest):  # refuses an --out made by another agent / config / limit
         say(note)
-    jobs = [RouteJob(s.route_id, s.seed, s, req.agent, req.suite, req.world_config, req.agent_config,
+    # the configs resolved above, written once: every route's worker reads these, never the files they came from
+    agent_config, world_config = freeze_agent_config(agent, out), freeze_world_config(world, out)
+    jobs = [RouteJob(s.route_id, s.seed, s, req.agent, req.suite, world_config, agent_config,
                      req.max_steps, tuple(req.faults), agent.checkpoint_path, manifest["identity"]["agent_config"],
                      req.action_delay_ms, str(out / "scenes") if req.scenes else None)
             for s in specs]

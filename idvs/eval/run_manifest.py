@@ -40,6 +40,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 import idvs
 from idvs.configio import ConfigError, read_yaml, to_dict
 from idvs.control.agent import AGENTS, AgentError, resolve_agent
@@ -145,6 +147,7 @@ class AgentInfo:
     checkpoint_path: str | None
     checkpoint_sha256: str | None
     rig: Any = None  # the agent's RigConfig when it drives with one (learned agents), else None
+    frozen: Any = None  # its ``frozen_config()``: the resolved config, self-contained (None: it has none)
 
 
 def load_agent_class(name: str) -> type:
@@ -187,6 +190,7 @@ def inspect_agent(name: str, agent_config: str | None = None, checkpoint: str | 
         config = agent_resolved_config(agent, raw)
         ckpt = getattr(agent, "checkpoint_path", None)
         rig = getattr(agent, "rig", None)
+        frozen = agent.frozen_config()
         agent.destroy()
     except (ConfigError, AgentError):
         raise
@@ -203,7 +207,32 @@ def inspect_agent(name: str, agent_config: str | None = None, checkpoint: str | 
             raise ConfigError(f"agent '{name}': checkpoint {ckpt}: file not found")
         ckpt_sha = file_sha256(ckpt)
     return AgentInfo(name, AGENTS.get(name, name), bool(cls.table_row), agent_config, config, sensors,
-                     None if ckpt is None else str(ckpt), ckpt_sha, rig if isinstance(rig, RigConfig) else None)
+                     None if ckpt is None else str(ckpt), ckpt_sha, rig if isinstance(rig, RigConfig) else None, frozen)
+
+
+FROZEN_DIR = "frozen"  # in a run / dataset directory: the configs its workers read, written once at its start
+
+
+def freeze_agent_config(agent: AgentInfo, root: Path, role: str = "agent") -> str | None:
+    """The agent config file every worker of the run in `root` sets its agent up with: ``root/frozen/<role>.yaml``,
+    written now (atomically) from the config `agent` resolved at the start (``AutonomousAgent.frozen_config``), so
+    editing a controller YAML while the run goes on changes nothing in it (a resume re-resolves the files and
+    ``open_run`` / ``check_identity`` refuse one that changed). An agent without a frozen form keeps its own
+    ``config_path`` (its workers then check the resolved hash: ``route_runner.check_agent_config``)."""
+    if agent.frozen is None:
+        return agent.config_path
+    path = Path(root) / FROZEN_DIR / f"{role}.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, yaml.safe_dump(agent.frozen, sort_keys=False))
+    return str(path)
+
+
+def freeze_world_config(world: Any, root: Path) -> str:
+    """``root/frozen/world.yaml``: the resolved world config the run's workers load (as ``freeze_agent_config``)."""
+    path = Path(root) / FROZEN_DIR / "world.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, yaml.safe_dump(to_dict(world), sort_keys=False))
+    return str(path)
 
 
 def resolved_sensors(sensors: Sequence[SensorSpec], rig: RigConfig | None = None) -> dict:

@@ -29,9 +29,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from idvs.configio import ConfigError, read_yaml
+from idvs.configio import ConfigError, read_yaml, to_dict
 from idvs.control.agent import AutonomousAgent, GlobalPlan, SensorSpec
-from idvs.control.config import LEARNED_CONFIG_PATH, load_controller_config
+from idvs.control.config import LEARNED_CONFIG_PATH, controller_config_from_dict, load_controller_config
 from idvs.control.controller import INTENT_WAYPOINT, ControllerDebug, HybridController
 from idvs.control.perception import Perception
 from idvs.control.planner import RouteLine, RoutePlanner, world_to_ego
@@ -135,7 +135,9 @@ class InterFuserAgent(AutonomousAgent):
         self.window = EventWindow(self.rig, load_collect_config().event_window_steps)
         # a controller YAML path, or configs/control/learned.yaml (the defaults + the tracker settings a learned
         # density map needs)
-        self.cfg = load_controller_config(raw.get("controller") or LEARNED_CONFIG_PATH)
+        ctl = raw.get("controller")  # a path, or (a frozen config, ``frozen_config``) the resolved mapping itself
+        self.cfg = controller_config_from_dict(ctl, source=f"{config}: controller") if isinstance(ctl, dict) \
+            else load_controller_config(ctl or LEARNED_CONFIG_PATH)
         heading = (json.loads(meta.get("model_config") or "{}").get("loss") or {}).get("density_heading", "direction")
         if heading == "axis" and self.cfg.tracker.velocity_source == "detection":
             raise ConfigError(f"{ckpt}: its density map gives box axes, not directions of travel (loss "
@@ -152,6 +154,11 @@ class InterFuserAgent(AutonomousAgent):
         if mc.uses_events or (want == "interfuser_dvs") != bool(mc.dvs_views):
             raise ConfigError(f"{ckpt}: a '{mc.name}' model ({'with' if mc.dvs_views else 'without'} DVS views), "
                               f"not an {want} checkpoint")
+
+    def frozen_config(self) -> dict:
+        """The agent config with its controller resolved inline (``setup`` takes the mapping as ``controller``) and
+        the checkpoint and thread count it set up with."""
+        return {"checkpoint": self.checkpoint_path, "threads": self.threads, "controller": to_dict(self.cfg)}
 
     def sensors(self) -> list[SensorSpec]:
         return list(self.rig.sensors)

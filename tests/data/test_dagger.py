@@ -132,10 +132,12 @@ def test_union_refusals(runs, tmp_path):
         sh.write_union(tmp_path / "full", [runs["expert"], runs["learner"]])
 
 
-def test_an_episode_refuses_a_driver_config_edited_after_the_collection_started(tmp_path, monkeypatch):
-    """The manifest hashes the driver's resolved config when the collection starts; an episode whose driver
-    resolves another one (its controller YAML edited meanwhile) fails as ConfigChanged before it drives, and
-    the rerun with the file restored collects it."""
+def test_a_driver_config_edited_after_the_collection_started_never_reaches_it(tmp_path, monkeypatch):
+    """The collection resolves the driver's and the expert's configs once, at its start, into root/frozen/; an
+    episode run after the driver's controller YAML was edited drives with the config the run started with, and a
+    rerun (a resume) with the edited file is refused up front instead of mixing two controllers."""
+    import yaml
+
     from idvs.eval import collect_runner
 
     ctl = tmp_path / "ctl.yaml"
@@ -153,9 +155,14 @@ def test_an_episode_refuses_a_driver_config_edited_after_the_collection_started(
     monkeypatch.setattr(collect_runner, "collect_run", collect_run_then_edit)
     root = tmp_path / "ds"
     m = collect(root, cfg, workers=1, frames=2, max_routes=1, progress=False)
-    (bad,) = m["failed"]
-    assert m["episodes"] == {} and m["failed"][bad]["status"].startswith("Crashed - ConfigChanged: the driver's")
+    assert m["failed"] == {} and len(m["episodes"]) == 1
+    frozen = yaml.safe_load((root / "frozen" / "driver.yaml").read_text())
+    assert frozen["controller"]["traffic"]["red_release_steps"] == 20  # what the episode drove with
+    assert yaml.safe_load((root / "frozen" / "expert.yaml").read_text())["traffic"]["red_release_steps"] > 0
+    assert (root / "frozen" / "world.yaml").is_file()
     monkeypatch.setattr(collect_runner, "collect_run", real)
+    with pytest.raises(ConfigError, match="driver"):  # the file now says 40: not the run's driver config
+        collect(root, cfg, workers=1, frames=4, max_routes=1, progress=False)
     ctl.write_text("traffic:\n  red_release_steps: 20\n")
-    m = collect(root, cfg, workers=1, frames=2, max_routes=1, progress=False)
-    assert list(m["episodes"]) == [bad] and m["failed"] == {}
+    m = collect(root, cfg, workers=1, frames=4, max_routes=1, progress=False)
+    assert m["failed"] == {}

@@ -133,3 +133,54 @@ def test_a_worker_refuses_an_agent_config_changed_since_the_run_started(suites, 
     ctl.write_text("traffic:\n  red_release_steps: 5\n")  # edited while the run goes on
     with pytest.raises(ConfigChanged, match="not the run's"):
         run_route(job, tmp_path / "log.txt")
+
+
+@pytest.mark.parametrize("agent", ["expert", "interfuser_dvs"])
+def test_frozen_config_resolves_to_what_the_agent_set_up_with(agent: str, tmp_path: Path):
+    """``frozen_config`` is self-contained: an agent set up from the YAML it wrote resolves the same config (hash)
+    as from the files it came from, and that YAML names no config file (the controller is inline)."""
+    ctl = tmp_path / "ctl.yaml"
+    ctl.write_text("extends: learned\ntraffic:\n  red_release_steps: 7\n")
+    src = str(ctl)
+    if agent != "expert":  # a learned agent's config points at its controller YAML
+        src = str(tmp_path / "agent.yaml")
+        Path(src).write_text(f"controller: {ctl}\nthreads: 1\n")
+    info = rm.inspect_agent(agent, src)
+    path = rm.freeze_agent_config(info, tmp_path / "run")
+    assert path == str(tmp_path / "run" / "frozen" / "agent.yaml")
+    assert str(tmp_path) not in Path(path).read_text().replace(str(info.checkpoint_path), "")
+    ctl.write_text("traffic:\n  red_release_steps: 3\n")  # the source changes; the frozen file does not
+    again = rm.inspect_agent(agent, path)
+    assert rm.config_hash(again.config) == rm.config_hash(info.config)
+    assert again.frozen == info.frozen
+
+
+def test_an_eval_drives_with_the_configs_it_started_with(tmp_path: Path, monkeypatch):
+    """`idvs eval` freezes the agent and world configs into OUT/frozen/ once the run is open; a controller YAML
+    edited after that (here: right after open_run) never reaches a route, where before the worker refused to
+    drive; the resume with the edited file is refused up front."""
+    import yaml
+
+    from idvs.eval.run import EvalRequest, run_eval
+
+    ctl = tmp_path / "ctl.yaml"
+    ctl.write_text("traffic:\n  red_release_steps: 20\n")
+    real = rm.open_run
+
+    def open_then_edit(*a, **kw):
+        notes = real(*a, **kw)
+        ctl.write_text("traffic:\n  red_release_steps: 40\n")
+        return notes
+
+    monkeypatch.setattr(rm, "open_run", open_then_edit)
+    out = tmp_path / "run"
+    req = EvalRequest(agent="expert", suite="town_short", agent_config=str(ctl), max_routes=1, max_steps=5,
+                      workers=1, out=str(out), progress=False)
+    outcome = run_eval(req, say=lambda _: None)
+    (rec,) = outcome.records
+    assert rec.status == "Failed - step limit"  # driven, not refused
+    assert yaml.safe_load((out / "frozen" / "agent.yaml").read_text())["traffic"]["red_release_steps"] == 20
+    assert (out / "frozen" / "world.yaml").is_file()
+    monkeypatch.setattr(rm, "open_run", real)
+    with pytest.raises(ConfigError, match="agent config"):
+        run_eval(req, say=lambda _: None)
