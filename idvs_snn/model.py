@@ -31,7 +31,7 @@ from idvs.models.backbones import (
     CheckpointInit,
     init_from_checkpoint,
 )
-from idvs.models.interfuser import QueryDecoder, build_heads, dvs_view_sizes, square_view
+from idvs.models.interfuser import QueryDecoder, build_heads, dvs_view_sizes, head_inputs, square_view
 from idvs.models.outputs import ModelOutput
 from idvs.models.tokens import Tokenizer
 from idvs.sensors.rig import DVS, RGB, load_rig
@@ -158,7 +158,7 @@ class SnnAft(nn.Module):
         hs, _ = self.decoder(memory)
         g = self.decoder.groups
         return self.heads(hs[:, g["density"]], hs[:, g["traffic"].start], hs[:, g["waypoints"]], batch.speed,
-                          batch.target_point, batch.command, batch.lidar if self.cfg.density_bev else None)
+                          batch.target_point, batch.command, **head_inputs(self.cfg, batch))
 
     def forward(self, batch: Sample, return_attention: bool = False) -> ModelOutput:
         if return_attention:

@@ -94,6 +94,9 @@ class ModelConfig:
     # channels of the LiDAR-BEV density path added to the query head's map (heads.BevDensityHead; 0 = none,
     # InterFuser). Ours: the tiny models' 5 x 5 queries over 6 x 6 LiDAR tokens did not learn to localise
     density_bev: int = 0
+    # channels of the focus-view light path added to the traffic query's light logits (heads.FocusLightHead;
+    # 0 = none, InterFuser). Ours: issue 13, the query head did not read a ~2 px lamp through stride-16 tokens
+    light_focus: int = 0
     gru_hidden: int = 64  # waypoint GRU hidden size (InterFuser: 64)
     channels_last: bool = True  # feed backbones NHWC tensors (ours: ~25 % faster CPU convolutions)
 
@@ -146,6 +149,8 @@ class ModelConfig:
                 f"density_decoder: 'cell_mlp' or 'patch_linear', got {self.density_decoder!r}")
         require(self.density_bev >= 0, "density_bev: need >= 0 channels")
         require(self.density_bev == 0 or self.lidar, "density_bev: needs the LiDAR (lidar: true)")
+        require(self.light_focus >= 0, "light_focus: need >= 0 channels")
+        require(self.light_focus == 0 or "focus" in self.rgb_views, "light_focus: needs the focus view (rgb_views)")
 
     @property
     def uses_events(self) -> bool:

@@ -37,6 +37,16 @@
   6 x 6 LiDAR tokens of 4 m the tiny models did not place objects in 1 m cells (issue 13); a convolution
   that sees the points of each cell at that cell is translation-equivariant and learns it in a few hundred
   steps. The transformer path still adds what the cameras see.
+- Focus light path (``light_focus: C`` > 0, ours): a small fully convolutional net on the focus view whose
+  global max over positions is ADDED to the traffic query's light logits:
+
+      l = W_l h_traffic + b_l + W_f maxpool_xy(ReLU(conv_3x3)(MaxPool_2(ReLU(conv_3x3)^2(I_focus)))) + b_f
+
+  W_f, b_f start at zero, so the model starts as the query head alone. Why: at a stop line the lit lamp is ~2
+  rendered px of the tiny_focus rig's focus view (paper_repro/focus_geometry.py), and the traffic query reads
+  it only through stride-16 backbone tokens and one decoder layer (issue 13: fine-tuned on that view, the
+  query head's P(green) at a standing green did not move); a max over a full-resolution colour feature map
+  sees a small lit blob anywhere in the view.
 """
 
 from __future__ import annotations
@@ -143,29 +153,53 @@ class BevDensityHead(nn.Module):
         return m[..., 0], m[..., 1:]
 
 
+class FocusLightHead(nn.Module):
+    """Focus view (B, 3, F, F) -> light logits (B, N_LIGHT_CLASSES), added to the query head's (module docstring)."""
+
+    def __init__(self, in_chans: int, channels: int) -> None:
+        super().__init__()
+        self.body = nn.Sequential(nn.Conv2d(in_chans, channels, 3, padding=1), nn.ReLU(inplace=True),
+                                  nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU(inplace=True),
+                                  nn.MaxPool2d(2),
+                                  nn.Conv2d(channels, 2 * channels, 3, padding=1), nn.ReLU(inplace=True))
+        self.out = nn.Linear(2 * channels, N_LIGHT_CLASSES)
+        nn.init.zeros_(self.out.weight)
+        nn.init.zeros_(self.out.bias)
+
+    def forward(self, focus: torch.Tensor) -> torch.Tensor:
+        return self.out(self.body(focus.float()).amax(dim=(2, 3)))
+
+
 class Heads(nn.Module):
     """All heads; the decoder hands them its query features by group (and the BEV, with a BEV density path)."""
 
     def __init__(self, dim: int, density_grid: int, density_hidden: int, density_cell_dim: int,
-                 gru_hidden: int, density_decoder: str = "cell_mlp", bev: BevDensityHead | None = None) -> None:
+                 gru_hidden: int, density_decoder: str = "cell_mlp", bev: BevDensityHead | None = None,
+                 focus_light: FocusLightHead | None = None) -> None:
         super().__init__()
         self.waypoints = WaypointGRU(dim, gru_hidden)
         self.density = DensityHead(dim, density_grid, density_hidden, density_cell_dim, density_decoder)
         self.density_bev = bev
         self.light = nn.Linear(dim, N_LIGHT_CLASSES)
+        self.focus_light = focus_light
         self.stop_sign = nn.Linear(dim, 1)
         self.junction = nn.Linear(dim, 1)
 
     def forward(self, density_q: torch.Tensor, traffic_q: torch.Tensor, waypoint_q: torch.Tensor,
                 speed: torch.Tensor, target_point: torch.Tensor, command: torch.Tensor,
-                lidar: torch.Tensor | None = None) -> ModelOutput:
-        """density_q (B, Q^2, D), traffic_q (B, D), waypoint_q (B, L, D) [, LiDAR BEV] -> raw outputs."""
+                lidar: torch.Tensor | None = None, focus: torch.Tensor | None = None) -> ModelOutput:
+        """density_q (B, Q^2, D), traffic_q (B, D), waypoint_q (B, L, D) [, LiDAR BEV, focus view] -> raw outputs."""
         logit, meta = self.density(density_q, speed)
         if self.density_bev is not None:
             if lidar is None:
                 raise ValueError("heads: the BEV density path needs the LiDAR BEV")
             bev_logit, bev_meta = self.density_bev(lidar)
             logit, meta = logit + bev_logit, meta + bev_meta
+        light = self.light(traffic_q)
+        if self.focus_light is not None:
+            if focus is None:
+                raise ValueError("heads: the focus light path needs the focus view")
+            light = light + self.focus_light(focus)
         return ModelOutput(waypoints=self.waypoints(waypoint_q, target_point, command),
-                           traffic_light=self.light(traffic_q), stop_sign=self.stop_sign(traffic_q)[:, 0],
+                           traffic_light=light, stop_sign=self.stop_sign(traffic_q)[:, 0],
                            junction=self.junction(traffic_q)[:, 0], density_logit=logit, density_meta=meta)

@@ -33,7 +33,7 @@ from idvs.models.backbones import (
     transfer_rgb_to_dvs,
 )
 from idvs.models.config import ModelConfig
-from idvs.models.heads import BevDensityHead, Heads
+from idvs.models.heads import BevDensityHead, FocusLightHead, Heads
 from idvs.models.inputs import input_shapes
 from idvs.models.outputs import ModelOutput
 from idvs.models.tokens import Tokenizer, TokenLayout, modality, sine_position_encoding
@@ -138,8 +138,15 @@ def build_heads(cfg: ModelConfig, rig: RigConfig | None) -> Heads:
     if cfg.density_bev:
         lid = rig.lidar
         bev = BevDensityHead(LIDAR_CHANNELS, cfg.density_bev, lid.bev_size, lid.bev_px_per_m, lid.bev_back_m)
+    focus = FocusLightHead(RGB_CHANNELS, cfg.light_focus) if cfg.light_focus else None
     return Heads(cfg.embed_dim, cfg.density_grid, cfg.density_hidden, cfg.density_cell_dim, cfg.gru_hidden,
-                 cfg.density_decoder, bev)
+                 cfg.density_decoder, bev, focus)
+
+
+def head_inputs(cfg: ModelConfig, batch: Sample) -> dict[str, torch.Tensor | None]:
+    """The image inputs the heads read beside the query features: the LiDAR BEV (``density_bev``) and the focus
+    view (``light_focus``), None where not configured."""
+    return {"lidar": batch.lidar if cfg.density_bev else None, "focus": batch.rgb_focus if cfg.light_focus else None}
 
 
 def dvs_view_sizes(cfg: ModelConfig, rig: RigConfig | None) -> dict[str, int]:
@@ -224,7 +231,7 @@ class InterFuser(nn.Module):
         hs, dec_attn = self.decoder(memory, return_attention)  # (B, Nq, D)
         g = self.decoder.groups
         out = self.heads(hs[:, g["density"]], hs[:, g["traffic"].start], hs[:, g["waypoints"]], batch.speed,
-                         batch.target_point, batch.command, batch.lidar if self.cfg.density_bev else None)
+                         batch.target_point, batch.command, **head_inputs(self.cfg, batch))
         if return_attention:
             out.attention = attention_summary(layout, enc_attn, dec_attn, g)
         return out
