@@ -8,6 +8,7 @@ Layout of a dataset directory::
         <key>.npy                          one standard numpy ``.npy`` file per array
     DIR/logs/<episode>.log                 a collection worker's output; a failed episode's traceback
     DIR/collect_config.yaml                the resolved collection config
+    DIR/frozen/{expert,driver,world}.yaml  the agent / world configs its episodes read, resolved at its start
 
 A shard is a directory of ``.npy`` files (``FORMAT``, ``SCHEMA_VERSION``): ``open_shard`` opens each
 with ``np.load(path, mmap_mode="r")``, so random frame access reads only the bytes it touches. With
@@ -453,7 +454,8 @@ def check_dataset(root: Path, verify: bool = True) -> tuple[int, list[str]]:
     return frames, problems
 
 
-KNOWN_ENTRIES = (MANIFEST, "logs", "collect_config.yaml")  # what a dataset root holds besides its shards
+FROZEN_DIR = "frozen"  # a run's configs, resolved once at its start (idvs.eval.run_manifest.freeze_agent_config)
+KNOWN_ENTRIES = (MANIFEST, "logs", "collect_config.yaml", FROZEN_DIR)  # what a dataset root holds besides its shards
 
 
 def unlisted_entries(root: Path, manifest: dict | None = None) -> list[str]:

@@ -45,6 +45,7 @@ import yaml
 import idvs
 from idvs.configio import ConfigError, read_yaml, to_dict
 from idvs.control.agent import AGENTS, AgentError, resolve_agent
+from idvs.data.shards import FROZEN_DIR  # in a run / dataset directory: the configs its workers read
 from idvs.eval.preflight import make_out_dir
 from idvs.fsio import atomic_write_text
 from idvs.sensors.rig import RigConfig, SensorError, check_rig
@@ -210,7 +211,6 @@ def inspect_agent(name: str, agent_config: str | None = None, checkpoint: str | 
                      None if ckpt is None else str(ckpt), ckpt_sha, rig if isinstance(rig, RigConfig) else None, frozen)
 
 
-FROZEN_DIR = "frozen"  # in a run / dataset directory: the configs its workers read, written once at its start
 
 
 def freeze_agent_config(agent: AgentInfo, root: Path, role: str = "agent") -> str | None:
