@@ -88,6 +88,10 @@ class TrainConfig:
     # [m] idvs.data.labels.JUNCTION_RANGE_M, the junction head's range (>= its LIGHT_RANGE_M; not imported here:
     # labels pulls in the town and highway-env; tests/train/test_config.py ties the two)
     light_range_m: float = 25.0
+    # parameter-name prefixes that train (ours; empty = every parameter): the rest is frozen (requires_grad off,
+    # and a module holding only frozen parameters stays in eval mode, so its BatchNorm statistics do not move) --
+    # a head fine-tuned alone on a trained model (``idvs.train.trainer.freeze_except``)
+    trainable: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         require(self.light_brake_decel > 0.0, "train: need light_brake_decel > 0")

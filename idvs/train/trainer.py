@@ -46,7 +46,8 @@ import os
 import random
 import sys
 import time
-from collections.abc import Callable, Iterator
+import types
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, is_dataclass
 from datetime import timedelta
 from pathlib import Path
@@ -102,6 +103,35 @@ def default_loss_fn(out: ModelOutput, batch: Sample, loss_cfg: Any) -> tuple[tor
     from idvs.models.losses import compute_losses
 
     return compute_losses(out, batch, loss_cfg)
+
+
+def _eval_only(module: nn.Module, mode: bool = True) -> nn.Module:
+    """``train`` of a frozen module: stays in eval mode whatever it is asked (``freeze_except``)."""
+    return nn.Module.train(module, False)
+
+
+def freeze_except(model: nn.Module, prefixes: Sequence[str]) -> int:
+    """Freeze every parameter whose name starts with none of `prefixes` (empty: freeze nothing) and pin each module
+    that holds parameters, all of them frozen, to eval mode (its ``train`` is replaced: BatchNorm uses and keeps its
+    running statistics, so the frozen part computes exactly what it computed before). Returns how many parameter
+    tensors were frozen; ConfigError when a prefix names no parameter."""
+    if not prefixes:
+        return 0
+    names = [n for n, _ in model.named_parameters()]
+    unknown = [p for p in prefixes if not any(n.startswith(p) for n in names)]
+    if unknown:
+        raise ConfigError(f"train.trainable: {unknown} name no parameter of the model")
+    frozen = 0
+    for n, p in model.named_parameters():
+        if not any(n.startswith(q) for q in prefixes):
+            p.requires_grad_(False)
+            frozen += 1
+    for m in model.modules():
+        own = list(m.parameters())
+        if own and not any(p.requires_grad for p in own):
+            m.train = types.MethodType(_eval_only, m)
+            nn.Module.train(m, False)
+    return frozen
 
 
 def default_init_fn(model: nn.Module, state_dict: dict[str, torch.Tensor]) -> Any:
@@ -604,6 +634,9 @@ def _train(tc: TrainConfig, mcfg: Any, mcfg_dict: dict, model_name: str, ds: Dri
     init_report = None
     if init_from is not None and not resume:
         init_report = init_fn(model, load_weights(init_from))
+    frozen = freeze_except(model, tc.trainable)
+    if frozen and ctx.is_main:
+        print(f"idvs train: {frozen} parameter tensors frozen; training only {', '.join(tc.trainable)}")
     model.to(ctx.device)
     decay, no_decay = [], []
     for _, p in sorted(model.named_parameters()):
