@@ -14,7 +14,9 @@ braking`` / ``range`` score against another target (idvs.data.labels.braking_lig
 state within 6 m + v^2 / (2 x 2.5 m/s^2) of its line; range_light_label: within 25 m; datasets from session 15
 on); with
 ``--split-from RECORD.json`` every checkpoint is measured on the split of that one record (a fine-tuned model
-and its parent on the same held-out frames).
+and its parent on the same held-out frames). A model with the focus light path (``light_focus``,
+idvs.models.heads.FocusLightHead) also gets the path's own mean logits (red, yellow, green, none) per row -- what
+it adds to the traffic query's -- and the query's beside them.
 """
 
 from __future__ import annotations
@@ -56,7 +58,8 @@ def measure(data: str | Path, checkpoint: str | Path, every: int = 4, split: str
             return ds.shards[ds.locate(i)[0]].file.split("__")[0]
 
         idx = [i for i in idx if (route_of(i) in train) == (split == "train")]
-    rows: list[tuple[int, float, np.ndarray]] = []
+    rows: list[tuple[int, float, np.ndarray, np.ndarray, np.ndarray]] = []
+    has_path = False
     old = torch.get_num_threads()
     torch.set_num_threads(threads)
     try:
@@ -66,8 +69,13 @@ def measure(data: str | Path, checkpoint: str | Path, every: int = 4, split: str
                 b = collate(samples)
                 if hasattr(model, "prepare_batch"):
                     b = model.prepare_batch(b)
-                p = torch.softmax(model(b).traffic_light.float(), -1).numpy()
-                rows += [(int(np.argmax(s.traffic_light.numpy())), float(s.speed), p[j]) for j, s in enumerate(samples)]
+                logits = model(b).traffic_light.float()
+                p = torch.softmax(logits, -1).numpy()
+                path = getattr(getattr(model, "heads", None), "focus_light", None)
+                f = path(b.rgb_focus).float() if path is not None else torch.full_like(logits, float("nan"))
+                rows += [(int(np.argmax(s.traffic_light.numpy())), float(s.speed), p[j], f[j].numpy(),
+                          (logits - f)[j].numpy()) for j, s in enumerate(samples)]
+                has_path = path is not None
     finally:
         torch.set_num_threads(old)
     cells = []
@@ -81,6 +89,9 @@ def measure(data: str | Path, checkpoint: str | Path, every: int = 4, split: str
                           "share_red_seen": float(np.mean(ry > 0.7)) if len(sel) else None,
                           "share_green": float(np.mean(P[:, 2] > 0.5)) if len(sel) else None,
                           "share_none": float(np.mean(P[:, 3] > 0.5)) if len(sel) else None})
+            if has_path:  # the focus path's logits and the query's (the rest of the sum), means over the row
+                cells[-1]["focus_logits"] = np.mean([r[3] for r in sel], 0).round(3).tolist() if sel else None
+                cells[-1]["query_logits"] = np.mean([r[4] for r in sel], 0).round(3).tolist() if sel else None
     return {"checkpoint": str(ck), "data": str(data), "every": every, "split": split, "label": label,
             "frames": len(rows),
             "split_from": str(rec_path) if split != "all" else None, "cells": cells}
@@ -90,16 +101,23 @@ def markdown(results: list[dict]) -> str:
     lines = []
     for r in results:
         of = f" of {Path(r['split_from']).name}" if r.get("split_from") else ""
+        path = any("focus_logits" in c for c in r["cells"])
         lines += [f"{Path(r['checkpoint']).stem} on {r['data']} ({r['frames']} frames, every {r['every']}th, "
                   f"split {r['split']}{of}, {r.get('label', 'line')} label)", "",
-                  "| truth | ego | n | mean P(R+Y) | P(R+Y) > 0.7 | P(G) > 0.5 | P(none) > 0.5 |",
-                  "|---|---|---:|---:|---:|---:|---:|"]
+                  "| truth | ego | n | mean P(R+Y) | P(R+Y) > 0.7 | P(G) > 0.5 | P(none) > 0.5 |"
+                  + (" focus path logits R / Y / G / N | query logits R / Y / G / N |" if path else ""),
+                  "|---|---|---:|---:|---:|---:|---:|" + ("---|---|" if path else "")]
+
+        def show(v: list[float] | None) -> str:
+            return " / ".join(f"{x:+.2f}" for x in v) if v else "-"
+
         for c in r["cells"]:
+            extra = f" {show(c.get('focus_logits'))} | {show(c.get('query_logits'))} |" if path else ""
             if not c["n"]:
-                lines.append(f"| {c['truth']} | {c['ego']} | 0 | - | - | - | - |")
+                lines.append(f"| {c['truth']} | {c['ego']} | 0 | - | - | - | - |" + extra)
                 continue
             lines.append(f"| {c['truth']} | {c['ego']} | {c['n']} | {c['mean_p_red_yellow']:.2f} | "
-                         f"{c['share_red_seen']:.2f} | {c['share_green']:.2f} | {c['share_none']:.2f} |")
+                         f"{c['share_red_seen']:.2f} | {c['share_green']:.2f} | {c['share_none']:.2f} |" + extra)
         lines.append("")
     return "\n".join(lines)
 

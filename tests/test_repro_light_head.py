@@ -61,3 +61,39 @@ def test_braking_label_is_the_truth_on_request(tiny):
     # the braking zone holds the 6 m zone: a frame with a light under the line label keeps one under braking
     assert n(braking, "none") <= n(line, "none")
     assert "line label)" not in light_head.markdown([braking]) and "braking label)" in light_head.markdown([braking])
+
+
+def test_a_model_with_the_focus_light_path_gets_its_logits_per_row(tiny, monkeypatch):
+    """The shipped file has no focus path: no extra columns. Given one whose output is the constant (1, 2, 3, 4)
+    (zero weights, that bias), every row shows it as the path's logits, and the query's are the total minus it."""
+    from dataclasses import replace
+
+    import torch
+
+    from idvs.models.heads import FocusLightHead
+    from idvs.train import trainer
+
+    plain = light_head.measure(tiny, CKPT, every=2)
+    assert all("focus_logits" not in c for c in plain["cells"]) and "focus path" not in light_head.markdown([plain])
+    real = trainer.load_checkpoint
+    bias = [1.0, 2.0, 3.0, 4.0]
+
+    def with_path(path):
+        model, meta, weights = real(path)
+        head = FocusLightHead(3, 4)
+        with torch.no_grad():
+            head.out.bias.copy_(torch.tensor(bias))
+        model.heads.focus_light = head
+        model.cfg = replace(model.cfg, light_focus=4)
+        return model, meta, weights
+
+    monkeypatch.setattr(trainer, "load_checkpoint", with_path)
+    r = light_head.measure(tiny, CKPT, every=2)
+    seen = [c for c in r["cells"] if c["n"]]
+    assert seen and all(c["focus_logits"] == [1.0, 2.0, 3.0, 4.0] for c in seen)
+    assert "+1.00 / +2.00 / +3.00 / +4.00" in light_head.markdown([r])
+    bias[:] = [0.0] * 4  # a path that adds nothing: the shipped file's table, its query logits those of the whole head
+    r0 = light_head.measure(tiny, CKPT, every=2)
+    for c, c0 in zip(plain["cells"], r0["cells"], strict=True):
+        assert c["mean_p_red_yellow"] == pytest.approx(c0["mean_p_red_yellow"], abs=1e-6) if c["n"] else True
+        assert c0["focus_logits"] == ([0.0] * 4 if c["n"] else None)
