@@ -97,6 +97,9 @@ class ModelConfig:
     # channels of the focus-view light path added to the traffic query's light logits (heads.FocusLightHead;
     # 0 = none, InterFuser). Ours: issue 13, the query head did not read a ~2 px lamp through stride-16 tokens
     light_focus: int = 0
+    # False: the light logits are the focus path's alone, the traffic query gives none (ours; needs light_focus): the
+    # query sees the whole scene and learns "standing at a line -> red" from the data (issue 13, session 20)
+    light_query: bool = True
     gru_hidden: int = 64  # waypoint GRU hidden size (InterFuser: 64)
     channels_last: bool = True  # feed backbones NHWC tensors (ours: ~25 % faster CPU convolutions)
 
@@ -151,6 +154,7 @@ class ModelConfig:
         require(self.density_bev == 0 or self.lidar, "density_bev: needs the LiDAR (lidar: true)")
         require(self.light_focus >= 0, "light_focus: need >= 0 channels")
         require(self.light_focus == 0 or "focus" in self.rgb_views, "light_focus: needs the focus view (rgb_views)")
+        require(self.light_query or self.light_focus > 0, "light_query: false needs the focus light path (light_focus)")
 
     @property
     def uses_events(self) -> bool:

@@ -46,7 +46,8 @@
   rendered px of the tiny_focus rig's focus view (paper_repro/focus_geometry.py), and the traffic query reads
   it only through stride-16 backbone tokens and one decoder layer (issue 13: fine-tuned on that view, the
   query head's P(green) at a standing green did not move); a max over a full-resolution colour feature map
-  sees a small lit blob anywhere in the view.
+  sees a small lit blob anywhere in the view. ``light_query: false`` drops the W_l h_traffic + b_l term: the
+  path decides alone (the query sees the whole scene, and "standing at a line" says red in the data).
 """
 
 from __future__ import annotations
@@ -175,12 +176,14 @@ class Heads(nn.Module):
 
     def __init__(self, dim: int, density_grid: int, density_hidden: int, density_cell_dim: int,
                  gru_hidden: int, density_decoder: str = "cell_mlp", bev: BevDensityHead | None = None,
-                 focus_light: FocusLightHead | None = None) -> None:
+                 focus_light: FocusLightHead | None = None, light_query: bool = True) -> None:
         super().__init__()
         self.waypoints = WaypointGRU(dim, gru_hidden)
         self.density = DensityHead(dim, density_grid, density_hidden, density_cell_dim, density_decoder)
         self.density_bev = bev
-        self.light = nn.Linear(dim, N_LIGHT_CLASSES)
+        if not light_query and focus_light is None:
+            raise ConfigError("heads: light_query false needs the focus light path")
+        self.light = nn.Linear(dim, N_LIGHT_CLASSES) if light_query else None  # None: the focus path decides alone
         self.focus_light = focus_light
         self.stop_sign = nn.Linear(dim, 1)
         self.junction = nn.Linear(dim, 1)
@@ -195,7 +198,7 @@ class Heads(nn.Module):
                 raise ValueError("heads: the BEV density path needs the LiDAR BEV")
             bev_logit, bev_meta = self.density_bev(lidar)
             logit, meta = logit + bev_logit, meta + bev_meta
-        light = self.light(traffic_q)
+        light = self.light(traffic_q) if self.light is not None else 0.0
         if self.focus_light is not None:
             if focus is None:
                 raise ValueError("heads: the focus light path needs the focus view")

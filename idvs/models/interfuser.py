@@ -140,7 +140,7 @@ def build_heads(cfg: ModelConfig, rig: RigConfig | None) -> Heads:
         bev = BevDensityHead(LIDAR_CHANNELS, cfg.density_bev, lid.bev_size, lid.bev_px_per_m, lid.bev_back_m)
     focus = FocusLightHead(RGB_CHANNELS, cfg.light_focus) if cfg.light_focus else None
     return Heads(cfg.embed_dim, cfg.density_grid, cfg.density_hidden, cfg.density_cell_dim, cfg.gru_hidden,
-                 cfg.density_decoder, bev, focus)
+                 cfg.density_decoder, bev, focus, cfg.light_query)
 
 
 def head_inputs(cfg: ModelConfig, batch: Sample) -> dict[str, torch.Tensor | None]:

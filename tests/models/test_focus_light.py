@@ -65,3 +65,17 @@ def test_bad_configs_are_refused():
         micro_config(light_focus=8, rgb_views=("front", "left", "right"))
     with pytest.raises(ConfigError, match="light_focus: need >= 0"):
         micro_config(light_focus=-1)
+
+
+def test_without_the_query_the_path_decides_alone():
+    """light_query: false -- the light logits are exactly the focus path's; the query's light layer is gone (a
+    checkpoint with it loads, that layer skipped)."""
+    torch.manual_seed(2)
+    model = build_model(micro_config(light_focus=8, light_query=False)).eval()
+    assert model.heads.light is None
+    torch.nn.init.normal_(model.heads.focus_light.out.weight)
+    batch = random_batch(MICRO_SHAPES, 2)
+    with torch.no_grad():
+        assert torch.equal(model(batch).traffic_light, model.heads.focus_light(batch.rgb_focus))
+    with pytest.raises(ConfigError, match="light_query: false needs the focus light path"):
+        micro_config(light_query=False)
