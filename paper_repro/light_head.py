@@ -59,7 +59,7 @@ def measure(data: str | Path, checkpoint: str | Path, every: int = 4, split: str
 
         idx = [i for i in idx if (route_of(i) in train) == (split == "train")]
     rows: list[tuple[int, float, np.ndarray, np.ndarray, np.ndarray]] = []
-    has_path = False
+    path = getattr(getattr(model, "heads", None), "focus_light", None)  # the focus light path, if the model has one
     old = torch.get_num_threads()
     torch.set_num_threads(threads)
     try:
@@ -71,11 +71,9 @@ def measure(data: str | Path, checkpoint: str | Path, every: int = 4, split: str
                     b = model.prepare_batch(b)
                 logits = model(b).traffic_light.float()
                 p = torch.softmax(logits, -1).numpy()
-                path = getattr(getattr(model, "heads", None), "focus_light", None)
                 f = path(b.rgb_focus).float() if path is not None else torch.full_like(logits, float("nan"))
                 rows += [(int(np.argmax(s.traffic_light.numpy())), float(s.speed), p[j], f[j].numpy(),
                           (logits - f)[j].numpy()) for j, s in enumerate(samples)]
-                has_path = path is not None
     finally:
         torch.set_num_threads(old)
     cells = []
@@ -89,7 +87,7 @@ def measure(data: str | Path, checkpoint: str | Path, every: int = 4, split: str
                           "share_red_seen": float(np.mean(ry > 0.7)) if len(sel) else None,
                           "share_green": float(np.mean(P[:, 2] > 0.5)) if len(sel) else None,
                           "share_none": float(np.mean(P[:, 3] > 0.5)) if len(sel) else None})
-            if has_path:  # the focus path's logits and the query's (the rest of the sum), means over the row
+            if path is not None:  # the focus path's logits and the query's (the rest of the sum), means over the row
                 cells[-1]["focus_logits"] = np.mean([r[3] for r in sel], 0).round(3).tolist() if sel else None
                 cells[-1]["query_logits"] = np.mean([r[4] for r in sel], 0).round(3).tolist() if sel else None
     return {"checkpoint": str(ck), "data": str(data), "every": every, "split": split, "label": label,

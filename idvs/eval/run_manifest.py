@@ -211,28 +211,26 @@ def inspect_agent(name: str, agent_config: str | None = None, checkpoint: str | 
                      None if ckpt is None else str(ckpt), ckpt_sha, rig if isinstance(rig, RigConfig) else None, frozen)
 
 
+def _write_frozen(root: Path, name: str, data: Any) -> str:
+    """Write `data` as ``root/frozen/<name>.yaml`` (atomically); its path."""
+    path = Path(root) / FROZEN_DIR / f"{name}.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
+    return str(path)
 
 
 def freeze_agent_config(agent: AgentInfo, root: Path, role: str = "agent") -> str | None:
     """The agent config file every worker of the run in `root` sets its agent up with: ``root/frozen/<role>.yaml``,
-    written now (atomically) from the config `agent` resolved at the start (``AutonomousAgent.frozen_config``), so
-    editing a controller YAML while the run goes on changes nothing in it (a resume re-resolves the files and
-    ``open_run`` / ``check_identity`` refuse one that changed). An agent without a frozen form keeps its own
-    ``config_path`` (its workers then check the resolved hash: ``route_runner.check_agent_config``)."""
-    if agent.frozen is None:
-        return agent.config_path
-    path = Path(root) / FROZEN_DIR / f"{role}.yaml"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, yaml.safe_dump(agent.frozen, sort_keys=False))
-    return str(path)
+    written now from the config `agent` resolved at the start (``AutonomousAgent.frozen_config``), so editing a
+    controller YAML while the run goes on changes nothing in it (a resume re-resolves the files and ``open_run`` /
+    ``check_identity`` refuse one that changed). An agent without a frozen form keeps its own ``config_path`` (its
+    workers then check the resolved hash: ``route_runner.check_agent_config``)."""
+    return agent.config_path if agent.frozen is None else _write_frozen(root, role, agent.frozen)
 
 
 def freeze_world_config(world: Any, root: Path) -> str:
     """``root/frozen/world.yaml``: the resolved world config the run's workers load (as ``freeze_agent_config``)."""
-    path = Path(root) / FROZEN_DIR / "world.yaml"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, yaml.safe_dump(to_dict(world), sort_keys=False))
-    return str(path)
+    return _write_frozen(root, "world", to_dict(world))
 
 
 def resolved_sensors(sensors: Sequence[SensorSpec], rig: RigConfig | None = None) -> dict:
