@@ -208,11 +208,21 @@ class LossConfig:
     # the two -- boxes turned ~90 deg across the lane for 13-23 % of vehicle detections (measured, issue 13).
     # An axis model says nothing about the direction of travel: its agent takes velocity from the tracker.
     density_heading: Literal["direction", "axis"] = "direction"
+    # L_light's weight per frame standing (speed < light_standing_speed) by its label's class (red, yellow, green,
+    # none; ours, all 1 = App. A's plain mean). Measured, issue 13 session 20: within 25 m of a line a car stands at
+    # red / yellow 4.65x as often as at green in the DAgger union (10 656 vs 2 290 frames), and the traffic query
+    # learns that context -- +2.04 on red at a standing green. Weighing standing greens 4.65x gives the standing
+    # frames an even prior, so only the lamp itself can tell them apart. L_light is then sum(w CE) / sum(w).
+    light_standing_class_weight: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    light_standing_speed: float = 0.5  # [m/s]
 
     def __post_init__(self) -> None:
         for name in ("lambda_wp", "lambda_traffic", "lambda_cls", "light_weight", "stop_weight", "junction_weight",
                      "speed_weight"):
             require(getattr(self, name) >= 0.0, f"{name}: must be >= 0")
+        require(len(self.light_standing_class_weight) == 4 and all(w > 0 for w in self.light_standing_class_weight)
+                and self.light_standing_speed >= 0.0,
+                "light_standing_class_weight: four weights > 0 (red, yellow, green, none); light_standing_speed >= 0")
         require(0.0 <= self.density_pos_threshold < 1.0, "density_pos_threshold: must lie in [0, 1)")
         require(self.density_prob in ("l1", "bce"), f"density_prob: 'l1' or 'bce', got {self.density_prob!r}")
         require(self.density_balance in ("per_map", "pos_weight"),

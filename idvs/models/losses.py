@@ -139,14 +139,25 @@ def density_loss_interfuser(logit: torch.Tensor, meta: torch.Tensor, target: tor
             "speed": speed}
 
 
-def traffic_loss(out: ModelOutput, batch: Sample) -> dict[str, torch.Tensor]:
+def traffic_loss(out: ModelOutput, batch: Sample, cfg: LossConfig | None = None) -> dict[str, torch.Tensor]:
     """Traffic information terms (App. A "Traffic information loss function"), each a batch mean:
 
         L_light    = -sum_c y_c log softmax(z)_c           (cross-entropy over red / yellow / green / none,
                                                            y the one-hot label)
         L_stop     = BCE(sigmoid(z_s), y_s),   L_junction = BCE(sigmoid(z_j), y_j)
+
+    With ``cfg.light_standing_class_weight`` (ours) L_light is the weighted mean sum_i w_i CE_i / sum_i w_i, w_i =
+    sum_c y_ic W_c for a frame standing (speed < ``light_standing_speed``), 1 otherwise; all W_c = 1 is the plain mean.
     """
-    light = -(batch.traffic_light * F.log_softmax(out.traffic_light, dim=-1)).sum(-1).mean()
+    ce = -(batch.traffic_light * F.log_softmax(out.traffic_light, dim=-1)).sum(-1)
+    cw = (1.0, 1.0, 1.0, 1.0) if cfg is None else cfg.light_standing_class_weight
+    if all(w == 1.0 for w in cw):
+        light = ce.mean()
+    else:
+        standing = batch.speed.reshape(-1) < cfg.light_standing_speed
+        w_cls = (batch.traffic_light * ce.new_tensor(cw)).sum(-1)
+        w = torch.where(standing, w_cls, torch.ones_like(w_cls))
+        light = (w * ce).sum() / w.sum().clamp_min(1e-12)
     stop = F.binary_cross_entropy_with_logits(out.stop_sign, batch.stop_sign.float())
     junction = F.binary_cross_entropy_with_logits(out.junction, batch.junction.float())
     return {"light": light, "stop": stop, "junction": junction}
@@ -166,7 +177,7 @@ def compute_losses(out: ModelOutput, batch: Sample, cfg: LossConfig) -> tuple[to
                             cfg.density_heading)
     else:
         dens = density_loss_interfuser(out.density_logit, out.density_meta, batch.density, cfg.density_pos_threshold)
-    tf = traffic_loss(out, batch)
+    tf = traffic_loss(out, batch, cfg)
     l_tf = cfg.light_weight * tf["light"] + cfg.stop_weight * tf["stop"] + cfg.junction_weight * tf["junction"]
     total = cfg.lambda_wp * wp + cfg.lambda_traffic * dens["map"] + cfg.lambda_cls * l_tf
     if "speed" in dens:

@@ -15,6 +15,7 @@ from idvs.models.losses import (
     compute_losses,
     density_loss,
     density_loss_interfuser,
+    traffic_loss,
     waypoint_loss,
 )
 from idvs.models.outputs import ModelOutput
@@ -253,3 +254,29 @@ def test_a_car_and_its_oncoming_twin_turn_the_box_across_only_as_directions(head
         opt.step()
     across = abs(math.remainder(h.item(), math.pi))  # the box axis' angle to the road
     assert (across < 0.05) if heading == "axis" else (across > 1.0)
+
+
+def test_light_loss_weighs_standing_frames_by_class():
+    """Frame 0 stands at a red, frame 1 at a green, frame 2 moves at a green; logits give CE log 4 (uniform) on
+    frames 0 and 2 and CE 0.5 on frame 1. Standing green weighted 3: (log4 + 3 * 0.5 + log4) / 5."""
+    out, batch = _example()
+    batch.traffic_light = torch.tensor([[1.0, 0, 0, 0], [0, 0, 1.0, 0], [0, 0, 1.0, 0]])
+    batch.speed = torch.tensor([0.0, 0.2, 5.0])
+    batch.stop_sign, batch.junction = torch.zeros(3), torch.zeros(3)
+    z = torch.zeros(3, 4)
+    z[1, 2] = math.log(3 / (math.exp(0.5) - 1))  # softmax(z)[2] = e^-0.5: CE 0.5
+    out = ModelOutput(waypoints=out.waypoints, traffic_light=z, stop_sign=torch.zeros(3),
+                      junction=torch.zeros(3), density_logit=out.density_logit, density_meta=out.density_meta)
+    plain = traffic_loss(out, batch)["light"].item()
+    assert plain == pytest.approx((2 * math.log(4) + 0.5) / 3, rel=1e-5)
+    assert traffic_loss(out, batch, LossConfig())["light"].item() == pytest.approx(plain)
+    cfg = LossConfig(light_standing_class_weight=(1.0, 1.0, 3.0, 1.0), light_standing_speed=0.5)
+    assert traffic_loss(out, batch, cfg)["light"].item() == pytest.approx((2 * math.log(4) + 3 * 0.5) / 5, rel=1e-5)
+    cfg_fast = LossConfig(light_standing_class_weight=(1.0, 1.0, 3.0, 1.0), light_standing_speed=0.1)
+    assert traffic_loss(out, batch, cfg_fast)["light"].item() == pytest.approx(plain, rel=1e-5)  # 0.2 m/s moves
+
+
+@pytest.mark.parametrize("bad", [(1.0, 1.0, 0.0, 1.0), (1.0, 1.0, 2.0)])
+def test_light_standing_class_weight_must_be_four_positive_weights(bad):
+    with pytest.raises(ValueError, match="light_standing_class_weight"):
+        LossConfig(light_standing_class_weight=bad)
