@@ -194,6 +194,13 @@ class TrafficRuleConfig:
     #                                with the light and none crossing (the ego's phase is green) ...
     green_after_steps: int = 100  # ... once the ego has stood this long at the red: a car that entered on the
     #                               yellow moves with the light while the ego's phase turns red
+    # A red hold's release (ours; defaults: none beyond §3.7). Once the red-light rule holds the ego standing, the
+    # hold lasts until P(red) + P(yellow) <= red_hold_release (None: light_threshold, §3.7's one threshold) and,
+    # with red_hold_clear, until cross_clear_steps steps saw no track crossing the path ahead (crossing traffic
+    # has the green): a learned light head whose P(red) sinks below 0.7 at a red the ego stands at is not the
+    # end of the red (measured, issue 13 session 20: 8 of 17 town_long red lights).
+    red_hold_release: float | None = None
+    red_hold_clear: bool = False
     scene_ahead_m: float = 25.0  # [m]
     scene_lateral_m: float = 12.0  # [m]
     scene_min_speed: float = 3.0  # [m/s] above the tracker's window-velocity noise (~1 m/s)
@@ -204,6 +211,8 @@ class TrafficRuleConfig:
                 and self.scene_ahead_m > 0
                 and self.scene_lateral_m > 0 and self.scene_min_speed > 0,
                 "traffic: need cross_clear_steps, green_evidence_steps, green_after_steps >= 0 and scene_* > 0")
+        require(self.red_hold_release is None or 0.0 <= self.red_hold_release <= self.light_threshold,
+                "traffic: red_hold_release must lie in [0, light_threshold]")
         require(self.forced_crossover_steps >= 1 and self.stop_sign_hold_steps >= 1 and self.red_release_steps >= 1,
                 "traffic: need forced_crossover_steps, stop_sign_hold_steps and red_release_steps >= 1")
 
@@ -266,8 +275,13 @@ class LidarCheckConfig:
     fit: Literal["closeness", "area"] = "closeness"
     closeness_d0_m: float = 0.01   # [m] Zhang et al.'s d0: nearer than this to an edge counts as on it
     elongation: float = 1.5        # the longer rectangle side is the length axis when this much longer
+    # free-space trim (idvs.control.lidar_check, step 3): a box side facing the ego with no return between it
+    # and the nearest return inside the box moves back to that return, by at most trim_max_m
+    trim_free_space: bool = False
+    trim_max_m: float = 0.6        # [m]
 
     def __post_init__(self) -> None:
+        require(self.trim_max_m >= 0, "lidar_check: need trim_max_m >= 0")
         require(self.range_m > 0 and self.min_points >= 1 and self.margin_m >= 0 and self.z_min < self.z_max,
                 "lidar_check: need range_m > 0, min_points >= 1, margin_m >= 0, z_min < z_max")
         require(self.refit_radius_m > 0 and self.refit_min_points >= 3 and 0 < self.angle_step_deg < 90

@@ -136,6 +136,10 @@ class TrafficRules:
     light (oncoming through the junction, or ahead in the ego's lane) and none crossing -- the evidence a
     driver uses when the light itself is misread (a learned classifier that says red whenever the car stands
     at a line). The release starts a crossover like the forced one.
+
+    Red hold (ours, off by default): once the red-light rule has held the ego standing, the hold goes on while
+    P(red) + P(yellow) > ``red_hold_release`` (hysteresis below §3.7's 0.7) or, with ``red_hold_clear``, until
+    ``cross_clear_steps`` steps saw no crossing track; it counts towards the Forced Crossover like a seen red.
     """
 
     def __init__(self, config: TrafficRuleConfig) -> None:
@@ -145,6 +149,7 @@ class TrafficRules:
     def reset(self) -> None:
         self.red_stopped_steps = 0
         self.red_unseen_steps = 0
+        self.red_holding = False  # the red-light rule holds the ego, which has stood at it (red_hold_*)
         self.crossover_steps_left = 0
         self.stop_sign_state = "armed"
         self.stop_sign_hold = 0
@@ -173,6 +178,10 @@ class TrafficRules:
             else:
                 self.crossover_steps_left = 0
         red_stop = False
+        release = cfg.light_threshold if cfg.red_hold_release is None else cfg.red_hold_release
+        held = self.red_holding and near_junction and not crossing and (
+            p_red_or_yellow > release or (cfg.red_hold_clear and not clear))
+        red_seen = red_seen or held
         self.red_unseen_steps = 0 if red_seen else self.red_unseen_steps + 1
         if not red_seen:
             if self.red_unseen_steps >= cfg.red_release_steps:
@@ -187,6 +196,7 @@ class TrafficRules:
                 red_stop = True
                 self.red_stopped_steps += int(stopped)
 
+        self.red_holding = red_stop and (stopped or self.red_holding)
         sign_stop = self._stop_sign(p_stop_sign, stopped, clear)
         if red_stop:
             rule = SafetyRule.RED_LIGHT

@@ -242,3 +242,35 @@ def test_traffic_moving_with_the_light_ends_a_red_hold():
         assert off.step(0.9, 0.9, 0.0, 0.0, green).rule is SafetyRule.RED_LIGHT
     with pytest.raises(ConfigError, match="green_after_steps"):
         TrafficRuleConfig(green_after_steps=-1)
+
+
+def test_a_red_hold_ends_below_red_hold_release_and_after_cross_traffic():
+    """Stood at a red (P 0.9), the head's P(red) sinks to 0.5: §3.7's one threshold releases at once, a hold
+    with red_hold_release 0.4 goes on until P <= 0.4; with red_hold_clear also until cross_clear_steps steps
+    saw no crossing track. A car that never stood (braking at 3 m/s) is not held by the hysteresis."""
+    plain = _rules()
+    plain.step(0.9, 0.9, 0.0, 0.0)
+    assert plain.step(0.5, 0.9, 0.0, 0.0).rule is SafetyRule.NONE
+    r = _rules(red_hold_release=0.4)
+    r.step(0.9, 0.9, 0.0, 0.0)
+    for _ in range(30):
+        dec = r.step(0.5, 0.9, 0.0, 0.0)
+        assert dec.stop and dec.rule is SafetyRule.RED_LIGHT
+    assert dec.red_stopped_steps == 31  # held steps count towards the Forced Crossover
+    assert r.step(0.4, 0.9, 0.0, 0.0).rule is SafetyRule.NONE
+    assert r.step(0.5, 0.9, 0.0, 0.0).rule is SafetyRule.NONE  # released: 0.5 is no red (< 0.7)
+    moving = _rules(red_hold_release=0.4)
+    moving.step(0.9, 0.9, 0.0, 3.0)
+    assert moving.step(0.5, 0.9, 0.0, 2.5).rule is SafetyRule.NONE
+    c = _rules(red_hold_clear=True, cross_clear_steps=3)
+    cross = JunctionScene(crossing=True)
+    c.step(0.9, 0.9, 0.0, 0.0, cross)
+    rules = [c.step(0.1, 0.9, 0.0, 0.0, s).rule for s in (cross, cross, JunctionScene(), JunctionScene(),
+                                                           JunctionScene(), JunctionScene())]
+    assert rules == [SafetyRule.RED_LIGHT] * 4 + [SafetyRule.NONE] * 2  # the 3rd clear step releases
+    assert not _rules(red_hold_clear=True, cross_clear_steps=3).step(0.1, 0.9, 0.0, 0.0, cross).stop  # never held
+    far = _rules(red_hold_release=0.4)
+    far.step(0.9, 0.9, 0.0, 0.0)
+    assert far.step(0.5, 0.2, 0.0, 0.0).rule is SafetyRule.NONE  # out of the junction zone: no hold
+    with pytest.raises(ConfigError, match="red_hold_release"):
+        TrafficRuleConfig(red_hold_release=0.8)
