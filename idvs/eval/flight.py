@@ -113,7 +113,8 @@ def rows_of(context: dict) -> list[dict]:
 
 
 def red_light_cause(context: dict, stop_decel: float = 4.0,
-                    seen_above: float = TrafficRuleConfig.light_threshold, crossover_s: float = 10.0) -> str:
+                    seen_above: float = TrafficRuleConfig.light_threshold, crossover_s: float = 10.0,
+                    stopped_speed: float = TrafficRuleConfig.stopped_speed) -> str:
     """A first-pass verdict on one red-light infraction from its context (ours; the categories issue 13 asks
     the notes to name):
 
@@ -128,6 +129,9 @@ def red_light_cause(context: dict, stop_decel: float = 4.0,
       (§3.7's 0.7) then;
     - ``seen, not enforced``: seen, but the rule never stopped the car (the junction gate P(junction), or a
       stop-sign / overtake / crossover rule owned the command);
+    - ``released at red``: the red-light rule held the car standing (below ``stopped_speed``) at the red, then
+      P(red)+P(yellow) fell to `seen_above` or below with the truth still red and the car drove over (the head lost
+      the red it had seen; session 21: 8 of session 20's 17 town_long red lights, filed before as stopped late);
     - ``seen, stopped late``: the red-light rule was braking, the car could not stop before the line;
     - ``unknown``: no context (a record from before the recorder) or none of the above.
     """
@@ -153,6 +157,11 @@ def red_light_cause(context: dict, stop_decel: float = 4.0,
         return "not seen"
     if not any(r["rule"] == "red_light" for r in red):
         return "seen, not enforced"
+    run = rows[rows.index(first_red):]
+    held = [k for k, r in enumerate(run) if r["rule"] == "red_light" and (r["speed"] or 0.0) < stopped_speed]
+    if held and any(r["rule"] != "red_light" and r["p_red"] is not None and r["p_red"] <= seen_above
+                    for r in run[held[-1] + 1:]):
+        return "released at red"
     return "seen, stopped late"
 
 

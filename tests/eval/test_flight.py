@@ -82,6 +82,12 @@ def test_red_light_causes_from_hand_made_traces():
     # ... unless the red-light rule held the car again after the release
     held = late[:4] + [(1.0, 0.5, "red_light", 0.9, "R", 2.0)] + late[5:]
     assert red_light_cause(_ctx(held)) == "seen, stopped late"
+    # held standing at the red 3 m before the line, then the head's P(red) sinks to 0.3 and the car drives over
+    stood = [(0.25 * k, 0.0, "red_light", 0.85, "R", 3.0) for k in range(8)]
+    stood += [(2.0 + 0.25 * k, 1.0 + k, "none", 0.3, "R", 3.0 - 0.75 * k) for k in range(4)]
+    assert red_light_cause(_ctx(stood)) == "released at red"
+    # the same with the head still sure of the red (the rule let go for another reason): not a release
+    assert red_light_cause(_ctx([r[:3] + (0.9,) + r[4:] for r in stood])) == "seen, stopped late"
     # green until 0.5 s before the line at 8 m/s, 4 m away: 8 m of braking needed
     turned = [(t, v, "none", p, "G" if t < 1.5 else "R", d) for t, v, _, p, _, d in seen]
     assert red_light_cause(_ctx(turned)) == "turned red at the line"
