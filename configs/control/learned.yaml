@@ -50,6 +50,12 @@ lidar_check:
   # docs/results/ab_controller/README.md; the other arm configs/control/learned_lshape_area.yaml): DS 41.11 vs
   # 20.77, RC 68.8 vs 27.7 %; route 7 completed (98.7 vs 26.5), route 9 past the truck (RC 79.2 vs 13.9 %).
   fit: closeness
+  # ... and a box side facing the ego moves back to the nearest return inside the box, up to 0.6 m: the rays that
+  # returned from an object's near face crossed the space before it (idvs.control.lidar_check, step 3). town_short
+  # route 2 stood 180 s (blocked, obstacle_false) beside an 8 m parked truck whose box the model put 0.3 m into
+  # the lane, inside the corridor the collision check sweeps (session 21).
+  trim_free_space: true
+  trim_max_m: 0.6           # [m]
 traffic:
   # The learned light classifier holds P(red) ~0.87 at a line whose light is green (route 5, causal
   # confusion: in the expert's data a car stands at a line only at red), and single-frame dips below 0.7
@@ -74,6 +80,13 @@ traffic:
   # configs/control/learned_green_evidence.yaml.
   green_evidence_steps: 0
   green_after_steps: 100
+  # A red hold ends only once 2 s (cross_clear_steps) saw no track crossing the path ahead (TrafficRuleConfig
+  # .red_hold_clear): crossing traffic has the green. Session 20's town_long (stage-2 light path): 8 of its 17
+  # red lights began standing at the red, held, then P(red) sank below 0.7 while the light was still red
+  # (route 5: 0.85 -> 0.50 -> 0.05 in 1.5 s, 4.8 m before the line) and the car drove over; in several of them
+  # the collision check stopped it for crossing cars on the way (flight records). Hysteresis (red_hold_release)
+  # stays off: the heads' P(red) fell to 0.05-0.4 there, below any release threshold.
+  red_hold_clear: true
 overtake:
   # Scenario B (a double-parked car on a two-way single-lane road, every town_long route has one) blocked
   # the learned agent for good: it stood 9.3 m behind the car until the 180 s blocked rule (town_long route 0,

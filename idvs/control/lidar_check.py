@@ -20,6 +20,14 @@ centre lies within ``range_m`` of the ego (ego frame, ``idvs.control.perception`
    ``elongation`` times the other, else the axis nearer its own heading; of the two directions along that
    axis it keeps the one nearer its own heading.
 
+3. free-space trim (``trim_free_space``, vehicles only): a LiDAR ray that returns from an object's near face
+   has crossed empty space up to it, so a box side that faces the ego (the ego lies beyond it, box frame)
+   with every return of the box (grown by ``margin_m``) farther from the ego than itself is too near: the box
+   moves back along that axis until the side touches the nearest return, by at most ``trim_max_m``; never
+   towards the ego. Measured, issue 13 session 21: town_short route 2's 8 m parked truck (inner edge 1.72 m
+   right of the ego's centre) predicted 0.3 m into the lane, inside the corridor the collision check sweeps
+   (ego half width 1.0 + 0.3 m), held the car under an emergency brake for 180 s.
+
 Detections beyond ``range_m`` (sparse returns) and every detection when no point cloud is given pass
 unchanged. Pedestrians (shorter boxes) are verified but never refitted.
 """
@@ -102,6 +110,30 @@ def refit_heading(heading: float, xy: np.ndarray, cfg: LidarCheckConfig) -> floa
     return min((axis, axis + math.pi), key=lambda t: abs(wrap_angle(t - heading)))
 
 
+def trim_free_space(box: np.ndarray, xy: np.ndarray, margin: float, max_shift: float) -> np.ndarray:
+    """The box (x, y, heading, length, width, ...) after the free-space trim (module docstring, step 3) against
+    the obstacle returns `xy` (K, 2), both ego frame (the ego at the origin); a copy."""
+    out = np.array(box, dtype=np.float64)
+    c, s = math.cos(out[OBJ_HEADING]), math.sin(out[OBJ_HEADING])
+    rel = np.asarray(xy, np.float64) - out[[OBJ_X, OBJ_Y]]
+    u, v = rel[:, 0] * c + rel[:, 1] * s, -rel[:, 0] * s + rel[:, 1] * c  # box frame: along, across
+    half = (out[OBJ_LENGTH] / 2, out[OBJ_WIDTH] / 2)
+    inside = (np.abs(u) <= half[0] + margin) & (np.abs(v) <= half[1] + margin)
+    if not inside.any():
+        return out
+    ego = (-out[OBJ_X] * c - out[OBJ_Y] * s, out[OBJ_X] * s - out[OBJ_Y] * c)  # the origin in box frame
+    axes = ((c, s), (-s, c))
+    for k, (coord, h) in enumerate(((u, half[0]), (v, half[1]))):
+        if abs(ego[k]) <= h:  # the ego is not beyond this pair of sides
+            continue
+        side = math.copysign(1.0, ego[k])
+        gap = h - float((side * coord[inside]).max())  # free space between the near side and the nearest return
+        shift = min(max(gap, 0.0), max_shift)
+        out[OBJ_X] -= side * shift * axes[k][0]
+        out[OBJ_Y] -= side * shift * axes[k][1]
+    return out
+
+
 def check_detections(objects: np.ndarray, points: np.ndarray | None,
                      cfg: LidarCheckConfig) -> tuple[np.ndarray, LidarCheckReport]:
     """The detections (N, 7) with LiDAR evidence (module docstring); returns (kept copy, report)."""
@@ -126,8 +158,10 @@ def check_detections(objects: np.ndarray, points: np.ndarray | None,
                 if abs(wrap_angle(h - box[OBJ_HEADING])) > 0.05:
                     refitted += 1
                 out[k, OBJ_HEADING] = h
+        if cfg.trim_free_space and box[OBJ_LENGTH] >= cfg.vehicle_min_length:
+            out[k] = trim_free_space(out[k], xy, cfg.margin_m, cfg.trim_max_m)
     return out[keep], LidarCheckReport(checked, int((~keep).sum()), refitted)
 
 
 __all__ = ["LidarCheckReport", "check_detections", "closeness_axes", "min_area_axes", "obstacle_points",
-           "points_in_box", "refit_heading"]
+           "points_in_box", "refit_heading", "trim_free_space"]

@@ -1,7 +1,8 @@
 """LiDAR check of the density map's boxes (idvs.control.lidar_check): against a real sweep of a parked car,
 a phantom box on empty road is dropped, the real box is kept, a box beyond range passes, a box turned
 across the car's axis is turned back; the L-shape fit by hand (both criteria, and the clipped corner of a long
-vehicle where only closeness finds the legs); bad input and bad config."""
+vehicle where only closeness finds the legs); the free-space trim of a box side that faces the ego; bad input
+and bad config."""
 
 import math
 from types import SimpleNamespace
@@ -12,7 +13,14 @@ import pytest
 from idvs.configio import ConfigError
 from idvs.control.config import ControllerConfig, LidarCheckConfig, controller_config_from_dict
 from idvs.control.controller import HybridController
-from idvs.control.lidar_check import check_detections, closeness_axes, min_area_axes, obstacle_points, refit_heading
+from idvs.control.lidar_check import (
+    check_detections,
+    closeness_axes,
+    min_area_axes,
+    obstacle_points,
+    refit_heading,
+    trim_free_space,
+)
 from idvs.control.perception import OBJ_HEADING, Perception, objects_to_density
 from idvs.sensors.lidar import Lidar, LidarConfig
 from idvs.sensors.render import MAT, Scene, make_boxes
@@ -129,3 +137,32 @@ def test_bad_input_and_config():
         controller_config_from_dict({"lidar_check": {"fit": "hull"}})
     with pytest.raises(ConfigError):
         controller_config_from_dict({"lidar_check": {"closeness_d0_m": 0.0}})
+
+
+def test_a_box_side_facing_the_ego_moves_back_to_the_returns(sweep):
+    """The car's right side (towards the ego) is at y = 3.0 - 0.9 = 2.1 m, its rear at x = 7.75 m. A box 0.5 m too
+    near the ego's lane moves back until its right side meets the returns; 1.0 m too near, by trim_max_m (0.6)
+    only; a box already beyond the returns is never pulled towards the ego; the rear, which the returns touch,
+    stays."""
+    cfg = LidarCheckConfig(enabled=True, trim_free_space=True)
+    kept, _ = check_detections(np.stack([_box(CAR[0], 2.5), _box(CAR[0], 2.0), _box(CAR[0], 3.4)]), sweep, cfg)
+    right = kept[:, 1] - 0.9
+    assert right[0] == pytest.approx(2.1, abs=0.06)
+    assert right[1] == pytest.approx(2.0 - 0.9 + 0.6, abs=1e-9)
+    assert kept[2, 1] == 3.4
+    np.testing.assert_allclose(kept[:, 0], CAR[0], atol=0.06)
+    off, _ = check_detections(_box(CAR[0], 2.5)[None], sweep, LidarCheckConfig(enabled=True))
+    assert off[0, 1] == 2.5  # the default: no trim
+
+
+def test_free_space_trim_by_hand():
+    """A wall of returns along y = -1.72 from x = -5 to 3 (a parked truck's inner side right of the ego): the
+    box at y = -2.47 (width 2.07: inner side -1.435) moves to -2.755; the ego beside the box (|u| < L/2) leaves
+    its length alone; no returns in the box: unchanged."""
+    wall = np.stack([np.linspace(-5.0, 3.0, 33), np.full(33, -1.72)], 1)
+    box = np.array([0.7, -2.47, 0.0, 5.37, 2.07, 0.0, 0.9])
+    np.testing.assert_allclose(trim_free_space(box, wall, 0.3, 0.6)[:2], [0.7, -2.755], atol=1e-9)
+    turned = box.copy()
+    turned[2] = math.pi  # the same box pointing the other way: the same side faces the ego
+    np.testing.assert_allclose(trim_free_space(turned, wall, 0.3, 0.6)[:2], [0.7, -2.755], atol=1e-9)
+    np.testing.assert_array_equal(trim_free_space(box, wall + [0.0, -5.0], 0.3, 0.6), box)
