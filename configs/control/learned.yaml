@@ -80,13 +80,14 @@ traffic:
   # configs/control/learned_green_evidence.yaml.
   green_evidence_steps: 0
   green_after_steps: 100
-  # A red hold ends only once 2 s (cross_clear_steps) saw no track crossing the path ahead (TrafficRuleConfig
-  # .red_hold_clear): crossing traffic has the green. Session 20's town_long (stage-2 light path): 8 of its 17
-  # red lights began standing at the red, held, then P(red) sank below 0.7 while the light was still red
-  # (route 5: 0.85 -> 0.50 -> 0.05 in 1.5 s, 4.8 m before the line) and the car drove over; in several of them
-  # the collision check stopped it for crossing cars on the way (flight records). Hysteresis (red_hold_release)
-  # stays off: the heads' P(red) fell to 0.05-0.4 there, below any release threshold.
-  red_hold_clear: true
+  # A red hold that ends only once 2 s (cross_clear_steps) saw no track crossing the path ahead
+  # (TrafficRuleConfig.red_hold_clear) stays off: 7 of session 20's 17 town_long red lights were holds released
+  # at the red (P(red) 0.85 -> 0.05 within 1.5 s), but at a stop-sign junction the light head believes red
+  # (P 0.55-0.83), and with the gate the car stood 66 s there until the cross traffic left a 2 s gap, then timed out
+  # (town_short route 1 with the stage-2 light path, session 21: 126.9 s stopped for "red", timeout; 52.1 s and
+  # completed, DS 95.3, without it). Hysteresis (red_hold_release) stays off too: at those releases the heads'
+  # P(red) fell to 0.05-0.4, below any release threshold.
+  red_hold_clear: false
 overtake:
   # Scenario B (a double-parked car on a two-way single-lane road, every town_long route has one) blocked
   # the learned agent for good: it stood 9.3 m behind the car until the 180 s blocked rule (town_long route 0,

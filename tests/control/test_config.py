@@ -91,7 +91,7 @@ def test_learned_agents_config_overrides_only_what_it_says():
                         route_turns=True, plan_path=True, route_lane_change_after_m=10.0),
         lidar_check=replace(base.lidar_check, enabled=True, trim_free_space=True, trim_max_m=0.6),
         traffic=replace(base.traffic, red_release_steps=20, forced_crossover_steps=500, cross_clear_steps=40,
-                        green_evidence_steps=0, green_after_steps=100, red_hold_clear=True),
+                        green_evidence_steps=0, green_after_steps=100),
         overtake=replace(base.overtake, enabled=True))
     # the A/B baseline arm is learned.yaml without junction traffic as evidence
     no_junction = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_no_junction.yaml")
@@ -100,8 +100,7 @@ def test_learned_agents_config_overrides_only_what_it_says():
     green = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_green_evidence.yaml")
     assert green == replace(learned, traffic=replace(learned.traffic, green_evidence_steps=10))
     s20 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_session20.yaml")
-    assert s20 == replace(learned, lidar_check=replace(learned.lidar_check, trim_free_space=False),
-                          traffic=replace(learned.traffic, red_hold_clear=False))
+    assert s20 == replace(learned, lidar_check=replace(learned.lidar_check, trim_free_space=False))
 
 
 def test_a_controller_yaml_extends_another(tmp_path):
