@@ -21,7 +21,9 @@ FRAMES = 10
 
 
 def _base(**driver) -> object:
-    cfg = replace(load_collect_config(), save_every=1, noise=replace(load_collect_config().noise, enabled=False))
+    # the rig of the shipped interfuser_dvs (a DAgger driver must see the collection's sensors)
+    cfg = replace(load_collect_config(), rig="tiny_focus", save_every=1,
+                  noise=replace(load_collect_config().noise, enabled=False))
     return replace(cfg, driver=DriverConfig(**driver)) if driver else cfg
 
 
