@@ -198,7 +198,7 @@ class TrafficRuleConfig:
     # hold lasts until P(red) + P(yellow) <= red_hold_release (None: light_threshold, §3.7's one threshold) and,
     # with red_hold_clear, until cross_clear_steps steps saw no track crossing the path ahead (crossing traffic
     # has the green): a learned light head whose P(red) sinks below 0.7 at a red the ego stands at is not the
-    # end of the red (measured, issue 13 session 20: 8 of 17 town_long red lights).
+    # end of the red (measured, issue 13 session 20: 7 of 17 town_long red lights).
     red_hold_release: float | None = None
     red_hold_clear: bool = False
     scene_ahead_m: float = 25.0  # [m]

@@ -131,7 +131,7 @@ def red_light_cause(context: dict, stop_decel: float = 4.0,
       stop-sign / overtake / crossover rule owned the command);
     - ``released at red``: the red-light rule held the car standing (below ``stopped_speed``) at the red, then
       P(red)+P(yellow) fell to `seen_above` or below with the truth still red and the car drove over (the head lost
-      the red it had seen; session 21: 8 of session 20's 17 town_long red lights, filed before as stopped late);
+      the red it had seen; session 21: 7 of session 20's 17 town_long red lights, filed before as stopped late);
     - ``seen, stopped late``: the red-light rule was braking, the car could not stop before the line;
     - ``unknown``: no context (a record from before the recorder) or none of the above.
     """
