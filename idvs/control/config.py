@@ -204,6 +204,12 @@ class TrafficRuleConfig:
     scene_ahead_m: float = 25.0  # [m]
     scene_lateral_m: float = 12.0  # [m]
     scene_min_speed: float = 3.0  # [m/s] above the tracker's window-velocity noise (~1 m/s)
+    # The forced crossover's own gate (ours; None: as the stop-sign release, cross_clear_steps and
+    # scene_min_speed): that many steps with no track crossing faster than crossover_min_speed. The ego's green
+    # comes ~4.5 s (the other group's yellow + all-red) after its crossers stop; a 2 s gap also opens inside
+    # their green (docs/results/crossover_gate).
+    crossover_clear_steps: int | None = None
+    crossover_min_speed: float | None = None  # [m/s]
 
     def __post_init__(self) -> None:
         require(self.stop_sign_release < self.stop_sign_threshold, "traffic: need release < threshold")
@@ -213,6 +219,9 @@ class TrafficRuleConfig:
                 "traffic: need cross_clear_steps, green_evidence_steps, green_after_steps >= 0 and scene_* > 0")
         require(self.red_hold_release is None or 0.0 <= self.red_hold_release <= self.light_threshold,
                 "traffic: red_hold_release must lie in [0, light_threshold]")
+        require((self.crossover_clear_steps is None or self.crossover_clear_steps >= 0)
+                and (self.crossover_min_speed is None or self.crossover_min_speed > 0),
+                "traffic: crossover_clear_steps must be >= 0 and crossover_min_speed > 0 (or null)")
         require(self.forced_crossover_steps >= 1 and self.stop_sign_hold_steps >= 1 and self.red_release_steps >= 1,
                 "traffic: need forced_crossover_steps, stop_sign_hold_steps and red_release_steps >= 1")
 

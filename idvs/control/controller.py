@@ -284,7 +284,7 @@ class HybridController:
             _ = col.grid
         tr = cfg.traffic
         scene = junction_scene(tracks, ego.x, ego.y, ego.yaw, tr) \
-            if tr.cross_clear_steps > 0 or tr.green_evidence_steps > 0 else None
+            if tr.cross_clear_steps > 0 or tr.green_evidence_steps > 0 or (tr.crossover_clear_steps or 0) > 0 else None
         traffic = self.rules.step(
             perception.p_red_or_yellow, perception.junction, perception.stop_sign, speed, scene
         )

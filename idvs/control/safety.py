@@ -87,6 +87,7 @@ class JunctionScene:
 
     crossing: bool = False  # a track moves across the ego's heading in the box ahead
     with_light: bool = False  # a track drives along the ego's axis through it (oncoming, or ahead in lane)
+    crossing_crossover: bool | None = None  # ... crossing above ``crossover_min_speed`` (None: as ``crossing``)
 
 
 def junction_scene(tracks: TrackSet, x: float, y: float, yaw: float, cfg: TrafficRuleConfig) -> JunctionScene:
@@ -95,11 +96,15 @@ def junction_scene(tracks: TrackSet, x: float, y: float, yaw: float, cfg: Traffi
         return JunctionScene()
     p, v, _ = tracks.to_ego(x, y, yaw)
     inside = (p[:, 0] > 0.0) & (p[:, 0] < cfg.scene_ahead_m) & (np.abs(p[:, 1]) < cfg.scene_lateral_m)
-    moving = inside & (np.hypot(v[:, 0], v[:, 1]) > cfg.scene_min_speed)
+    speed = np.hypot(v[:, 0], v[:, 1])
+    moving = inside & (speed > cfg.scene_min_speed)
     across = np.abs(v[:, 1]) > np.abs(v[:, 0])
     oncoming = (v[:, 0] < 0.0) & (p[:, 1] > 0.0)
     ahead_in_lane = (v[:, 0] > 0.0) & (np.abs(p[:, 1]) < LANE_HALF_M)
-    return JunctionScene(bool(np.any(moving & across)), bool(np.any(moving & ~across & (oncoming | ahead_in_lane))))
+    crossing = bool(np.any(moving & across))
+    slow = None if cfg.crossover_min_speed is None else \
+        bool(np.any(inside & across & (speed > cfg.crossover_min_speed)))
+    return JunctionScene(crossing, bool(np.any(moving & ~across & (oncoming | ahead_in_lane))), slow)
 
 
 @dataclass(frozen=True)
@@ -111,6 +116,7 @@ class TrafficDecision:
     red_stopped_steps: int  # steps stopped at an enforced red light since it turned red
     crossover_steps_left: int  # remaining Forced Crossover steps (0 = inactive)
     stop_sign_state: str  # "armed" | "stopping" | "cleared"
+    crossover_clear_steps: int = 0  # consecutive steps without a crossing track (the forced crossover's gate)
 
 
 class TrafficRules:
@@ -131,7 +137,8 @@ class TrafficRules:
 
     Junction traffic (ours, off by default; ``junction_scene`` from the tracks): with ``cross_clear_steps`` a
     forced crossover and a stop-sign release also wait until no track has crossed the ego's path ahead for
-    that many steps (crossing traffic has the green or the right of way); with ``green_evidence_steps`` a red
+    that many steps (crossing traffic has the green or the right of way) -- the forced crossover
+    ``crossover_clear_steps`` of them if set, counting crossers above ``crossover_min_speed`` if set; with ``green_evidence_steps`` a red
     hold of at least ``green_after_steps`` ends once that many consecutive steps saw a track moving with the
     light (oncoming through the junction, or ahead in the ego's lane) and none crossing -- the evidence a
     driver uses when the light itself is misread (a learned classifier that says red whenever the car stands
@@ -154,6 +161,7 @@ class TrafficRules:
         self.stop_sign_state = "armed"
         self.stop_sign_hold = 0
         self.clear_steps = 0  # consecutive steps without a crossing track
+        self.crossover_clear = 0  # ... without one above crossover_min_speed (the forced crossover's gate)
         self.green_steps = 0  # consecutive steps with a track moving with the light and none crossing
 
     def step(
@@ -166,8 +174,12 @@ class TrafficRules:
         red_seen = p_red_or_yellow > cfg.light_threshold
         scene = scene or JunctionScene()
         self.clear_steps = 0 if scene.crossing else self.clear_steps + 1
+        slow = scene.crossing if scene.crossing_crossover is None else scene.crossing_crossover
+        self.crossover_clear = 0 if slow else self.crossover_clear + 1
         self.green_steps = self.green_steps + 1 if scene.with_light and not scene.crossing else 0
         clear = self.clear_steps >= cfg.cross_clear_steps
+        need = cfg.cross_clear_steps if cfg.crossover_clear_steps is None else cfg.crossover_clear_steps
+        crossover_clear = self.crossover_clear >= need
         green = cfg.green_evidence_steps > 0 and self.green_steps >= cfg.green_evidence_steps
 
         crossing = False
@@ -187,7 +199,7 @@ class TrafficRules:
             if self.red_unseen_steps >= cfg.red_release_steps:
                 self.red_stopped_steps = 0
         elif near_junction and not crossing:
-            if (self.red_stopped_steps >= cfg.forced_crossover_steps and clear) or \
+            if (self.red_stopped_steps >= cfg.forced_crossover_steps and crossover_clear) or \
                     (stopped and green and self.red_stopped_steps >= cfg.green_after_steps):
                 self.red_stopped_steps = 0
                 self.crossover_steps_left = cfg.forced_crossover_max_steps - 1  # this step is the first
@@ -212,6 +224,7 @@ class TrafficRules:
             self.red_stopped_steps,
             self.crossover_steps_left,
             self.stop_sign_state,
+            self.crossover_clear,
         )
 
     def _stop_sign(self, p_sign: float, stopped: bool, clear: bool = True) -> bool:

@@ -227,6 +227,30 @@ def test_cross_traffic_holds_a_forced_crossover_and_a_stop_sign_release():
     assert rules == [SafetyRule.STOP_SIGN] * 3 + [SafetyRule.NONE] * 2
 
 
+def test_the_forced_crossover_has_its_own_gate_over_slower_crossers():
+    """crossover_clear_steps / crossover_min_speed: a forced crossover waits for that many steps with no track
+    crossing faster than crossover_min_speed, while the stop-sign release keeps cross_clear_steps / scene_min_speed;
+    unset, both use the stop-sign gate (the test above)."""
+    cfg = TrafficRuleConfig(crossover_min_speed=1.5)
+    ego = (100.0, 50.0, math.pi / 2)  # heading +y
+    slow = junction_scene(_tracks([[95.0, 62.0, 2.0, 0.0]]), *ego, cfg)  # 2 m/s across, 12 m ahead
+    assert not slow.crossing and slow.crossing_crossover  # below scene_min_speed 3, above 1.5
+    assert junction_scene(_tracks([[95.0, 62.0, 2.0, 0.0]]), *ego, TrafficRuleConfig()).crossing_crossover is None
+    r = _rules(forced_crossover_steps=10, cross_clear_steps=2, crossover_clear_steps=6, crossover_min_speed=1.5)
+    for _ in range(20):  # past the timeout, a slow crosser in the junction: held
+        dec = r.step(0.9, 0.9, 0.0, 0.0, slow)
+        assert dec.rule is SafetyRule.RED_LIGHT and dec.crossover_clear_steps == 0
+    out = [r.step(0.9, 0.9, 0.0, 0.0, JunctionScene(crossing_crossover=False)).rule for _ in range(6)]
+    assert out == [SafetyRule.RED_LIGHT] * 5 + [SafetyRule.FORCED_CROSSOVER]  # the 6th clear step, not the 2nd
+    s = _rules(stop_sign_hold_steps=3, cross_clear_steps=2, crossover_clear_steps=6, crossover_min_speed=1.5)
+    rules = [s.step(0.0, 0.9, 0.9, 0.0, sc).rule for sc in [slow] * 3 + [JunctionScene()] * 3]
+    assert rules == [SafetyRule.STOP_SIGN] * 3 + [SafetyRule.NONE] * 3  # the sign's gate ignores the slow crosser
+    with pytest.raises(ConfigError, match="crossover_min_speed"):
+        TrafficRuleConfig(crossover_min_speed=0.0)
+    with pytest.raises(ConfigError, match="crossover_clear_steps"):
+        TrafficRuleConfig(crossover_clear_steps=-1)
+
+
 def test_traffic_moving_with_the_light_ends_a_red_hold():
     r = _rules(green_evidence_steps=3, green_after_steps=10)
     green = JunctionScene(with_light=True)
