@@ -31,9 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from idvs.sim.config import DT
 from idvs.control.config import TrafficRuleConfig
 from idvs.control.tracker import TrackSet
+from idvs.sim.config import DT
 
 STAND_NEAR_M = 12.0  # [m] a stand counts within this distance of the governing line (truth)
 OFFSET_FIRST_S, OFFSET_EVERY_S, TAIL_S = 5.0, 1.0, 15.0  # [s] sweep moments o: from 5 s, every 1 s, to end - 15 s

@@ -31,6 +31,10 @@ lateral:
   # the plan's arcs follow the true connectors to 0.2 m median. A/B on all ten town_long routes (issue 13):
   # DS 23.13 vs 11.48, RC 41.6 vs 19.9 %, no route lower (docs/results/ab_controller/README.md).
   route_turns: true
+  # ... and round a roundabout the route crosses STRAIGHT (LateralConfig.route_roundabouts): its ring's plan nodes
+  # bend 0.6-0.7 rad, so there was no reference and the learned waypoints drove straight over the island
+  # (session 21's town_long routes 8 and 9: 4 layout + 1 vehicle collision at the roundabout, (320, 320)).
+  route_roundabouts: true
   # ... and where the waypoints' swept path is blocked but the plan's is clear, check and steer the plan's
   # (LateralConfig.plan_path): town_short route 1 stood 169 s beside a kerbside parked car (its box tracked to
   # 0.1 m of the truth, 0.3 m inside the lane) that the corridor of waypoints drifting 0.2-0.5 m right clipped,

@@ -121,6 +121,11 @@ class LateralConfig:
     # arcs through the plan's points follow the true connector to 0.17-0.20 m median, 0.96 m at worst, on the
     # 43 turns of town_long (measured, issue 13), while the learned waypoints cut turns by metres
     route_turns: bool = False
+    # ... and round a roundabout the route goes straight across (plan command STRAIGHT, ring nodes bending 0.6-0.7
+    # rad between 10 m plan points) unless route_roundabouts: with no reference there the learned waypoints drove
+    # straight over the island (session 21's town_long routes 8 and 9: 4 layout and 1 vehicle collision at
+    # x 305-335, y 317-322, the roundabout at (320, 320)) (ours)
+    route_roundabouts: bool = False
     route_overtake_range_m: float = 30.0  # [m] a standing track this far ahead in the lane allows an overtake
     route_overtake_lane_m: float = 1.5    # [m] ... within this of the reference
     route_overtake_speed: float = 1.0     # [m/s] ... moving slower than this

@@ -115,7 +115,8 @@ class RouteOffset:
     + = pointing left of it; ``curvature`` [1/m]: the reference's signed curvature there (+ = turning left,
     0 on a straight); ``usable``: the segment is a lane-keeping reference -- no plan node beside it turns by
     more than ``bend_max``, its command is LANEFOLLOW or STRAIGHT (with ``turns``: LEFT / RIGHT too, and a
-    junction turn's bends are allowed) and no lane-change point lies within ``lane_change_m``; ``reason`` says
+    junction turn's bends are allowed; with ``straight_bends`` a STRAIGHT junction pass's bends too: the ring of a
+    roundabout the route crosses) and no lane-change point lies within ``lane_change_m``; ``reason`` says
     why not otherwise; ``probe_cross_track`` [m]: the cross-track of the ego-frame probe point given to
     ``offset`` (the model's waypoint 2.5 s ahead: its intent), None without one.
     """
@@ -178,8 +179,8 @@ class RouteLine:
     STRAIGHT_KAPPA = 1e-4  # [1/m] below this the arc is the chord
 
     def __init__(self, route_xy: np.ndarray, commands: np.ndarray | list[int], bend_max: float = 0.6,
-                 lane_change_m: float = 40.0, turns: bool = False, lane_change_after_m: float | None = None
-                 ) -> None:
+                 lane_change_m: float = 40.0, turns: bool = False, lane_change_after_m: float | None = None,
+                 straight_bends: bool = False) -> None:
         route = np.asarray(route_xy, dtype=np.float64)
         if route.ndim != 2 or route.shape[1] != 2 or len(route) < 2 or not np.all(np.isfinite(route)):
             raise ValueError(f"route_xy must be a finite (N>=2, 2) array, got shape {route.shape}")
@@ -207,6 +208,7 @@ class RouteLine:
         # within lane_change_m before it, and only lane_change_after_m once the ego's segment is past it
         self.lane_change_after_m = None if lane_change_after_m is None else float(lane_change_after_m)
         self.turns = bool(turns)  # junction turns (LEFT / RIGHT and their bends) are a reference too
+        self.straight_bends = bool(straight_bends)  # ... and a STRAIGHT junction pass's bends (a roundabout's ring)
         self._seg = 0
 
     @property
@@ -271,7 +273,8 @@ class RouteLine:
         reason = ""
         cmd, turns = int(self._cmd[k]), (RoadOption.LEFT, RoadOption.RIGHT)
         in_turn = self.turns and (cmd in turns or int(self._cmd[k + 1]) in turns)
-        if max(self._turn[k], self._turn[k + 1]) > self.bend_max and not in_turn:
+        bends_ok = in_turn or (self.straight_bends and RoadOption.STRAIGHT in (cmd, int(self._cmd[k + 1])))
+        if max(self._turn[k], self._turn[k + 1]) > self.bend_max and not bends_ok:
             reason = "plan bends"
         elif cmd not in (RoadOption.LANEFOLLOW, RoadOption.STRAIGHT) and not (in_turn and cmd in turns):
             reason = f"command {RoadOption.NAMES[cmd]}"

@@ -138,11 +138,11 @@ class TrafficRules:
     Junction traffic (ours, off by default; ``junction_scene`` from the tracks): with ``cross_clear_steps`` a
     forced crossover and a stop-sign release also wait until no track has crossed the ego's path ahead for
     that many steps (crossing traffic has the green or the right of way) -- the forced crossover
-    ``crossover_clear_steps`` of them if set, counting crossers above ``crossover_min_speed`` if set; with ``green_evidence_steps`` a red
-    hold of at least ``green_after_steps`` ends once that many consecutive steps saw a track moving with the
-    light (oncoming through the junction, or ahead in the ego's lane) and none crossing -- the evidence a
-    driver uses when the light itself is misread (a learned classifier that says red whenever the car stands
-    at a line). The release starts a crossover like the forced one.
+    ``crossover_clear_steps`` of them if set, counting crossers above ``crossover_min_speed`` if set; with
+    ``green_evidence_steps`` a red hold of at least ``green_after_steps`` ends once that many consecutive steps
+    saw a track moving with the light (oncoming through the junction, or ahead in the ego's lane) and none
+    crossing -- the evidence a driver uses when the light itself is misread (a learned classifier that says red
+    whenever the car stands at a line). The release starts a crossover like the forced one.
 
     Red hold (ours, off by default): once the red-light rule has held the ego standing, the hold goes on while
     P(red) + P(yellow) > ``red_hold_release`` (hysteresis below §3.7's 0.7) or, with ``red_hold_clear``, until

@@ -168,7 +168,7 @@ class InterFuserAgent(AutonomousAgent):
         self.route_planner = RoutePlanner(plan.points, plan.commands, self.cfg.planner)
         lat = self.cfg.lateral
         self.route_line = RouteLine(plan.points, plan.commands, lat.route_bend_max, lat.route_lane_change_m,
-                                    lat.route_turns, lat.route_lane_change_after_m) \
+                                    lat.route_turns, lat.route_lane_change_after_m, lat.route_roundabouts) \
             if lat.route_keeping and len(plan.points) >= 2 else None
         self.window = EventWindow(self.rig, self.window.steps)
 

@@ -88,7 +88,7 @@ def test_learned_agents_config_overrides_only_what_it_says():
         base,
         tracker=replace(base.tracker, velocity_source="window", velocity_window_s=0.5, heading_from_velocity_above=2.0),
         lateral=replace(base.lateral, aim_fallback="far_waypoint", route_keeping=True, route_max_m=2.0,
-                        route_turns=True, plan_path=True, route_lane_change_after_m=10.0),
+                        route_turns=True, plan_path=True, route_lane_change_after_m=10.0, route_roundabouts=True),
         lidar_check=replace(base.lidar_check, enabled=True, trim_free_space=True, trim_max_m=0.6),
         traffic=replace(base.traffic, red_release_steps=20, forced_crossover_steps=500, cross_clear_steps=40,
                         green_evidence_steps=0, green_after_steps=100, crossover_clear_steps=160,
@@ -104,8 +104,9 @@ def test_learned_agents_config_overrides_only_what_it_says():
     s20 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_session20.yaml")
     s21 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_session21.yaml")
     assert s21 == replace(learned, traffic=replace(learned.traffic, crossover_clear_steps=None,
-                                                   crossover_min_speed=None, forced_crossover_speed=2.0))
-    assert s20 == replace(s21, lidar_check=replace(learned.lidar_check, trim_free_space=False))
+                                                   crossover_min_speed=None, forced_crossover_speed=2.0),
+                          lateral=replace(learned.lateral, route_roundabouts=False))
+    assert s20 == replace(s21, lidar_check=replace(s21.lidar_check, trim_free_space=False))
 
 
 def test_a_controller_yaml_extends_another(tmp_path):

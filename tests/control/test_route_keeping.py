@@ -83,6 +83,24 @@ def test_route_line_with_turns_keeps_a_reference_through_junction_turns():
     assert RouteLine(pts2, cmds2, turns=True).offset(5.0, 0.0, 0.0).reason == "command CHANGELANELEFT"
 
 
+def test_route_line_with_straight_bends_keeps_a_reference_round_a_roundabout():
+    """``straight_bends=True``: a STRAIGHT junction pass whose plan nodes bend (a roundabout's ring, 10 m points on
+    a 16 m radius: 0.63 rad each) is a reference; without it (or with ``turns`` alone) the bends are not, and a
+    LANEFOLLOW corner never is."""
+    R, n = 16.0, 6
+    phi = np.arange(n) * 10.0 / R
+    pts = np.concatenate([[[-20.0, 0.0], [-10.0, 0.0]], np.stack([R * np.sin(phi), R - R * np.cos(phi)], 1)[:]])
+    pts = pts[np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-6]]
+    cmds = np.full(len(pts), int(RoadOption.STRAIGHT))
+    cmds[:2] = LF
+    probe = (R * math.sin(2.5 * 10 / R), R - R * math.cos(2.5 * 10 / R), 2.5 * 10 / R)  # on the ring, tangent heading
+    assert RouteLine(pts, cmds, turns=True).offset(*probe).reason == "plan bends"
+    ring = RouteLine(pts, cmds, turns=True, straight_bends=True).offset(*probe)
+    assert ring.usable and ring.cross_track == pytest.approx(0.0, abs=0.05)
+    assert ring.curvature == pytest.approx(1.0 / R, rel=0.05)
+    assert RouteLine(pts, np.full(len(pts), LF), straight_bends=True).offset(*probe).reason == "plan bends"
+
+
 def test_route_line_arc_reference_on_a_bend():
     """Plan points every 10 m on a 30 m radius left bend: the reference is the arc, not the chords (which
     cut inside by the sagitta 10^2 / (8 * 30) = 0.42 m); the tangent and curvature are the circle's."""
