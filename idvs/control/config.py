@@ -250,7 +250,6 @@ class CollisionConfig:
     ego_width: float = 2.0  # [m] ego footprint (highway-env Vehicle.WIDTH)
     lateral_margin: float = 0.3  # [m] added on each side of the ego's width when sweeping the path (ours)
     lateral_samples: int = 5  # points across the swept corridor per path sample (ours)
-
     def __post_init__(self) -> None:
         h = self.horizons
         require(list(h) == sorted(h) and len(set(h)) == len(h), "collision: horizons must be increasing")
@@ -293,9 +292,17 @@ class LidarCheckConfig:
     # and the nearest return inside the box moves back to that return, by at most trim_max_m
     trim_free_space: bool = False
     trim_max_m: float = 0.6        # [m]
+    # unexplained returns (idvs.control.lidar_check, step 4; 0 = off): obstacle returns within this range of the
+    # ego's centre that no kept box (grown by margin_m) explains are binned into unexplained_cell_m cells; a cell
+    # with unexplained_min_points returns is a standing obstacle for the collision check (not a track)
+    unexplained_range_m: float = 0.0  # [m]
+    unexplained_cell_m: float = 0.5   # [m]
+    unexplained_min_points: int = 3
 
     def __post_init__(self) -> None:
         require(self.trim_max_m >= 0, "lidar_check: need trim_max_m >= 0")
+        require(self.unexplained_range_m >= 0 and self.unexplained_cell_m > 0 and self.unexplained_min_points >= 1,
+                "lidar_check: need unexplained_range_m >= 0, unexplained_cell_m > 0, unexplained_min_points >= 1")
         require(self.range_m > 0 and self.min_points >= 1 and self.margin_m >= 0 and self.z_min < self.z_max,
                 "lidar_check: need range_m > 0, min_points >= 1, margin_m >= 0, z_min < z_max")
         require(self.refit_radius_m > 0 and self.refit_min_points >= 3 and 0 < self.angle_step_deg < 90

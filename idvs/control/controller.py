@@ -13,11 +13,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from idvs.control.config import ControllerConfig, LateralConfig
-from idvs.control.lidar_check import LidarCheckReport, check_detections
+from idvs.control.lidar_check import LidarCheckReport, check_detections, unexplained_obstacles
 from idvs.control.overtake import Overtaker
-from idvs.control.perception import Perception, density_to_objects
+from idvs.control.perception import (
+    OBJ_HEADING,
+    OBJ_LENGTH,
+    OBJ_PROB,
+    OBJ_WIDTH,
+    OBJ_X,
+    OBJ_Y,
+    Perception,
+    density_to_objects,
+)
 from idvs.control.pid import PIDController
-from idvs.control.planner import Command, RouteOffset, from_reference, to_reference, world_to_ego
+from idvs.control.planner import Command, RouteOffset, ego_to_world, from_reference, to_reference, world_to_ego
 from idvs.control.safety import (
     CollisionResult,
     PlannedPath,
@@ -131,6 +140,22 @@ def curvature_speed(path: PlannedPath, span: float, chord: float, max_lateral_ac
     return math.sqrt(max_lateral_accel / kappa) if kappa > 1e-9 else math.inf
 
 
+def with_standing(tracks: TrackSet, boxes: np.ndarray, ego: EgoState) -> TrackSet:
+    """`tracks` plus ego-frame boxes (OBJ_* columns) as standing tracks (ids -1, -2, ...): what the collision
+    checks see."""
+    if len(boxes) == 0:
+        return tracks
+    n = len(boxes)
+    xy = ego_to_world(boxes[:, [OBJ_X, OBJ_Y]], ego.x, ego.y, ego.yaw)
+    return TrackSet(np.concatenate([tracks.ids, -1 - np.arange(n)]), np.concatenate([tracks.xy, xy]),
+                    np.concatenate([tracks.v, np.zeros((n, 2))]),
+                    np.concatenate([tracks.heading, ego.yaw + boxes[:, OBJ_HEADING]]),
+                    np.concatenate([tracks.length, boxes[:, OBJ_LENGTH]]),
+                    np.concatenate([tracks.width, boxes[:, OBJ_WIDTH]]),
+                    np.concatenate([tracks.confidence, boxes[:, OBJ_PROB]]),
+                    np.concatenate([tracks.misses, np.zeros(n, np.int64)]))
+
+
 @dataclass(frozen=True)
 class ControllerDebug:
     """What a visualiser needs from one step. Ego frame unless noted.
@@ -164,6 +189,7 @@ class ControllerDebug:
     pid_brake: bool
     collision: CollisionResult  # the collision check's intermediate results (boxes, path, lazy grid)
     path_source: str = "waypoints"  # the path checked and steered: "waypoints" or "plan" (lateral.plan_path)
+    unexplained: int = 0  # standing obstacles from LiDAR returns no box explains (lidar_check.unexplained_range_m)
 
     @property
     def occupancy(self) -> np.ndarray:
@@ -240,9 +266,12 @@ class HybridController:
 
         detections = density_to_objects(perception.density, cfg.tracker.detect_threshold)
         lidar_report = None
+        unexplained = np.zeros((0, 7))
         if cfg.lidar_check.enabled and lidar is not None:
             detections, lidar_report = check_detections(detections, lidar, cfg.lidar_check)
+            unexplained = unexplained_obstacles(detections, lidar, cfg.lidar_check)
         tracks = self.tracker.update(detections, ego.x, ego.y, ego.yaw, ego.t)
+        checked = with_standing(tracks, unexplained, ego)  # what the collision checks sweep
 
         # Lateral: InterFuser's aim point between the first two waypoints (an overtake's path replaces them).
         wp = perception.waypoints.astype(np.float64)  # (L, 2)
@@ -268,11 +297,11 @@ class HybridController:
 
         # Safety: collision check (App. B) along the waypoints -- or the plan's path where it is clear and theirs
         # is not (lateral.plan_path) -- and traffic rules (§3.7).
-        col: CollisionResult = collision_check(tracks, ego.x, ego.y, ego.yaw, speed, wp, cfg.collision)
+        col: CollisionResult = collision_check(checked, ego.x, ego.y, ego.yaw, speed, wp, cfg.collision)
         path_source = "waypoints"
         if (lat.plan_path and lat.route_keeping and overtake is None and route is not None and route.usable
                 and abs(route.cross_track) <= lat.route_max_m and col.v_cmd < cfg.collision.v_max):
-            col_plan = collision_check(tracks, ego.x, ego.y, ego.yaw, speed,
+            col_plan = collision_check(checked, ego.x, ego.y, ego.yaw, speed,
                                        plan_waypoints(route, cfg.collision.path_length), cfg.collision)
             if not col_plan.emergency and col_plan.d_safe >= col.d_safe + lat.plan_path_gain_m:
                 col, path_source, route_w = col_plan, "plan", 1.0
@@ -347,5 +376,6 @@ class HybridController:
             pid_brake=bool(pid_brake),
             collision=col,
             path_source=path_source,
+            unexplained=len(unexplained),
         )
         return Control(steer=steer, throttle=throttle, brake=brake), debug

@@ -28,6 +28,15 @@ centre lies within ``range_m`` of the ego (ego frame, ``idvs.control.perception`
    right of the ego's centre) predicted 0.3 m into the lane, inside the corridor the collision check sweeps
    (ego half width 1.0 + 0.3 m), held the car under an emergency brake for 180 s.
 
+4. unexplained returns (``unexplained_obstacles``, off unless ``unexplained_range_m`` > 0): obstacle returns within
+   ``unexplained_range_m`` of the ego that no kept box (grown by ``margin_m``) explains are binned into
+   ``unexplained_cell_m`` cells; each cell with at least ``unexplained_min_points`` returns becomes a standing
+   square obstacle (the cell's size, at its returns' mean) that the controller adds to the collision checks only
+   -- not to the tracker, the junction scene or the overtake. Measured, issue 13 session 21: town_long route 4,
+   a pedestrian stood beside the car's front-right corner (0.6 m ahead of its centre, 1.7 m right) whom the
+   density map never held; creeping out of an emergency stop into a right turn the car drove into her at 2.6
+   m/s -- the LiDAR had her all along, inside the corridor the collision check sweeps.
+
 Detections beyond ``range_m`` (sparse returns) and every detection when no point cloud is given pass
 unchanged. Pedestrians (shorter boxes) are verified but never refitted.
 """
@@ -40,7 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from idvs.control.config import LidarCheckConfig
-from idvs.control.perception import OBJ_HEADING, OBJ_LENGTH, OBJ_WIDTH, OBJ_X, OBJ_Y
+from idvs.control.perception import OBJ_HEADING, OBJ_LENGTH, OBJ_PROB, OBJ_WIDTH, OBJ_X, OBJ_Y
 from idvs.sim.geometry import wrap_angle
 
 
@@ -134,6 +143,37 @@ def trim_free_space(box: np.ndarray, xy: np.ndarray, margin: float, max_shift: f
     return out
 
 
+def unexplained_obstacles(objects: np.ndarray, points: np.ndarray | None, cfg: LidarCheckConfig) -> np.ndarray:
+    """(K, 7) standing square boxes (OBJ_* columns, ego frame, heading 0, probability 1) where obstacle returns
+    within ``unexplained_range_m`` lie outside every box of `objects` grown by ``margin_m`` (module docstring,
+    step 4); (0, 7) when off or without a point cloud."""
+    empty = np.zeros((0, 7))
+    if points is None or cfg.unexplained_range_m <= 0:
+        return empty
+    xy = obstacle_points(points, cfg)
+    xy = xy[np.hypot(xy[:, 0], xy[:, 1]) <= cfg.unexplained_range_m]
+    for box in np.asarray(objects, dtype=np.float64):
+        if len(xy) == 0:
+            break
+        xy = xy[~points_in_box(xy, box, cfg.margin_m)]
+    if len(xy) == 0:
+        return empty
+    cell = np.floor(xy / cfg.unexplained_cell_m).astype(np.int64)
+    _, inv, counts = np.unique(cell, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.reshape(-1)
+    keep = counts >= cfg.unexplained_min_points
+    if not keep.any():
+        return empty
+    sums = np.zeros((len(counts), 2))
+    np.add.at(sums, inv, xy)
+    centre = sums[keep] / counts[keep, None]
+    out = np.zeros((len(centre), 7))
+    out[:, OBJ_X], out[:, OBJ_Y] = centre[:, 0], centre[:, 1]
+    out[:, OBJ_LENGTH] = out[:, OBJ_WIDTH] = cfg.unexplained_cell_m
+    out[:, OBJ_PROB] = 1.0
+    return out
+
+
 def check_detections(objects: np.ndarray, points: np.ndarray | None,
                      cfg: LidarCheckConfig) -> tuple[np.ndarray, LidarCheckReport]:
     """The detections (N, 7) with LiDAR evidence (module docstring); returns (kept copy, report)."""
@@ -164,4 +204,4 @@ def check_detections(objects: np.ndarray, points: np.ndarray | None,
 
 
 __all__ = ["LidarCheckReport", "check_detections", "closeness_axes", "min_area_axes", "obstacle_points",
-           "points_in_box", "refit_heading", "trim_free_space"]
+           "points_in_box", "refit_heading", "trim_free_space", "unexplained_obstacles"]

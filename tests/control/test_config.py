@@ -107,6 +107,8 @@ def test_learned_agents_config_overrides_only_what_it_says():
                                                    crossover_min_speed=None, forced_crossover_speed=2.0),
                           lateral=replace(learned.lateral, route_roundabouts=False))
     assert s20 == replace(s21, lidar_check=replace(s21.lidar_check, trim_free_space=False))
+    net = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_unexplained.yaml")
+    assert net == replace(learned, lidar_check=replace(learned.lidar_check, unexplained_range_m=8.0))
 
 
 def test_a_controller_yaml_extends_another(tmp_path):
