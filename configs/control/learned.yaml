@@ -75,18 +75,11 @@ traffic:
   # configs/control/learned_no_junction.yaml): town_long DS 44.53 vs 20.35, RC 69.4 vs 54.8 %, 6 vs 2 routes
   # completed, 10 vs 18 red lights; town_short DS 76.59 vs 68.59, RC 91.1 vs 93.3 %.
   cross_clear_steps: 40        # 2 s with no track crossing the path ahead before a forced crossover / stop-sign go
-  # ... but the forced crossover waits for 8 s with no track crossing faster than 1.5 m/s (TrafficRuleConfig
-  # crossover_*): a 2 s gap opens inside the other group's green too, and the ego's green begins ~4.5 s after
-  # its crossers stop. Measured on 75 s stands at the approach routes' lines (`python -m
-  # paper_repro.crossover_gate`, docs/results/crossover_gate; 11 stands, 614 release moments): a release in the
-  # ego's green with 2.5 s to the line 41 % of the time with the 2 s / 3 m/s gate (a release at random: 14 s of a
-  # 37 s cycle, 38 %), 79 % with this one (truth vehicles as tracks: 82 %), 7.3 s more waiting (median).
-  # Session 21's town_long: 14 of 16 red lights were forced crossovers.
-  crossover_clear_steps: 160
-  crossover_min_speed: 1.5     # [m/s]
-  # ... and it drives at 4 m/s, not 2: from a stand 4.3 m before the line the crossover took 3-5 s to the line
-  # (session 21's town_long flight traces), long enough for a green release to reach the line at red
-  forced_crossover_speed: 4.0  # [m/s]
+  # The forced crossover's own gate (TrafficRuleConfig.crossover_*: 8 s with no crosser faster than 1.5 m/s, and
+  # 4 m/s while crossing) releases into the ego's green 79 % of the time against 41 % for this 2 s gate, open loop
+  # (docs/results/crossover_gate), but closed loop (session 22) it did not pay: town_long routes 0-7 DS 57.25 vs
+  # 55.14, 11 red lights vs 13 (7 forced crossovers vs 11), and town_short routes 1-3 timed out (the waits are
+  # longer; session 21 completed all six) -- so it is the arm configs/control/learned_crossover_gate.yaml.
   # The green-evidence release (0.5 s of a car moving with the light, oncoming or ahead in lane, ends a red hold
   # once the car has stood 5 s) was for a light head that believed red at a green line. The interfuser_dvs
   # trained on the range target (session 16, docs/results/light_label) sees the reds, and 5 of its 6 town_short

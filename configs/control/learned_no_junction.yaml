@@ -7,5 +7,3 @@ extends: learned
 traffic:
   cross_clear_steps: 0
   green_evidence_steps: 0
-  crossover_clear_steps: null
-  crossover_min_speed: null

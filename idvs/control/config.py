@@ -215,6 +215,10 @@ class TrafficRuleConfig:
     # their green (docs/results/crossover_gate).
     crossover_clear_steps: int | None = None
     crossover_min_speed: float | None = None  # [m/s]
+    # ... for at most this many steps past forced_crossover_steps, then the stop-sign gate again (None: for ever). At
+    # a stop-sign junction the head believes red the priority road's traffic never leaves the 8 s gap: town_long
+    # route 9 (session 22) stood 176 s there (blocked) with crossers every 1-5 s.
+    crossover_gate_max_steps: int | None = None
 
     def __post_init__(self) -> None:
         require(self.stop_sign_release < self.stop_sign_threshold, "traffic: need release < threshold")
@@ -225,8 +229,10 @@ class TrafficRuleConfig:
         require(self.red_hold_release is None or 0.0 <= self.red_hold_release <= self.light_threshold,
                 "traffic: red_hold_release must lie in [0, light_threshold]")
         require((self.crossover_clear_steps is None or self.crossover_clear_steps >= 0)
-                and (self.crossover_min_speed is None or self.crossover_min_speed > 0),
-                "traffic: crossover_clear_steps must be >= 0 and crossover_min_speed > 0 (or null)")
+                and (self.crossover_min_speed is None or self.crossover_min_speed > 0)
+                and (self.crossover_gate_max_steps is None or self.crossover_gate_max_steps >= 0),
+                "traffic: crossover_clear_steps and crossover_gate_max_steps must be >= 0 and crossover_min_speed > 0 "
+                "(or null)")
         require(self.forced_crossover_steps >= 1 and self.stop_sign_hold_steps >= 1 and self.red_release_steps >= 1,
                 "traffic: need forced_crossover_steps, stop_sign_hold_steps and red_release_steps >= 1")
 

@@ -138,7 +138,8 @@ class TrafficRules:
     Junction traffic (ours, off by default; ``junction_scene`` from the tracks): with ``cross_clear_steps`` a
     forced crossover and a stop-sign release also wait until no track has crossed the ego's path ahead for
     that many steps (crossing traffic has the green or the right of way) -- the forced crossover
-    ``crossover_clear_steps`` of them if set, counting crossers above ``crossover_min_speed`` if set; with
+    ``crossover_clear_steps`` of them if set, counting crossers above ``crossover_min_speed`` if set (for at most
+    ``crossover_gate_max_steps`` past the crossover's count if set, then the stop-sign release's gate); with
     ``green_evidence_steps`` a red hold of at least ``green_after_steps`` ends once that many consecutive steps
     saw a track moving with the light (oncoming through the junction, or ahead in the ego's lane) and none
     crossing -- the evidence a driver uses when the light itself is misread (a learned classifier that says red
@@ -180,6 +181,9 @@ class TrafficRules:
         clear = self.clear_steps >= cfg.cross_clear_steps
         need = cfg.cross_clear_steps if cfg.crossover_clear_steps is None else cfg.crossover_clear_steps
         crossover_clear = self.crossover_clear >= need
+        if cfg.crossover_gate_max_steps is not None and \
+                self.red_stopped_steps >= cfg.forced_crossover_steps + cfg.crossover_gate_max_steps:
+            crossover_clear = clear  # the gate waited long enough: the stop-sign release's gap acceptance
         green = cfg.green_evidence_steps > 0 and self.green_steps >= cfg.green_evidence_steps
 
         crossing = False

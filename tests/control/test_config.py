@@ -91,22 +91,23 @@ def test_learned_agents_config_overrides_only_what_it_says():
                         route_turns=True, plan_path=True, route_lane_change_after_m=10.0, route_roundabouts=True),
         lidar_check=replace(base.lidar_check, enabled=True, trim_free_space=True, trim_max_m=0.6),
         traffic=replace(base.traffic, red_release_steps=20, forced_crossover_steps=500, cross_clear_steps=40,
-                        green_evidence_steps=0, green_after_steps=100, crossover_clear_steps=160,
-                        crossover_min_speed=1.5, forced_crossover_speed=4.0),
+                        green_evidence_steps=0, green_after_steps=100),
         overtake=replace(base.overtake, enabled=True))
     # the A/B baseline arm is learned.yaml without junction traffic as evidence
     no_junction = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_no_junction.yaml")
     assert no_junction == replace(learned, traffic=replace(learned.traffic, cross_clear_steps=0,
-                                                           green_evidence_steps=0, crossover_clear_steps=None,
-                                                           crossover_min_speed=None))
+                                                           green_evidence_steps=0))
     green = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_green_evidence.yaml")
     assert green == replace(learned, traffic=replace(learned.traffic, green_evidence_steps=10))
     s20 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_session20.yaml")
     s21 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_session21.yaml")
-    assert s21 == replace(learned, traffic=replace(learned.traffic, crossover_clear_steps=None,
-                                                   crossover_min_speed=None, forced_crossover_speed=2.0),
-                          lateral=replace(learned.lateral, route_roundabouts=False))
+    assert s21 == replace(learned, lateral=replace(learned.lateral, route_roundabouts=False))
+    gate = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_crossover_gate.yaml")
+    assert gate == replace(learned, traffic=replace(learned.traffic, crossover_clear_steps=160, crossover_min_speed=1.5,
+                                                    forced_crossover_speed=4.0))
     assert s20 == replace(s21, lidar_check=replace(s21.lidar_check, trim_free_space=False))
+    cap = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_crossover_cap.yaml")
+    assert cap == replace(gate, traffic=replace(gate.traffic, crossover_gate_max_steps=700))
     net = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_unexplained.yaml")
     assert net == replace(learned, lidar_check=replace(learned.lidar_check, unexplained_range_m=8.0))
 

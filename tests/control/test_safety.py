@@ -245,6 +245,14 @@ def test_the_forced_crossover_has_its_own_gate_over_slower_crossers():
     s = _rules(stop_sign_hold_steps=3, cross_clear_steps=2, crossover_clear_steps=6, crossover_min_speed=1.5)
     rules = [s.step(0.0, 0.9, 0.9, 0.0, sc).rule for sc in [slow] * 3 + [JunctionScene()] * 3]
     assert rules == [SafetyRule.STOP_SIGN] * 3 + [SafetyRule.NONE] * 3  # the sign's gate ignores the slow crosser
+    capped = _rules(forced_crossover_steps=10, cross_clear_steps=2, crossover_clear_steps=6, crossover_min_speed=1.5,
+                    crossover_gate_max_steps=5)
+    busy = [slow, slow, JunctionScene(crossing_crossover=True)]  # crossers every 3 steps, slow ones only
+    out = [capped.step(0.9, 0.9, 0.0, 0.0, busy[k % 3]).rule for k in range(30)]
+    k = out.index(SafetyRule.FORCED_CROSSOVER)  # never 6 clear steps: the 2-step gate takes over after 10 + 5
+    assert 15 <= k <= 17 and set(out[:k]) == {SafetyRule.RED_LIGHT}
+    with pytest.raises(ConfigError, match="crossover_gate_max_steps"):
+        TrafficRuleConfig(crossover_gate_max_steps=-1)
     with pytest.raises(ConfigError, match="crossover_min_speed"):
         TrafficRuleConfig(crossover_min_speed=0.0)
     with pytest.raises(ConfigError, match="crossover_clear_steps"):
