@@ -256,6 +256,7 @@ class CollisionConfig:
     ego_width: float = 2.0  # [m] ego footprint (highway-env Vehicle.WIDTH)
     lateral_margin: float = 0.3  # [m] added on each side of the ego's width when sweeping the path (ours)
     lateral_samples: int = 5  # points across the swept corridor per path sample (ours)
+
     def __post_init__(self) -> None:
         h = self.horizons
         require(list(h) == sorted(h) and len(set(h)) == len(h), "collision: horizons must be increasing")

@@ -31,14 +31,19 @@ from idvs.sim.types import EgoState
 CAR = (10.0, 3.0)  # parked car centre, ego frame [m]: 10 m ahead, 3 m left, aligned with the road
 
 
-@pytest.fixture(scope="module")
-def sweep():
-    """A default-rig LiDAR sweep (CARLA dropoff on) of one 4.5 x 1.8 m car parked at CAR."""
+def lidar_sweep(boxes) -> np.ndarray:
+    """A default-rig LiDAR sweep (CARLA dropoff on) of `boxes` (render.Boxes) on an empty asphalt plane at noon,
+    the ego at the origin heading +x."""
     tex = SimpleNamespace(tex=np.full((4, 4), MAT["asphalt"], np.uint8), x0=-1e4, y0=-1e4, res=5e3)
     light = LightingState("noon", "noon", LightingConfig().presets["noon"], False, 0.008, np.inf, np.inf)
-    car = make_boxes(CAR[0], CAR[1], 0.0, 0.0, 4.5, 1.8, 1.5, 0.3)
-    scene = Scene(car, np.zeros((0, 8)), tex, light, (0.0, 0.0, 0.0), 4.5, 0.0)
+    scene = Scene(boxes, np.zeros((0, 8)), tex, light, (0.0, 0.0, 0.0), 4.5, 0.0)
     return Lidar(SensorSpec("sensor.lidar.ray_cast", "lidar", 0.0, 0.0, 2.5), LidarConfig(seed=3)).sweep(scene)
+
+
+@pytest.fixture(scope="module")
+def sweep():
+    """A sweep of one 4.5 x 1.8 m car parked at CAR."""
+    return lidar_sweep(make_boxes(CAR[0], CAR[1], 0.0, 0.0, 4.5, 1.8, 1.5, 0.3))
 
 
 def _box(x, y, heading=0.0, length=4.5, width=1.8):

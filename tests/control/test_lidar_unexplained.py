@@ -3,7 +3,6 @@ pedestrian beside the car's front-right corner (session 21), whom the density ma
 LiDAR sweep; by hand; the controller brakes for her only with the option on; bad config."""
 
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -15,11 +14,9 @@ from idvs.control.lidar_check import unexplained_obstacles
 from idvs.control.perception import Perception, objects_to_density
 from idvs.control.safety import SafetyRule, collision_check
 from idvs.control.tracker import TrackSet
-from idvs.sensors.lidar import Lidar, LidarConfig
-from idvs.sensors.render import MAT, Scene, make_boxes
-from idvs.sensors.spec import SensorSpec
-from idvs.sim.lighting import LightingConfig, LightingState
+from idvs.sensors.render import make_boxes
 from idvs.sim.types import EgoState
+from tests.control.test_lidar_check import lidar_sweep
 
 PED = (0.4, -1.6)  # ego frame [m]: beside the front-right corner, as on town_long route 4 (0.1-0.6 m, 1.5-1.7 m)
 
@@ -27,11 +24,7 @@ PED = (0.4, -1.6)  # ego frame [m]: beside the front-right corner, as on town_lo
 @pytest.fixture(scope="module")
 def ped_sweep():
     """A default-rig LiDAR sweep of a 0.5 x 0.5 x 1.7 m pedestrian at PED."""
-    tex = SimpleNamespace(tex=np.full((4, 4), MAT["asphalt"], np.uint8), x0=-1e4, y0=-1e4, res=5e3)
-    light = LightingState("noon", "noon", LightingConfig().presets["noon"], False, 0.008, np.inf, np.inf)
-    ped = make_boxes(PED[0], PED[1], 0.0, 0.0, 0.5, 0.5, 1.7, 0.3)
-    scene = Scene(ped, np.zeros((0, 8)), tex, light, (0.0, 0.0, 0.0), 4.5, 0.0)
-    return Lidar(SensorSpec("sensor.lidar.ray_cast", "lidar", 0.0, 0.0, 2.5), LidarConfig(seed=3)).sweep(scene)
+    return lidar_sweep(make_boxes(PED[0], PED[1], 0.0, 0.0, 0.5, 0.5, 1.7, 0.3))
 
 
 def test_unexplained_returns_become_standing_obstacles(ped_sweep):
