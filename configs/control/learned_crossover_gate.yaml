@@ -5,7 +5,7 @@
 # a release at random 38 %). Closed loop, session 22, the shipped interfuser_dvs: town_long routes 0-7 DS 57.25 vs
 # 55.14 (11 red lights vs 13, 7 of them forced crossovers vs 11; routes 8-9 with route_roundabouts too: 48.5 and
 # 58.5), but town_short routes 1, 2 and 3 timed out (the longer waits on 300 m routes). Two failure modes read from
-# the flight traces: crossers inside the ego's own green (oncoming left-turners) restart the 8 s and push the
+# the flight traces: crossers inside the ego's own green (likely oncoming left-turners, not checked) restart the 8 s and push the
 # release to its yellow; at a stop-sign junction the head believes red the priority road never leaves 8 s
 # (route 9: 176 s, blocked) -- configs/control/learned_crossover_cap.yaml caps that wait.
 extends: learned
