@@ -97,3 +97,63 @@ def test_a_model_with_the_focus_light_path_gets_its_logits_per_row(tiny, monkeyp
     for c, c0 in zip(plain["cells"], r0["cells"], strict=True):
         assert c["mean_p_red_yellow"] == pytest.approx(c0["mean_p_red_yellow"], abs=1e-6) if c["n"] else True
         assert c0["focus_logits"] == ([0.0] * 4 if c["n"] else None)
+
+
+def test_rank_auc_by_hand():
+    """P(a red score > a green one), ties half: 3 of 4 pairs above -> 0.75; a tie -> 0.5; one side empty -> None."""
+    assert light_head.rank_auc([0.9, 0.4], [0.5, 0.1]) == pytest.approx(0.75)
+    assert light_head.rank_auc([0.5], [0.5]) == pytest.approx(0.5)
+    assert light_head.rank_auc([1.0, 2.0], [0.0]) == pytest.approx(1.0)
+    assert light_head.rank_auc([], [0.3]) is None
+
+
+def test_every_table_carries_its_red_vs_green_auc(tiny):
+    r = light_head.measure(tiny, CKPT, every=1)
+    assert set(r["auc_red_vs_green"]) == {"standing", "moving"}
+    assert all(v is None or 0.0 <= v <= 1.0 for v in r["auc_red_vs_green"].values())
+    assert "AUC of P(R+Y), red vs green: standing" in light_head.markdown([r])
+
+
+def test_the_colour_feature_reads_a_lit_lamp_in_its_window(monkeypatch):
+    """--colour on synthetic focus views (a stand-in dataset): a red 2 x 2 lamp inside the window at every red frame
+    and a green one at every green frame give AUC 1.0; the same lamps outside the window read as nothing (AUC 0.5,
+    all ties); frames per lighting preset add up to "all"; a held-out split needs a record."""
+    import numpy as np
+    import torch
+
+    import idvs.data.dataset as dataset
+    from idvs.data.dataset import Normalizer, load_norm_config
+
+    norm = Normalizer(load_norm_config(), 8)
+
+    class Frame:
+        def __init__(self, state: int, speed: float, lighting: int, y: int, x: int):
+            img = np.full((64, 64, 3), 90, np.uint8)
+            img[y:y + 2, x:x + 2] = (250, 20, 10) if state == 0 else (20, 250, 90)
+            self.rgb_focus = norm.rgb(img)
+            self.traffic_light = torch.nn.functional.one_hot(torch.tensor(state), 4).float()
+            self.speed, self.lighting = torch.tensor(speed), torch.tensor(lighting)
+
+    class Fake:
+        def __init__(self, data, with_events=False, light_label="range"):
+            self.norm = norm
+            self.frames = [Frame(st, sp, li, y, x) for st in (0, 2) for sp in (0.0, 3.0) for li in (0, 2)
+                           for y, x in ((data[0], data[1]), (data[0] + 2, data[1] + 4))]
+
+        def __len__(self):
+            return len(self.frames)
+
+        def __getitem__(self, i):
+            return self.frames[i]
+
+    monkeypatch.setattr(dataset, "DrivingDataset", Fake)
+    inside = light_head.colour((16, 40), (8, 32, 32, 64), every=1)
+    assert inside["frames"] == 16 and inside["window"] == [8, 32, 32, 64]
+    g = inside["groups"]
+    assert set(g) == {"all", "noon", "night"}
+    assert g["all"]["standing"] == {"n_red": 4, "n_green": 4, "auc": 1.0}
+    assert g["noon"]["moving"] == {"n_red": 2, "n_green": 2, "auc": 1.0}
+    outside = light_head.colour((48, 10), (8, 32, 32, 64), every=1)
+    assert outside["groups"]["all"]["standing"]["auc"] == 0.5
+    with pytest.raises(SystemExit, match="needs --split-from"):
+        light_head.colour((16, 40), None, split="val")

@@ -100,6 +100,14 @@ class ModelConfig:
     # False: the light logits are the focus path's alone, the traffic query gives none (ours; needs light_focus): the
     # query sees the whole scene and learns "standing at a line -> red" from the data (issue 13, session 20)
     light_query: bool = True
+    # (row0, row1, col0, col1) of the focus view the light path reads (None: all of it), and its pooling: "max" or
+    # "max_mean" (the window's mean features beside the max; heads.FocusLightHead). Ours: issue 13, session 23 --
+    # over the whole view a red tail light reads as a red lamp (configs/model/interfuser_dvs_tiny_focus_window.yaml)
+    light_focus_window: tuple[int, int, int, int] | None = None
+    light_focus_pool: Literal["max", "max_mean"] = "max"
+    # the light path also reads two colour-opponent channels of the de-normalised view, R - max(G, B) and G - R
+    # (heads.FocusLightHead; ours, issue 13 session 23)
+    light_focus_opponent: bool = False
     gru_hidden: int = 64  # waypoint GRU hidden size (InterFuser: 64)
     channels_last: bool = True  # feed backbones NHWC tensors (ours: ~25 % faster CPU convolutions)
 
@@ -155,6 +163,12 @@ class ModelConfig:
         require(self.light_focus >= 0, "light_focus: need >= 0 channels")
         require(self.light_focus == 0 or "focus" in self.rgb_views, "light_focus: needs the focus view (rgb_views)")
         require(self.light_query or self.light_focus > 0, "light_query: false needs the focus light path (light_focus)")
+        w = self.light_focus_window
+        require(w is None or (len(w) == 4 and 0 <= w[0] < w[1] and 0 <= w[2] < w[3]),
+                "light_focus_window: (row0, row1, col0, col1) with row0 < row1, col0 < col1, all >= 0")
+        require(w is None or self.light_focus > 0, "light_focus_window: needs the focus light path (light_focus)")
+        require(not self.light_focus_opponent or self.light_focus > 0,
+                "light_focus_opponent: needs the focus light path (light_focus)")
 
     @property
     def uses_events(self) -> bool:

@@ -155,20 +155,62 @@ class BevDensityHead(nn.Module):
 
 
 class FocusLightHead(nn.Module):
-    """Focus view (B, 3, F, F) -> light logits (B, N_LIGHT_CLASSES), added to the query head's (module docstring)."""
+    """Focus view (B, 3, F, F) -> light logits (B, N_LIGHT_CLASSES), added to the query head's (module docstring).
 
-    def __init__(self, in_chans: int, channels: int) -> None:
+    ``window`` = (row0, row1, col0, col1): the path reads only that part of the view (where a signal head seen from
+    the line falls: configs/model/interfuser_dvs_tiny_focus_window.yaml), so a red tail light or stop-sign plate
+    elsewhere is not a red lamp. ``pool`` "max": the global max of the features (a lamp anywhere in the window);
+    "max_mean": the global mean beside it (the window's overall look -- dusk, glare -- as context for the max).
+    ``opponent`` = (rgb_mean, rgb_std) of the view's normalisation: two colour-opponent channels of the de-normalised
+    view, R - max(G, B) and G - R (in [-1, 1]), go in beside the three normalised ones -- a lit red or green lamp of
+    1-2 px is a peak of one of them, which a few random 3 x 3 filters on normalised RGB do not find in one epoch."""
+
+    def __init__(self, in_chans: int, channels: int, window: tuple[int, int, int, int] | None = None,
+                 pool: str = "max", opponent: tuple[tuple[float, ...], tuple[float, ...]] | None = None) -> None:
         super().__init__()
+        if opponent is not None:
+            if in_chans != 3:
+                raise ConfigError(f"FocusLightHead: opponent channels need an RGB view, got {in_chans} channels")
+            self.register_buffer("rgb_mean", torch.tensor(opponent[0], dtype=torch.float32).view(1, 3, 1, 1),
+                                 persistent=False)
+            self.register_buffer("rgb_std", torch.tensor(opponent[1], dtype=torch.float32).view(1, 3, 1, 1),
+                                 persistent=False)
+            in_chans += 2
+        self.opponent = opponent is not None
+        if pool not in ("max", "max_mean"):
+            raise ConfigError(f"FocusLightHead: pool must be 'max' or 'max_mean', got {pool!r}")
+        if window is not None and not (0 <= window[0] < window[1] and 0 <= window[2] < window[3]):
+            raise ConfigError(f"FocusLightHead: window (row0, row1, col0, col1) must be non-empty, got {window}")
+        self.window = tuple(int(v) for v in window) if window is not None else None
+        self.pool = pool
         self.body = nn.Sequential(nn.Conv2d(in_chans, channels, 3, padding=1), nn.ReLU(inplace=True),
                                   nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU(inplace=True),
                                   nn.MaxPool2d(2),
                                   nn.Conv2d(channels, 2 * channels, 3, padding=1), nn.ReLU(inplace=True))
-        self.out = nn.Linear(2 * channels, N_LIGHT_CLASSES)
+        self.out = nn.Linear((4 if pool == "max_mean" else 2) * channels, N_LIGHT_CLASSES)
         nn.init.zeros_(self.out.weight)
         nn.init.zeros_(self.out.bias)
 
     def forward(self, focus: torch.Tensor) -> torch.Tensor:
-        return self.out(self.body(focus.float()).amax(dim=(2, 3)))
+        f = self.body(self.inputs(focus))
+        pooled = f.amax(dim=(2, 3))
+        if self.pool == "max_mean":
+            pooled = torch.cat([pooled, f.mean(dim=(2, 3))], 1)
+        return self.out(pooled)
+
+    def inputs(self, focus: torch.Tensor) -> torch.Tensor:
+        """The normalised view -> what the convolutions read: its window, with the opponent channels if set."""
+        if self.window is not None:
+            r0, r1, c0, c1 = self.window
+            if r1 > focus.shape[-2] or c1 > focus.shape[-1]:
+                raise ValueError(f"FocusLightHead: window {self.window} outside the {tuple(focus.shape[-2:])} view")
+            focus = focus[..., r0:r1, c0:c1]
+        focus = focus.float()
+        if self.opponent:
+            rgb = focus * self.rgb_std + self.rgb_mean  # [0, 1]
+            r, g, b = rgb[:, 0:1], rgb[:, 1:2], rgb[:, 2:3]
+            focus = torch.cat([focus, r - torch.maximum(g, b), g - r], 1)
+        return focus
 
 
 class Heads(nn.Module):

@@ -22,7 +22,7 @@ import torch.nn.functional as F
 from torch import nn
 from torch.fx.experimental.optimization import fuse as fx_fuse_conv_bn
 
-from idvs.data.dataset import Sample
+from idvs.data.dataset import Sample, load_norm_config
 from idvs.data.labels import N_WAYPOINTS
 from idvs.models.backbones import (
     DVS_CHANNELS,
@@ -138,7 +138,13 @@ def build_heads(cfg: ModelConfig, rig: RigConfig | None) -> Heads:
     if cfg.density_bev:
         lid = rig.lidar
         bev = BevDensityHead(LIDAR_CHANNELS, cfg.density_bev, lid.bev_size, lid.bev_px_per_m, lid.bev_back_m)
-    focus = FocusLightHead(RGB_CHANNELS, cfg.light_focus) if cfg.light_focus else None
+    focus = None
+    if cfg.light_focus:
+        opponent = None
+        if cfg.light_focus_opponent:  # the view's normalisation, from its one source (configs/data/collect.yaml)
+            norm = load_norm_config()
+            opponent = (tuple(norm.rgb_mean), tuple(norm.rgb_std))
+        focus = FocusLightHead(RGB_CHANNELS, cfg.light_focus, cfg.light_focus_window, cfg.light_focus_pool, opponent)
     return Heads(cfg.embed_dim, cfg.density_grid, cfg.density_hidden, cfg.density_cell_dim, cfg.gru_hidden,
                  cfg.density_decoder, bev, focus, cfg.light_query)
 
