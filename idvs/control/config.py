@@ -219,9 +219,16 @@ class TrafficRuleConfig:
     # a stop-sign junction the head believes red the priority road's traffic never leaves the 8 s gap: town_long
     # route 9 (session 22) stood 176 s there (blocked) with crossers every 1-5 s.
     crossover_gate_max_steps: int | None = None
+    # The lit lamp read in the focus view (ours; 0 = off, the default): a red hold ends after this many consecutive
+    # steps in which idvs.control.lamp_check saw a lit green lamp and no lit red or yellow one (lamp_check.enabled)
+    # -- once the ego has stood lamp_green_after_steps at the red -- and a crossover starts as after the forced one.
+    lamp_green_steps: int = 0
+    lamp_green_after_steps: int = 20
 
     def __post_init__(self) -> None:
         require(self.stop_sign_release < self.stop_sign_threshold, "traffic: need release < threshold")
+        require(self.lamp_green_steps >= 0 and self.lamp_green_after_steps >= 0,
+                "traffic: need lamp_green_steps, lamp_green_after_steps >= 0")
         require(self.cross_clear_steps >= 0 and self.green_evidence_steps >= 0 and self.green_after_steps >= 0
                 and self.scene_ahead_m > 0
                 and self.scene_lateral_m > 0 and self.scene_min_speed > 0,
@@ -273,6 +280,39 @@ class CollisionConfig:
         """(H, W) of one occupancy slice: rows along x, columns along y."""
         r = self.grid_resolution
         return (round((self.grid_x_max - self.grid_x_min) / r), round(2 * self.grid_y_half / r))
+
+
+@dataclass(frozen=True)
+class LampCheckConfig:
+    """The signal lamp read by its colour in the focus view (idvs.control.lamp_check; ours, off by default).
+
+    A lit lamp is a peak of one colour-opponent channel of the view (uint8 levels): red R - max(G, B) (a yellow
+    lamp, (1.0, 0.55, 0.0), is one too), green G - R. ``green_lit`` = the green peak >= ``green_margin``, the red
+    peak <= ``red_margin`` and the green peak >= the red one + ``lead_margin``. At noon the ego's own head shows its
+    unlit red lens at ~57 (R - max(G, B): the lens's reflectance), its lit red ~162 and its lit green ~91-95 from
+    3.5 m before the line (tests/control/test_lamp_check.py renders one). Measured on every standing frame within
+    25 m of a line of the DAgger and the expert's approach collections (issue 13, session 23;
+    docs/results/focus_light/README.md): with 90 / 80 / 30 it fired at 0 of 1 231 red / yellow frames at noon, 0 of
+    1 091 at dusk, 0 of 541 and 6 of 429 in glare, 0 of 497 and 9 of 480 at night -- a lit green lamp of another head
+    seen edge-on (the cross street's: a lamp's sides emit too) -- and at 21-33 % of the green frames at noon (a car
+    near the line; further back the lamp is under a pixel), 85-99 % at night, 0-3 % at dusk and in glare.
+    """
+
+    enabled: bool = False
+    # (row0, row1, col0, col1) of the 64 px / 36 deg focus view where a signal head seen from 1-16 m behind its
+    # line falls: elevation 4.1-8.0 deg, 5.0-16.7 deg right of the lane (paper_repro/focus_geometry.py), lamps
+    # +-0.33 m about the head's centre -- rows 16-27, columns 41-62 at focal 98.5 px -- plus margins for the car's yaw
+    window: tuple[int, int, int, int] = (8, 32, 32, 64)
+    green_margin: int = 90  # [uint8 levels] G - R of a lit green lamp (above sunlit foliage, ~80-88 at noon)
+    red_margin: int = 80    # [uint8 levels] the most R - max(G, B) in the window with it (an unlit red lens: ~57)
+    lead_margin: int = 30   # [uint8 levels] the green peak over the red one
+
+    def __post_init__(self) -> None:
+        w = self.window
+        require(len(w) == 4 and 0 <= w[0] < w[1] and 0 <= w[2] < w[3],
+                "lamp_check: window (row0, row1, col0, col1) must be non-empty, all >= 0")
+        require(0 < self.green_margin <= 255 and -255 <= self.red_margin <= 255 and -255 <= self.lead_margin <= 255,
+                "lamp_check: need 0 < green_margin <= 255 and |red_margin|, |lead_margin| <= 255")
 
 
 @dataclass(frozen=True)
@@ -359,6 +399,7 @@ class ControllerConfig:
     traffic: TrafficRuleConfig = field(default_factory=TrafficRuleConfig)
     collision: CollisionConfig = field(default_factory=CollisionConfig)
     lidar_check: LidarCheckConfig = field(default_factory=LidarCheckConfig)
+    lamp_check: LampCheckConfig = field(default_factory=LampCheckConfig)
     overtake: OvertakeConfig = field(default_factory=OvertakeConfig)
 
 

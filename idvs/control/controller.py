@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from idvs.control.config import ControllerConfig, LateralConfig
+from idvs.control.lamp_check import LampReading, read_lamp
 from idvs.control.lidar_check import LidarCheckReport, check_detections, unexplained_obstacles
 from idvs.control.overtake import Overtaker
 from idvs.control.perception import (
@@ -190,6 +191,7 @@ class ControllerDebug:
     collision: CollisionResult  # the collision check's intermediate results (boxes, path, lazy grid)
     path_source: str = "waypoints"  # the path checked and steered: "waypoints" or "plan" (lateral.plan_path)
     unexplained: int = 0  # standing obstacles from LiDAR returns no box explains (lidar_check.unexplained_range_m)
+    lamp: LampReading | None = None  # the focus view's lamp colours (lamp_check; None: not run)
 
     @property
     def occupancy(self) -> np.ndarray:
@@ -237,10 +239,12 @@ class HybridController:
         command: Command | int,
         route: RouteOffset | None = None,
         lidar: np.ndarray | None = None,
+        focus: np.ndarray | None = None,
     ) -> tuple[Control, ControllerDebug]:
         """One 20 Hz control step. ``route``: the ego against the sparse plan (``RouteLine.offset``), used
         only with ``lateral.route_keeping``; ``lidar``: the sweep's (N, >=3) ego-frame points, used only with
-        ``lidar_check.enabled`` (idvs.control.lidar_check)."""
+        ``lidar_check.enabled`` (idvs.control.lidar_check); ``focus``: the (H, W, 3) uint8 focus view, used only
+        with ``lamp_check.enabled`` (idvs.control.lamp_check)."""
         cfg = self.config
         if not isinstance(perception, Perception):
             raise ValueError(f"perception must be a Perception, got {type(perception).__name__}")
@@ -314,8 +318,10 @@ class HybridController:
         tr = cfg.traffic
         scene = junction_scene(tracks, ego.x, ego.y, ego.yaw, tr) \
             if tr.cross_clear_steps > 0 or tr.green_evidence_steps > 0 or (tr.crossover_clear_steps or 0) > 0 else None
+        lamp = read_lamp(focus, cfg.lamp_check) if cfg.lamp_check.enabled and focus is not None else None
         traffic = self.rules.step(
-            perception.p_red_or_yellow, perception.junction, perception.stop_sign, speed, scene
+            perception.p_red_or_yellow, perception.junction, perception.stop_sign, speed, scene,
+            lamp_green=lamp is not None and lamp.green_lit,
         )
 
         # Longitudinal proposal.
@@ -377,5 +383,6 @@ class HybridController:
             collision=col,
             path_source=path_source,
             unexplained=len(unexplained),
+            lamp=lamp,
         )
         return Control(steer=steer, throttle=throttle, brake=brake), debug

@@ -117,6 +117,7 @@ class TrafficDecision:
     crossover_steps_left: int  # remaining Forced Crossover steps (0 = inactive)
     stop_sign_state: str  # "armed" | "stopping" | "cleared"
     crossover_clear_steps: int = 0  # consecutive steps without a crossing track (the forced crossover's gate)
+    lamp_green_steps: int = 0  # consecutive steps the focus view showed a lit green lamp (lamp_check)
 
 
 class TrafficRules:
@@ -145,6 +146,10 @@ class TrafficRules:
     crossing -- the evidence a driver uses when the light itself is misread (a learned classifier that says red
     whenever the car stands at a line). The release starts a crossover like the forced one.
 
+    With ``lamp_green_steps`` a red hold of at least ``lamp_green_after_steps`` also ends once that many consecutive
+    steps saw a lit green lamp and no red / yellow one in the focus view (``lamp_green``, idvs.control.lamp_check),
+    and starts a crossover like the forced one.
+
     Red hold (ours, off by default): once the red-light rule has held the ego standing, the hold goes on while
     P(red) + P(yellow) > ``red_hold_release`` (hysteresis below §3.7's 0.7) or, with ``red_hold_clear``, until
     ``cross_clear_steps`` steps saw no crossing track; it counts towards the Forced Crossover like a seen red.
@@ -164,10 +169,11 @@ class TrafficRules:
         self.clear_steps = 0  # consecutive steps without a crossing track
         self.crossover_clear = 0  # ... without one above crossover_min_speed (the forced crossover's gate)
         self.green_steps = 0  # consecutive steps with a track moving with the light and none crossing
+        self.lamp_steps = 0  # consecutive steps with a lit green lamp in the focus view (lamp_check)
 
     def step(
         self, p_red_or_yellow: float, p_junction: float, p_stop_sign: float, speed: float,
-        scene: JunctionScene | None = None,
+        scene: JunctionScene | None = None, lamp_green: bool = False,
     ) -> TrafficDecision:
         cfg = self.config
         stopped = speed < cfg.stopped_speed
@@ -185,6 +191,8 @@ class TrafficRules:
                 self.red_stopped_steps >= cfg.forced_crossover_steps + cfg.crossover_gate_max_steps:
             crossover_clear = clear  # the gate waited long enough: the stop-sign release's gap acceptance
         green = cfg.green_evidence_steps > 0 and self.green_steps >= cfg.green_evidence_steps
+        self.lamp_steps = self.lamp_steps + 1 if lamp_green else 0
+        lamp = cfg.lamp_green_steps > 0 and self.lamp_steps >= cfg.lamp_green_steps
 
         crossing = False
         if self.crossover_steps_left > 0:
@@ -204,7 +212,8 @@ class TrafficRules:
                 self.red_stopped_steps = 0
         elif near_junction and not crossing:
             if (self.red_stopped_steps >= cfg.forced_crossover_steps and crossover_clear) or \
-                    (stopped and green and self.red_stopped_steps >= cfg.green_after_steps):
+                    (stopped and green and self.red_stopped_steps >= cfg.green_after_steps) or \
+                    (stopped and lamp and self.red_stopped_steps >= cfg.lamp_green_after_steps):
                 self.red_stopped_steps = 0
                 self.crossover_steps_left = cfg.forced_crossover_max_steps - 1  # this step is the first
                 crossing = True
@@ -229,6 +238,7 @@ class TrafficRules:
             self.crossover_steps_left,
             self.stop_sign_state,
             self.crossover_clear,
+            self.lamp_steps,
         )
 
     def _stop_sign(self, p_sign: float, stopped: bool, clear: bool = True) -> bool:

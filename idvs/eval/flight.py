@@ -16,7 +16,8 @@ Each trace row (``FIELDS``):
 - ``d_safe`` [m]: the collision check's least buffered distance along the checked path;
 - ``light``, ``light_m``: ground truth, the state (R / Y / G) of the nearest signal ahead that governs the ego's
   approach and the distance from the ego's front to its stop line [m] ("" / None: none within ``light_range``);
-- ``cross_clear``: steps since a track last crossed the path ahead (the forced crossover's gate, TrafficDecision).
+- ``cross_clear``: steps since a track last crossed the path ahead (the forced crossover's gate, TrafficDecision);
+- ``lamp_g``, ``lamp_r``: the focus view's green and red lamp peaks (idvs.control.lamp_check; None: not run).
 
 Agents without a controller debug (test fixtures) give rows of the control and the truth only (None
 elsewhere). Values are rounded to keep a record small (a context is ~40 rows).
@@ -36,7 +37,8 @@ from idvs.sim.signals import GREEN, RED, YELLOW
 from idvs.sim.types import LINE_A, LINE_B, LightCol
 
 FIELDS = ("t", "speed", "throttle", "brake", "steer", "rule", "path", "overtake", "p_red", "p_junction",
-          "p_stop", "red_steps", "crossover_left", "d_safe", "light", "light_m", "cross_clear")
+          "p_stop", "red_steps", "crossover_left", "d_safe", "light", "light_m", "cross_clear",
+          "lamp_g", "lamp_r")
 _STATE = {RED: "R", YELLOW: "Y", GREEN: "G"}
 
 
@@ -99,7 +101,8 @@ class FlightRecorder:
                None if p is None else _r(p.stop_sign),
                None if tr is None else int(tr.red_stopped_steps), None if tr is None else int(tr.crossover_steps_left),
                None if d is None else _r(d.d_safe, 1), light, light_m,
-               None if tr is None else int(tr.crossover_clear_steps)]
+               None if tr is None else int(tr.crossover_clear_steps),
+               *((None, None) if d is None or d.lamp is None else (d.lamp.green, d.lamp.red))]
         self.rows.append(row)
 
     def attach(self, monitor) -> None:

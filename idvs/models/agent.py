@@ -201,7 +201,8 @@ class InterFuserAgent(AutonomousAgent):
         route = None if self.route_line is None else \
             self.route_line.offset(ego.x, ego.y, yaw, perception.waypoints[INTENT_WAYPOINT])
         lidar = input_data["lidar"][1] if self.cfg.lidar_check.enabled else None
-        control, debug = self.controller.step(perception, ego, ob.target_ego, ob.command, route, lidar)
+        focus = self.norm.rgb_inverse(ob.batch.rgb_focus[0]) if self.cfg.lamp_check.enabled else None
+        control, debug = self.controller.step(perception, ego, ob.target_ego, ob.command, route, lidar, focus)
         t4 = time.perf_counter()
         ms = {"preprocess": (t1 - t0) * 1e3, "model": (t2 - t1) * 1e3, **self.timer.take(),
               "decode": (t3 - t2) * 1e3, "controller": (t4 - t3) * 1e3, "step": (t4 - t0) * 1e3}

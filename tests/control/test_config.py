@@ -110,6 +110,9 @@ def test_learned_agents_config_overrides_only_what_it_says():
     assert cap == replace(gate, traffic=replace(gate.traffic, crossover_gate_max_steps=700))
     net = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_unexplained.yaml")
     assert net == replace(learned, lidar_check=replace(learned.lidar_check, unexplained_range_m=8.0))
+    lamp = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_lamp.yaml")
+    assert lamp == replace(learned, lamp_check=replace(learned.lamp_check, enabled=True),
+                           traffic=replace(learned.traffic, lamp_green_steps=10, lamp_green_after_steps=20))
 
 
 def test_a_controller_yaml_extends_another(tmp_path):

@@ -138,3 +138,24 @@ def test_an_axis_heading_model_refuses_detection_velocity(tmp_path):
     a.checkpoint_path = str(path)
     with pytest.raises(ConfigError, match="box axes"):
         a.setup(str(cfg))
+
+
+def test_with_lamp_check_the_agent_hands_its_focus_view_to_the_controller(suites, tmp_path):
+    """lamp_check.enabled: the controller reads the lamp from the same focus view the model saw (the de-normalised
+    64 px view); off (learned.yaml), it reads none."""
+    from idvs.control.controller import HybridController
+    from idvs.control.lamp_check import LampReading, read_lamp
+
+    agent = _agent(InterFuserDVSAgent, _checkpoint(tmp_path, "interfuser_dvs_tiny"))
+    world = World(suites["town_short"][0])
+    agent.set_global_plan(global_plan(world.route))
+    read = SensorSuite.from_rig(agent.rig, world, fault_seed=1).read()
+    agent.run_step(read, world.t)
+    assert agent.controller_debug().lamp is None
+    agent.cfg = dataclasses.replace(agent.cfg, lamp_check=dataclasses.replace(agent.cfg.lamp_check, enabled=True))
+    agent.controller = HybridController(agent.cfg)
+    agent.run_step(read, world.t + 0.05)
+    lamp = agent.controller_debug().lamp
+    view = agent.norm.rgb_inverse(agent.observe(read, world.t + 0.1).batch.rgb_focus[0])
+    assert isinstance(lamp, LampReading) and view.shape == (64, 64, 3) and view.dtype == np.uint8
+    assert lamp == read_lamp(view, agent.cfg.lamp_check)

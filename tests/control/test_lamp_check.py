@@ -1,0 +1,164 @@
+"""idvs.control.lamp_check and the red hold it may end (traffic.lamp_green_steps): synthetic views by hand, the
+rules' counter, the controller end to end, and a rendered focus view at a real signal line."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from idvs.configio import ConfigError
+from idvs.control.config import ControllerConfig, LampCheckConfig, TrafficRuleConfig
+from idvs.control.controller import HybridController
+from idvs.control.lamp_check import read_lamp
+from idvs.control.perception import Perception, objects_to_density
+from idvs.control.planner import Command
+from idvs.control.safety import SafetyRule, TrafficRules
+from idvs.sim.types import EgoState
+
+RED, GREEN, YELLOW = (250, 16, 8), (26, 250, 90), (250, 140, 0)  # lit lamps, uint8 (LAMP_RGB, clipped)
+
+
+def view(*lamps: tuple[int, int, tuple[int, int, int]], size: int = 64, grey: int = 90) -> np.ndarray:
+    img = np.full((size, size, 3), grey, np.uint8)
+    for y, x, rgb in lamps:
+        img[y:y + 2, x:x + 2] = rgb
+    return img
+
+
+def test_the_colour_peaks_by_hand():
+    """red = max R - max(G, B), green = max G - R over the window; a lit green lamp alone is green_lit, a lit red or
+    yellow lamp beside it vetoes, an unlit red lens (~57 at noon) does not, a lamp outside the window is not seen."""
+    cfg = LampCheckConfig()
+    g = read_lamp(view((16, 40, GREEN)), cfg)
+    assert (g.red, g.green, g.green_lit) == (0, 250 - 26, True)  # grey: R - max(G, B) = 0
+    r = read_lamp(view((16, 40, RED)), cfg)
+    assert (r.red, r.green, r.green_lit) == (250 - 16, 0, False)
+    assert read_lamp(view((18, 50, YELLOW)), cfg).red == 250 - 140
+    assert not read_lamp(view((16, 40, GREEN), (24, 56, YELLOW)), cfg).green_lit  # yellow: 110 > red_margin 80
+    lens = read_lamp(view((20, 48, (110, 200, 150)), (16, 48, (120, 60, 50))), cfg)  # 90 green, 60 red: lit
+    assert (lens.green, lens.red, lens.green_lit) == (90, 60, True)
+    assert not read_lamp(view((20, 48, (110, 200, 150)), (16, 48, (130, 60, 50))), cfg).green_lit  # lead 20 < 30
+    assert not read_lamp(view((48, 40, GREEN)), cfg).green_lit  # row 48: below the window (a car's lamp)
+    assert not read_lamp(view((16, 10, GREEN)), cfg).green_lit  # column 10: left of it
+    dim = read_lamp(view((16, 40, (60, 145, 90))), cfg)  # G - R = 85 < 90: sunlit foliage, not a lamp
+    assert dim.green == 85 and not dim.green_lit
+
+
+def test_bad_views_and_configs_are_refused():
+    cfg = LampCheckConfig()
+    with pytest.raises(ValueError, match="uint8"):
+        read_lamp(view().astype(np.float32), cfg)
+    with pytest.raises(ValueError, match="outside the"):
+        read_lamp(view(size=16), cfg)
+    with pytest.raises(ConfigError, match="window"):
+        LampCheckConfig(window=(32, 8, 0, 64))
+    with pytest.raises(ConfigError, match="green_margin"):
+        LampCheckConfig(green_margin=0)
+    with pytest.raises(ConfigError, match="lamp_green_steps"):
+        TrafficRuleConfig(lamp_green_steps=-1)
+
+
+def test_a_lit_green_lamp_ends_a_red_hold_after_its_run_of_steps():
+    """Standing at a red the head believes (P 0.9, junction 0.9): the hold lasts lamp_green_after_steps whatever
+    the lamp says, then lamp_green_steps consecutive green readings start a crossover; one step without restarts
+    the count; moving, or with the feature off (0, the default), the lamp does nothing."""
+    r = TrafficRules(TrafficRuleConfig(lamp_green_steps=3, lamp_green_after_steps=10))
+    out = [r.step(0.9, 0.9, 0.0, 0.0, lamp_green=True).rule for _ in range(11)]
+    assert out == [SafetyRule.RED_LIGHT] * 10 + [SafetyRule.FORCED_CROSSOVER]  # stood 10, green for 11 >= 3
+    r = TrafficRules(TrafficRuleConfig(lamp_green_steps=3, lamp_green_after_steps=0))
+    seq = [True, True, False, True, True, True]
+    out = [r.step(0.9, 0.9, 0.0, 0.0, lamp_green=g) for g in seq]
+    assert [d.rule for d in out] == [SafetyRule.RED_LIGHT] * 5 + [SafetyRule.FORCED_CROSSOVER]
+    assert [d.lamp_green_steps for d in out] == [1, 2, 0, 1, 2, 3]
+    off = TrafficRules(TrafficRuleConfig())
+    assert all(off.step(0.9, 0.9, 0.0, 0.0, lamp_green=True).rule is SafetyRule.RED_LIGHT for _ in range(50))
+    rolling = TrafficRules(TrafficRuleConfig(lamp_green_steps=1, lamp_green_after_steps=0))
+    assert all(rolling.step(0.9, 0.9, 0.0, 3.0, lamp_green=True).rule is SafetyRule.RED_LIGHT for _ in range(20))
+
+
+def _perception(light=(0.9, 0.0, 0.05, 0.05), junction=0.9):
+    wp = np.stack([np.arange(1, 11) * 0.1, np.zeros(10)], 1).astype(np.float32)
+    return Perception(wp, np.asarray(light, np.float32), 0.0, junction, objects_to_density(np.zeros((0, 7))))
+
+
+def test_the_controller_reads_the_focus_view_and_leaves_on_the_green_lamp():
+    """End to end: stopped at a line the head calls red, the controller with lamp_check holds the brake while the
+    view shows the red lamp and crosses once the green one has been lit for the run; without a view, or with
+    lamp_check off, it holds on (the learned config's forced crossover would come only after 25 s)."""
+    base = ControllerConfig()
+    cfg = replace(base, lamp_check=LampCheckConfig(enabled=True),
+                  traffic=replace(base.traffic, lamp_green_steps=10, lamp_green_after_steps=20))
+
+    def drive(c: ControllerConfig, views: list[np.ndarray | None]):
+        ctrl = HybridController(c)
+        out = []
+        for k, v in enumerate(views):
+            ego = EgoState(x=0.0, y=0.0, yaw=0.0, speed=0.0, steer_angle=0.0, t=0.05 * k)
+            out.append(ctrl.step(_perception(), ego, (20.0, 0.0), Command.LANEFOLLOW, focus=v))
+        return out
+
+    views = [view((20, 44, RED))] * 30 + [view((24, 44, GREEN))] * 12
+    out = drive(cfg, views)
+    rules = [d.rule for _, d in out]
+    assert set(rules[:39]) == {SafetyRule.RED_LIGHT} and rules[39] is SafetyRule.FORCED_CROSSOVER
+    assert out[0][0].brake == 1.0 and out[39][0].brake == 0.0 and out[41][0].throttle > 0.0
+    assert out[0][1].lamp.red == 250 - 16 and out[35][1].lamp.green_lit
+    assert out[35][1].traffic.lamp_green_steps == 6
+    assert all(d.rule is SafetyRule.RED_LIGHT for _, d in drive(cfg, [None] * 42))
+    off = drive(replace(cfg, lamp_check=LampCheckConfig(enabled=False)), views)
+    assert all(d.rule is SafetyRule.RED_LIGHT and d.lamp is None for _, d in off)
+
+
+def render_at_line(seconds: float, every_s: float = 1.0, suite: str = "town_short", lighting: str = "noon",
+                   before_m: float = 3.5) -> list[tuple[str, np.ndarray]]:
+    """[(true state "R" / "Y" / "G", the 64 px focus view)] every `every_s` over `seconds` with the ego standing
+    `before_m` (centre) before the first signal line of the suite's routes, only the focus camera rendering."""
+    from idvs.data.shards import focus_camera
+    from idvs.sensors.rig import SensorSuite, load_rig
+    from idvs.sensors.views import focus_view
+    from idvs.sim.config import load_world_config
+    from idvs.sim.routegen import load_suite
+    from idvs.sim.routes import LightingSegment
+    from idvs.sim.signals import GREEN, RED, YELLOW
+    from idvs.sim.town import build_town
+    from idvs.sim.types import Control, LightCol
+    from idvs.sim.world import World, lanemap_for
+
+    rig = load_rig("tiny_focus")
+    town = build_town(load_world_config().town)
+    for spec in load_suite(town, lanemap_for(town), suite):
+        world = World(replace(spec, lighting=(LightingSegment(0.0, lighting),)))
+        lines = [jp for jp in world.route.junctions if jp.kind == "signal" and jp.s_entry >= before_m + 5.0]
+        if lines:
+            break
+    jp = lines[0]
+    world.reset()
+    world.place_ego(jp.s_entry - before_m)
+    cam = focus_camera(rig)
+    sensors = SensorSuite.from_rig(replace(rig, sensors=[cam], faults=[]), world)
+    names = {RED: "R", YELLOW: "Y", GREEN: "G"}
+    out = []
+    every = int(round(every_s * 20))
+    for k in range(int(round(seconds * 20))):
+        img = sensors.read()[cam.id][1]
+        if k >= 40 and k % every == 0:  # 2 s to let the auto-exposure settle first
+            gt = world.ground_truth()
+            mine = (gt.lights[:, LightCol.JUNCTION] == jp.junction) & (gt.lights[:, LightCol.ARM] == jp.arm_in)
+            state = names.get(int(gt.lights[mine][0, LightCol.STATE]), "?")
+            out.append((state, focus_view(img, rig.views.focus_crop, rig.views.focus, img)))
+        world.step(Control(brake=1.0))
+    return out
+
+
+@pytest.mark.slow
+def test_a_rendered_focus_view_at_a_signal_line_reads_its_lamp():
+    """The real sensors (tiny_focus rig, noon): the ego stands 3.5 m before a town_short signal line while the
+    signal cycles (20 s); the focus view, read every second, calls green_lit only when the truth is green, and
+    does so during the green."""
+    frames = render_at_line(seconds=42.0)
+    cfg = LampCheckConfig()
+    verdicts = [(state, read_lamp(img, cfg)) for state, img in frames]
+    assert {s for s, _ in verdicts} >= {"G", "R"}
+    assert not any(r.green_lit for s, r in verdicts if s != "G")
+    assert any(r.green_lit for s, r in verdicts if s == "G")
+    assert all(r.red > 30 for s, r in verdicts if s == "R")
