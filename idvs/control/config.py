@@ -224,6 +224,11 @@ class TrafficRuleConfig:
     # -- once the ego has stood lamp_green_after_steps at the red -- and a crossover starts as after the forced one.
     lamp_green_steps: int = 0
     lamp_green_after_steps: int = 20
+    # ... and only once this hold has seen a lit red lamp in the view (lamp_check.red_lit_margin): the ego's own
+    # head resolved, its red turning green. Town_short route 3 with the lamp arm (session 23) read a lit green
+    # (G - R 112, red peak 65) at a red, standing in a queue 23 m before the line: another head's green lamp seen
+    # edge-on (the renderer's lamp boxes emit from their sides), the ego's own head 40 m away under a pixel.
+    lamp_red_first: bool = False
 
     def __post_init__(self) -> None:
         require(self.stop_sign_release < self.stop_sign_threshold, "traffic: need release < threshold")
@@ -306,13 +311,16 @@ class LampCheckConfig:
     green_margin: int = 90  # [uint8 levels] G - R of a lit green lamp (above sunlit foliage, ~80-88 at noon)
     red_margin: int = 80    # [uint8 levels] the most R - max(G, B) in the window with it (an unlit red lens: ~57)
     lead_margin: int = 30   # [uint8 levels] the green peak over the red one
+    red_lit_margin: int = 120  # [uint8 levels] a red peak this high is a lit red lamp (the ego's own head 3.5 m
+    #                            before the line: ~162; an unlit lens ~57; a head 40 m away, under a pixel: ~63)
 
     def __post_init__(self) -> None:
         w = self.window
         require(len(w) == 4 and 0 <= w[0] < w[1] and 0 <= w[2] < w[3],
                 "lamp_check: window (row0, row1, col0, col1) must be non-empty, all >= 0")
-        require(0 < self.green_margin <= 255 and -255 <= self.red_margin <= 255 and -255 <= self.lead_margin <= 255,
-                "lamp_check: need 0 < green_margin <= 255 and |red_margin|, |lead_margin| <= 255")
+        require(0 < self.green_margin <= 255 and -255 <= self.red_margin <= 255 and -255 <= self.lead_margin <= 255
+                and 0 < self.red_lit_margin <= 255,
+                "lamp_check: need 0 < green_margin, red_lit_margin <= 255 and |red_margin|, |lead_margin| <= 255")
 
 
 @dataclass(frozen=True)

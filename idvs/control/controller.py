@@ -321,7 +321,7 @@ class HybridController:
         lamp = read_lamp(focus, cfg.lamp_check) if cfg.lamp_check.enabled and focus is not None else None
         traffic = self.rules.step(
             perception.p_red_or_yellow, perception.junction, perception.stop_sign, speed, scene,
-            lamp_green=lamp is not None and lamp.green_lit,
+            lamp_green=lamp is not None and lamp.green_lit, lamp_red=lamp is not None and lamp.red_lit,
         )
 
         # Longitudinal proposal.

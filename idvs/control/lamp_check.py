@@ -13,6 +13,7 @@ a lit green lamp and no lit red / yellow one, for a run of steps. It never start
     red   = max over the window of  R - max(G, B)     (uint8 levels; a lit red or yellow lamp)
     green = max over the window of  G - R             (a lit green lamp)
     green_lit = green >= green_margin  and  red <= red_margin  and  green >= red + lead_margin
+    red_lit   = red >= red_lit_margin          (with traffic.lamp_red_first, a release needs one first)
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ class LampReading:
     red: int  # [uint8 levels] max of R - max(G, B)
     green: int  # [uint8 levels] max of G - R
     green_lit: bool
+    red_lit: bool = False  # red >= red_lit_margin: a lit red (or bright yellow) lamp
 
 
 def read_lamp(focus: np.ndarray, cfg: LampCheckConfig) -> LampReading:
@@ -45,4 +47,4 @@ def read_lamp(focus: np.ndarray, cfg: LampCheckConfig) -> LampReading:
     red = int((w[..., 0] - np.maximum(w[..., 1], w[..., 2])).max())
     green = int((w[..., 1] - w[..., 0]).max())
     return LampReading(red, green, green >= cfg.green_margin and red <= cfg.red_margin
-                       and green >= red + cfg.lead_margin)
+                       and green >= red + cfg.lead_margin, red >= cfg.red_lit_margin)

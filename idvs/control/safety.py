@@ -148,7 +148,8 @@ class TrafficRules:
 
     With ``lamp_green_steps`` a red hold of at least ``lamp_green_after_steps`` also ends once that many consecutive
     steps saw a lit green lamp and no red / yellow one in the focus view (``lamp_green``, idvs.control.lamp_check),
-    and starts a crossover like the forced one.
+    and starts a crossover like the forced one; with ``lamp_red_first`` only once the hold has seen a lit red lamp
+    there (``lamp_red``: the ego's own head resolved).
 
     Red hold (ours, off by default): once the red-light rule has held the ego standing, the hold goes on while
     P(red) + P(yellow) > ``red_hold_release`` (hysteresis below §3.7's 0.7) or, with ``red_hold_clear``, until
@@ -170,10 +171,11 @@ class TrafficRules:
         self.crossover_clear = 0  # ... without one above crossover_min_speed (the forced crossover's gate)
         self.green_steps = 0  # consecutive steps with a track moving with the light and none crossing
         self.lamp_steps = 0  # consecutive steps with a lit green lamp in the focus view (lamp_check)
+        self.lamp_red_seen = False  # this red hold has seen a lit red lamp in the focus view
 
     def step(
         self, p_red_or_yellow: float, p_junction: float, p_stop_sign: float, speed: float,
-        scene: JunctionScene | None = None, lamp_green: bool = False,
+        scene: JunctionScene | None = None, lamp_green: bool = False, lamp_red: bool = False,
     ) -> TrafficDecision:
         cfg = self.config
         stopped = speed < cfg.stopped_speed
@@ -192,7 +194,8 @@ class TrafficRules:
             crossover_clear = clear  # the gate waited long enough: the stop-sign release's gap acceptance
         green = cfg.green_evidence_steps > 0 and self.green_steps >= cfg.green_evidence_steps
         self.lamp_steps = self.lamp_steps + 1 if lamp_green else 0
-        lamp = cfg.lamp_green_steps > 0 and self.lamp_steps >= cfg.lamp_green_steps
+        lamp = cfg.lamp_green_steps > 0 and self.lamp_steps >= cfg.lamp_green_steps \
+            and (self.lamp_red_seen or not cfg.lamp_red_first)
 
         crossing = False
         if self.crossover_steps_left > 0:
@@ -210,16 +213,19 @@ class TrafficRules:
         if not red_seen:
             if self.red_unseen_steps >= cfg.red_release_steps:
                 self.red_stopped_steps = 0
+                self.lamp_red_seen = False
         elif near_junction and not crossing:
             if (self.red_stopped_steps >= cfg.forced_crossover_steps and crossover_clear) or \
                     (stopped and green and self.red_stopped_steps >= cfg.green_after_steps) or \
                     (stopped and lamp and self.red_stopped_steps >= cfg.lamp_green_after_steps):
                 self.red_stopped_steps = 0
+                self.lamp_red_seen = False
                 self.crossover_steps_left = cfg.forced_crossover_max_steps - 1  # this step is the first
                 crossing = True
             else:
                 red_stop = True
                 self.red_stopped_steps += int(stopped)
+                self.lamp_red_seen = self.lamp_red_seen or lamp_red
 
         self.red_holding = red_stop and (stopped or self.red_holding)
         sign_stop = self._stop_sign(p_stop_sign, stopped, clear)

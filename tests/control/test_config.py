@@ -113,6 +113,8 @@ def test_learned_agents_config_overrides_only_what_it_says():
     lamp = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_lamp.yaml")
     assert lamp == replace(learned, lamp_check=replace(learned.lamp_check, enabled=True),
                            traffic=replace(learned.traffic, lamp_green_steps=10, lamp_green_after_steps=20))
+    lamp_red = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_lamp_red.yaml")
+    assert lamp_red == replace(lamp, traffic=replace(lamp.traffic, lamp_red_first=True))
 
 
 def test_a_controller_yaml_extends_another(tmp_path):

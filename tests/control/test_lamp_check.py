@@ -162,3 +162,18 @@ def test_a_rendered_focus_view_at_a_signal_line_reads_its_lamp():
     assert not any(r.green_lit for s, r in verdicts if s != "G")
     assert any(r.green_lit for s, r in verdicts if s == "G")
     assert all(r.red > 30 for s, r in verdicts if s == "R")
+
+
+def test_with_red_first_only_the_egos_own_head_going_green_ends_the_hold():
+    """lamp_red_first: a lit green lamp alone (another head's, seen from a queue) never ends the hold; once the
+    hold has seen a lit red lamp (red_lit: red peak >= 120) the green does; the next hold needs its own red."""
+    cfg = LampCheckConfig()
+    assert read_lamp(view((16, 40, RED)), cfg).red_lit and not read_lamp(view((16, 40, (120, 60, 50))), cfg).red_lit
+    r = TrafficRules(TrafficRuleConfig(lamp_green_steps=2, lamp_green_after_steps=0, lamp_red_first=True,
+                                       red_release_steps=1))
+    assert all(r.step(0.9, 0.9, 0.0, 0.0, lamp_green=True).rule is SafetyRule.RED_LIGHT for _ in range(30))
+    assert r.step(0.9, 0.9, 0.0, 0.0, lamp_red=True).rule is SafetyRule.RED_LIGHT  # its own red, lit
+    out = [r.step(0.9, 0.9, 0.0, 0.0, lamp_green=True).rule for _ in range(2)]
+    assert out == [SafetyRule.RED_LIGHT, SafetyRule.FORCED_CROSSOVER]
+    r.step(0.0, 0.1, 0.0, 3.0)  # across the junction: the crossover ends, no red
+    assert all(r.step(0.9, 0.9, 0.0, 0.0, lamp_green=True).rule is SafetyRule.RED_LIGHT for _ in range(10))
