@@ -31,7 +31,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from idvs.control.config import TrafficRuleConfig
+from idvs.control.config import LampCheckConfig, TrafficRuleConfig
 from idvs.eval.infractions import drives_into
 from idvs.sim.signals import GREEN, RED, YELLOW
 from idvs.sim.types import LINE_A, LINE_B, LightCol
@@ -128,6 +128,8 @@ def red_light_cause(context: dict, stop_decel: float = 4.0,
       `crossover_s` seconds and the red-light rule did not hold the car again after it (the car had stood at a
       light it believed red and was released on to the actual red; town_long route 1, session 17: released 5 s
       before the line, stopped by the collision check in between, then over at 0.9 m/s with P(red) 0.1);
+    - ``lamp release``: the same, but the crossover was started by the lamp check (the row before it read a lit
+      green lamp: ``lamp_g`` >= LampCheckConfig.green_margin; traffic.lamp_green_steps);
     - ``turned red at the line``: the truth was not red until < 1 s before the crossing, with the car too close
       to stop at ``stop_decel`` m/s^2 when it turned (v^2 / 2a > distance);
     - ``not seen``: red in truth for >= 1 s before the crossing, P(red)+P(yellow) never above `seen_above`
@@ -146,6 +148,12 @@ def red_light_cause(context: dict, stop_decel: float = 4.0,
     t_end = rows[-1]["t"]
     crossed = [k for k, r in enumerate(rows) if r["rule"] == "forced_crossover" and t_end - r["t"] <= crossover_s]
     if crossed and not any(r["rule"] == "red_light" for r in rows[crossed[-1]:]):
+        k0 = crossed[-1]
+        while k0 > 0 and rows[k0 - 1]["rule"] == "forced_crossover":
+            k0 -= 1
+        before = rows[k0 - 1] if k0 > 0 else {}
+        if (before.get("lamp_g") or 0) >= LampCheckConfig.green_margin:
+            return "lamp release"
         return "forced crossover"
     red = [r for r in rows if r["light"] == "R"]
     first_red = None

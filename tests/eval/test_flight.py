@@ -92,3 +92,20 @@ def test_red_light_causes_from_hand_made_traces():
     turned = [(t, v, "none", p, "G" if t < 1.5 else "R", d) for t, v, _, p, _, d in seen]
     assert red_light_cause(_ctx(turned)) == "turned red at the line"
     assert red_light_cause({}) == "unknown"
+
+
+def test_a_crossover_the_lamp_check_started_is_named_so():
+    """The row before the crossover read a lit green lamp (lamp_g >= 90): "lamp release", else the forced one."""
+    from idvs.eval.flight import red_light_cause
+
+    keys = ("t", "speed", "rule", "p_red", "light", "light_m", "lamp_g", "lamp_r")
+    rows = [(0.25 * k, 0.0, "red_light", 0.9, "R", 3.0, 20, 160) for k in range(6)]
+    rows += [(1.5, 0.0, "red_light", 0.9, "R", 3.0, 112, 65)]
+    rows += [(1.75 + 0.25 * k, 1.0 + k, "forced_crossover", 0.9, "R", 3.0 - k, 112, 65) for k in range(4)]
+
+    def ctx(rs):
+        return {"fields": list(FIELDS), "rows": [[dict(zip(keys, r, strict=True)).get(f) for f in FIELDS] for r in rs]}
+
+    assert red_light_cause(ctx(rows)) == "lamp release"
+    dark = [r[:6] + (20, 160) for r in rows]
+    assert red_light_cause(ctx(dark)) == "forced crossover"
