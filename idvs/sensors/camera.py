@@ -80,6 +80,11 @@ class RenderConfig:
     headlight_d0_m: float = 5.0
     headlight_half_angle_deg: float = 30.0
     lamp_radiance: float = 6.0
+    # a signal lamp emits from its face only (towards the traffic it faces), not from its sides -- a real lamp sits
+    # in a hooded housing. False (the default: every face of a lamp box emits) keeps the sensors every dataset and
+    # checkpoint so far were made with; session 23 found the cross street's lamps, seen edge-on, in the focus view
+    # in the opposite phase (idvs.control.lamp_check; docs/results/focus_light/README.md). Preset `lamp_face`.
+    lamp_face_only: bool = False
     tunnel_lamp_radiance: float = 0.4
     tunnel_mouth_ramp_m: float = 4.0
     tunnel_lamp_spacing_m: float = 12.0

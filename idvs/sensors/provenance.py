@@ -24,6 +24,8 @@ from idvs.sim.lighting import load_lighting_config
 
 # (section, field) -> the default at which a later-added rig field changes nothing (left out of the hash then)
 NOOP_DEFAULTS = {("views", "focus_camera"): ""}  # session 19: the focus view from a crop of the front
+# the same for the camera config: (section, field) -> default
+CAMERA_NOOP_DEFAULTS = {("render", "lamp_face_only"): False}  # session 23: signal lamps emit from every face
 
 
 def resolved_sensor_configs(rig: RigConfig | str | Path, lighting_path: str | Path | None = None) -> dict:
@@ -34,7 +36,11 @@ def resolved_sensor_configs(rig: RigConfig | str | Path, lighting_path: str | Pa
     for (section, name), default in NOOP_DEFAULTS.items():
         if r.get(section, {}).get(name) == default:
             del r[section][name]
-    return {"rig": r, "camera": to_dict(load_camera_config(rig.camera)), "dvs": to_dict(load_dvs_config(rig.dvs)),
+    cam = to_dict(load_camera_config(rig.camera))
+    for (section, name), default in CAMERA_NOOP_DEFAULTS.items():
+        if cam.get(section, {}).get(name) == default:
+            del cam[section][name]
+    return {"rig": r, "camera": cam, "dvs": to_dict(load_dvs_config(rig.dvs)),
             "lighting": to_dict(load_lighting_config(lighting_path))}
 
 

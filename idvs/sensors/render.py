@@ -53,7 +53,8 @@ TEX_RES = 0.25  # [m] ground texture cell (= the layout raster's RES)
 DASH_ON_M, DASH_PERIOD_M = 3.0, 8.0  # striped lane line: 3 m paint every 8 m
 ZEBRA_M = 0.6  # [m] crosswalk stripe width (stripes and gaps)
 
-KIND_PLAIN, KIND_FACADE = 0, 1  # shading kinds: facades get a window pattern
+KIND_PLAIN, KIND_FACADE, KIND_LAMP_FACE = 0, 1, 2  # shading kinds: facades get a window pattern; a face-lamp
+# emits from its local +x face only (a signal lamp in its housing, RenderConfig.lamp_face_only)
 _UNIT_CORNERS = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)  # (8, 3)
 
 
@@ -362,6 +363,8 @@ def shade(o, dirs, t_buf, id_buf, face_buf, cen, rot, albedo, emit, kind, tex, t
             nx, ny, nz = sg * rot[b, 0, k], sg * rot[b, 1, k], sg * rot[b, 2, k]
             a0, a1, a2 = albedo[b, 0], albedo[b, 1], albedo[b, 2]
             em0, em1, em2 = emit[b, 0], emit[b, 1], emit[b, 2]
+            if kind[b] == 2 and (k != 0 or sg < 0.0):  # a signal lamp's sides and back: its housing
+                em0 = em1 = em2 = 0.0
             if kind[b] == 1 and k != 2:  # facade: windows on a 3.5 m x 3.2 m grid above 1 m
                 u = (px - cen[b, 0]) * rot[b, 0, 1 - k] + (py - cen[b, 1]) * rot[b, 1, 1 - k]
                 fu, fz = u / 3.5 - np.floor(u / 3.5), pz / 3.2 - np.floor(pz / 3.2)
@@ -580,9 +583,9 @@ LAMP_SIZE_M = 0.26  # [m] side of a lamp's square face
 LAMP_FACE_M = 0.19  # [m] lamps' offset from the head's centre towards the traffic they face
 
 
-def signal_boxes(lights: np.ndarray, signs: np.ndarray, lamp: float) -> Boxes:
-    """Poles, heads and the three lamps (only the lit one emits) of traffic lights (``LightCol`` rows);
-    stop-sign poles and plates (``SignCol`` rows)."""
+def signal_boxes(lights: np.ndarray, signs: np.ndarray, lamp: float, face_only: bool = False) -> Boxes:
+    """Poles, heads and the three lamps (only the lit one emits; with `face_only` only from its face, towards
+    the traffic it faces) of traffic lights (``LightCol`` rows); stop-sign poles and plates (``SignCol`` rows)."""
     parts = []
     if len(lights):
         u = DIRS[lights[:, LightCol.ARM].astype(int)]  # (k, 2) the head faces traffic arriving on its arm: +u
@@ -595,7 +598,7 @@ def signal_boxes(lights: np.ndarray, signs: np.ndarray, lamp: float) -> Boxes:
             rgb = np.array(LAMP_RGB[st], np.float32)
             bx = make_boxes(hx + LAMP_FACE_M * u[:, 0], hy + LAMP_FACE_M * u[:, 1], 0.0, yaw, 0.04, LAMP_SIZE_M,
                             LAMP_SIZE_M, rgb * 0.15,
-                            zc=hz + dz, refl=0.9)
+                            zc=hz + dz, refl=0.9, kind=KIND_LAMP_FACE if face_only else KIND_PLAIN)
             bx.emit[:] = (state == st)[:, None] * rgb * lamp
             parts.append(bx)
     if len(signs):
@@ -621,7 +624,8 @@ class Scene:
     t: float  # [s]
 
 
-def assemble_scene(town, gt, lamp: float, tunnel_lamp: float, tunnel_spacing: float, radius: float = 150.0) -> Scene:
+def assemble_scene(town, gt, lamp: float, tunnel_lamp: float, tunnel_spacing: float, radius: float = 150.0,
+                   lamp_face_only: bool = False) -> Scene:
     """Static town boxes within `radius` plus this step's vehicles (moving and static), pedestrians, signals
     and signs from `gt`, the world's GroundTruth (sensor-internal use only: it never reaches an agent)."""
     base, vol = static_scene(town, tunnel_spacing, tunnel_lamp)
@@ -629,7 +633,7 @@ def assemble_scene(town, gt, lamp: float, tunnel_lamp: float, tunnel_spacing: fl
     near = np.hypot(base.centre[:, 0] - ex, base.centre[:, 1] - ey) - np.hypot(base.half[:, 0], base.half[:, 1])
     head = bool(gt.lighting.params.headlights or gt.lighting.in_tunnel)
     boxes = Boxes.cat([base.select(near < radius), vehicle_boxes(gt.vehicles, head, lamp),
-                       pedestrian_boxes(gt.pedestrians), signal_boxes(gt.lights, gt.stop_signs, lamp)])
+                       pedestrian_boxes(gt.pedestrians), signal_boxes(gt.lights, gt.stop_signs, lamp, lamp_face_only)])
     return Scene(boxes, vol, ground_texture(town), gt.lighting, (gt.ego.x, gt.ego.y, gt.ego.yaw), gt.ego_size[0],
                  gt.t)
 

@@ -194,7 +194,7 @@ class SensorSuite:
         rc = self.camera_cfg.render
         gt = w.ground_truth(self.scene_radius_m)  # sensor-internal: only rendered pixels / points leave
         scene = assemble_scene(w.town, gt, rc.lamp_radiance, rc.tunnel_lamp_radiance, rc.tunnel_lamp_spacing_m,
-                               self.scene_radius_m)
+                               self.scene_radius_m, rc.lamp_face_only)
         t_us = int(round(w.t * 1e6))
         pose = scene.ego_pose
         fresh = self._prev_t_us is None

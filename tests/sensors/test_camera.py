@@ -262,3 +262,32 @@ def test_flare_psf_is_the_linear_same_convolution(h, w):
     ref = np.stack([fftconvolve(img[..., c].astype(np.float64), k, mode="same") for c in range(3)], -1)
     want = (1 - cfg.fraction) * img + cfg.fraction * np.maximum(ref, 0.0)
     np.testing.assert_allclose(psf.apply(img.copy()), want, rtol=1e-4, atol=1e-3)
+
+
+def _lamp_view(face_only: bool, camera_xy: tuple[float, float], yaw_deg: float) -> np.ndarray:
+    """Linear radiance (32 x 32 px, 2 deg: 1 cm per px at 15 m) of one green signal head at (20, 0, 4) facing +x
+    (ARM 0: traffic arriving from +x), seen by a camera at `camera_xy` at the green lamp's height, looking
+    `yaw_deg`."""
+    from idvs.sensors.render import signal_boxes
+    from idvs.sim.signals import GREEN
+    from idvs.sim.types import LightCol
+
+    row = np.zeros((1, len(LightCol)))
+    row[0, LightCol.STATE], row[0, LightCol.ARM] = GREEN, 0
+    row[0, LightCol.HEAD_X], row[0, LightCol.HEAD_Y], row[0, LightCol.HEAD_Z] = 20.0, 0.0, 4.0
+    boxes = signal_boxes(row, np.zeros((0, 9)), lamp=6.0, face_only=face_only)
+    spec = SensorSpec("sensor.camera.rgb", "c", 0.0, 0.0, 4.0 - 0.33, width=32, height=32, fov=2.0)
+    o, R = camera_pose((camera_xy[0], camera_xy[1], np.deg2rad(yaw_deg)), spec)
+    return render_radiance(_scene(boxes, "night"), o, R, Intrinsics(32, 32, 2.0), RenderConfig())
+
+
+def test_a_face_only_signal_lamp_shines_towards_its_traffic_and_not_sideways():
+    """RenderConfig.lamp_face_only: seen from the traffic it faces (15 m out on +x, looking back) the lit green
+    lamp emits as before; seen edge-on from the cross street (15 m out on +y, looking along -y) it is dark --
+    where the old boxes (every face emits) show a green sliver, the cross street's lamp that session 23's lamp
+    check read as the ego's."""
+    front_old, front_new = (_lamp_view(f, (35.0, 0.0), 180.0) for f in (False, True))
+    side_old, side_new = (_lamp_view(f, (20.19, 15.0), -90.0) for f in (False, True))
+    green = lambda img: float((img[..., 1] - img[..., 0]).max())  # noqa: E731
+    assert green(front_new) > 1.0 and green(front_new) == pytest.approx(green(front_old), rel=0.05)
+    assert green(side_old) > 1.0 and green(side_new) < 0.05 * green(side_old)

@@ -90,3 +90,17 @@ def test_every_shipped_checkpoint_matches_its_rig_and_the_crop_default_is_not_ha
     tiny = load_rig("tiny")
     assert sensor_hash(tiny) == "f91c92d5481398a9"  # the hash the tiny checkpoints of sessions 13-18 recorded
     assert sensor_hash(replace(tiny, views=replace(tiny.views, focus_camera="rgb"))) != sensor_hash(tiny)
+
+
+def test_the_lamp_face_preset_is_a_sensor_change_and_the_default_is_not():
+    """RenderConfig.lamp_face_only is left out of the sensor hash at its default (False: the shipped checkpoints'
+    hashes hold, the test above), and the `lamp_face` camera preset that sets it gives a rig another hash."""
+    from dataclasses import replace
+
+    from idvs.sensors.camera import load_camera_config
+    from idvs.sensors.provenance import sensor_hash
+
+    assert not load_camera_config("realistic").render.lamp_face_only
+    assert load_camera_config("lamp_face").render.lamp_face_only
+    rig = load_rig("tiny_focus")
+    assert sensor_hash(replace(rig, camera="lamp_face")) != sensor_hash(rig)
