@@ -226,8 +226,8 @@ class TrafficRuleConfig:
     lamp_green_after_steps: int = 20
     # ... and only once this hold has seen a lit red lamp in the view (lamp_check.red_lit_margin): the ego's own
     # head resolved, its red turning green. Town_short route 3 with the lamp arm (session 23) read a lit green
-    # (G - R 112, red peak 65) at a red, standing in a queue 23 m before the line: another head's green lamp seen
-    # edge-on (the renderer's lamp boxes emit from their sides), the ego's own head 40 m away under a pixel.
+    # (G - R 112, red peak 65) at a red, standing in a queue 23 m before the line: by place and timing another
+    # head's green lamp (RenderConfig.lamp_face_only), the ego's own head 40 m away under a pixel.
     lamp_red_first: bool = False
 
     def __post_init__(self) -> None:
@@ -298,8 +298,8 @@ class LampCheckConfig:
     3.5 m before the line (tests/control/test_lamp_check.py renders one). Measured on every standing frame within
     25 m of a line of the DAgger and the expert's approach collections (issue 13, session 23;
     docs/results/focus_light/README.md): with 90 / 80 / 30 it fired at 0 of 1 231 red / yellow frames at noon, 0 of
-    1 091 at dusk, 0 of 541 and 6 of 429 in glare, 0 of 497 and 9 of 480 at night -- a lit green lamp of another head
-    seen edge-on (the cross street's: a lamp's sides emit too) -- and at 21-33 % of the green frames at noon (a car
+    1 091 at dusk, 0 of 541 and 6 of 429 in glare, 0 of 497 and 9 of 480 at night -- likely a lit green lamp of another head
+    seen edge-on (the renderer's lamp boxes emit from every face; not checked frame by frame) -- and at 21-33 % of the green frames at noon (a car
     near the line; further back the lamp is under a pixel), 85-99 % at night, 0-3 % at dusk and in glare.
     """
 
