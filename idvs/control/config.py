@@ -298,9 +298,10 @@ class LampCheckConfig:
     3.5 m before the line (tests/control/test_lamp_check.py renders one). Measured on every standing frame within
     25 m of a line of the DAgger and the expert's approach collections (issue 13, session 23;
     docs/results/focus_light/README.md): with 90 / 80 / 30 it fired at 0 of 1 231 red / yellow frames at noon, 0 of
-    1 091 at dusk, 0 of 541 and 6 of 429 in glare, 0 of 497 and 9 of 480 at night -- likely a lit green lamp of another head
-    seen edge-on (the renderer's lamp boxes emit from every face; not checked frame by frame) -- and at 21-33 % of the green frames at noon (a car
-    near the line; further back the lamp is under a pixel), 85-99 % at night, 0-3 % at dusk and in glare.
+    1 091 at dusk, 0 of 541 and 6 of 429 in glare, 0 of 497 and 9 of 480 at night -- likely a lit green lamp of
+    another head seen edge-on (the renderer's lamp boxes emit from every face; not checked frame by frame) -- and
+    at 21-33 % of the green frames at noon (a car near the line; further back the lamp is under a pixel), 85-99 %
+    at night, 0-3 % at dusk and in glare.
     """
 
     enabled: bool = False
