@@ -121,6 +121,30 @@ def lamp_margin(rig: RigConfig, world: World, focus_view: np.ndarray, light_row:
     return max(colour_margin(focus_view[a, b], state) for a in range(i - 1, i + 2) for b in range(j - 1, j + 2))
 
 
+def frames_at_line(world: World, jp, rig: RigConfig, before_m: float, seconds: float, every_s: float = 1.0,
+                   settle_s: float = 2.0) -> list[tuple[str, np.ndarray]]:
+    """[(the true state "R" / "Y" / "G" of signal line `jp`'s light, the focus view)] every `every_s` over
+    `seconds`, from `settle_s` on (the auto-exposure settles: tau 0.8 s), the ego standing `before_m` (centre)
+    before the line, braked, while only the camera the focus view is made of renders and the signal cycles."""
+    names = {RED: "R", YELLOW: "Y", GREEN: "G"}
+    world.reset()
+    world.place_ego(jp.s_entry - before_m)
+    fc = focus_camera(rig)
+    cam = fc or camera_roles(rig, RGB)["front"]
+    suite = SensorSuite.from_rig(replace(rig, sensors=[cam], faults=[]), world)
+    every, settle = max(1, int(round(every_s * 20))), int(round(settle_s * 20))
+    out = []
+    for k in range(int(round(seconds * 20))):
+        img = suite.read()[cam.id][1]
+        if k >= settle and (k - settle) % every == 0:
+            lights = world.ground_truth().lights
+            mine = (lights[:, LightCol.JUNCTION] == jp.junction) & (lights[:, LightCol.ARM] == jp.arm_in)
+            out.append((names.get(int(lights[mine][0, LightCol.STATE]), "?"),
+                        focus_view(img, rig.views.focus_crop, rig.views.focus, img if fc else None)))
+        world.step(Control(brake=1.0))
+    return out
+
+
 def line_margins(specs: list, rigs: dict[str, RigConfig], before_m: float = 3.5,
                  settle_steps: int = 40) -> dict[str, list[float]]:
     """{rig: [margin per signal line]}: the ego placed `before_m` (centre) before each signal line of the routes,

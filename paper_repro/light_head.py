@@ -127,6 +127,8 @@ def colour(data: str | Path, window: tuple[int, int, int, int] | None = None, ev
            split_from: str | Path | None = None, label: str = "range") -> dict:
     """The hand colour feature (module doc) on `data`'s focus views: the red-vs-green AUC, standing and moving, over
     all frames and per lighting preset (idvs.data.shards.LIGHTING_NAMES), with the frame counts."""
+    from idvs.control.config import LampCheckConfig
+    from idvs.control.lamp_check import read_lamp
     from idvs.data.dataset import DrivingDataset
     from idvs.data.shards import LIGHTING_NAMES
 
@@ -144,10 +146,10 @@ def colour(data: str | Path, window: tuple[int, int, int, int] | None = None, ev
         truth = int(np.argmax(s.traffic_light.numpy()))
         if truth not in (0, 2):  # red, green
             continue
-        img = ds.norm.rgb_inverse(s.rgb_focus).astype(np.int32)[r0:r1, c0:c1]
-        red = int((img[..., 0] - np.maximum(img[..., 1], img[..., 2])).max())
-        green = int((img[..., 1] - img[..., 0]).max())
-        rows.append((truth, float(s.speed) < STAND_MPS, int(s.lighting), red - green))
+        img = ds.norm.rgb_inverse(s.rgb_focus)
+        h, w = img.shape[:2]
+        peaks = read_lamp(img, LampCheckConfig(window=(r0, min(r1, h), c0, min(c1, w))))
+        rows.append((truth, float(s.speed) < STAND_MPS, int(s.lighting), peaks.red - peaks.green))
     groups: dict[str, dict] = {}
     for name in ("all",) + LIGHTING_NAMES:
         sel = [r for r in rows if name == "all" or LIGHTING_NAMES[r[2]] == name]

@@ -99,6 +99,7 @@ class Observation:
     target: np.ndarray  # (2,) [m] the route planner's target, world frame
     command: Any  # its RoadOption, as the route planner gives it
     target_ego: np.ndarray  # (2,) [m] the target in the ego frame
+    focus: np.ndarray | None = None  # (F, F, 3) uint8 the focus view the batch was normalised from
 
 
 class InterFuserAgent(AutonomousAgent):
@@ -185,7 +186,8 @@ class InterFuserAgent(AutonomousAgent):
         arrays = {**feats.arrays(), "speed": speed, "command": int(cmd), "target_point": target_ego, "t": timestamp}
         events = {v: events_tensor(e) for v, e in feats.events.items()} if self.uses_events else None
         batch = collate([frame_sample(arrays, self.norm, events=events)])
-        return Observation(batch, gps, yaw, speed, np.asarray(target, np.float64), cmd, target_ego)
+        return Observation(batch, gps, yaw, speed, np.asarray(target, np.float64), cmd, target_ego,
+                           arrays.get("rgb_focus"))
 
     def run_step(self, input_data: dict[str, tuple[int, Any]], timestamp: float) -> Control:
         t0 = time.perf_counter()
@@ -201,7 +203,7 @@ class InterFuserAgent(AutonomousAgent):
         route = None if self.route_line is None else \
             self.route_line.offset(ego.x, ego.y, yaw, perception.waypoints[INTENT_WAYPOINT])
         lidar = input_data["lidar"][1] if self.cfg.lidar_check.enabled else None
-        focus = self.norm.rgb_inverse(ob.batch.rgb_focus[0]) if self.cfg.lamp_check.enabled else None
+        focus = ob.focus if self.cfg.lamp_check.enabled else None
         control, debug = self.controller.step(perception, ego, ob.target_ego, ob.command, route, lidar, focus)
         t4 = time.perf_counter()
         ms = {"preprocess": (t1 - t0) * 1e3, "model": (t2 - t1) * 1e3, **self.timer.take(),

@@ -111,43 +111,22 @@ def test_the_controller_reads_the_focus_view_and_leaves_on_the_green_lamp():
 
 def render_at_line(seconds: float, every_s: float = 1.0, suite: str = "town_short", lighting: str = "noon",
                    before_m: float = 3.5) -> list[tuple[str, np.ndarray]]:
-    """[(true state "R" / "Y" / "G", the 64 px focus view)] every `every_s` over `seconds` with the ego standing
-    `before_m` (centre) before the first signal line of the suite's routes, only the focus camera rendering."""
-    from idvs.data.shards import focus_camera
-    from idvs.sensors.rig import SensorSuite, load_rig
-    from idvs.sensors.views import focus_view
+    """paper_repro.focus_geometry.frames_at_line at the first signal line of the suite's routes (tiny_focus rig)."""
+    from idvs.sensors.rig import load_rig
     from idvs.sim.config import load_world_config
     from idvs.sim.routegen import load_suite
     from idvs.sim.routes import LightingSegment
-    from idvs.sim.signals import GREEN, RED, YELLOW
     from idvs.sim.town import build_town
-    from idvs.sim.types import Control, LightCol
     from idvs.sim.world import World, lanemap_for
+    from paper_repro.focus_geometry import frames_at_line
 
-    rig = load_rig("tiny_focus")
     town = build_town(load_world_config().town)
     for spec in load_suite(town, lanemap_for(town), suite):
         world = World(replace(spec, lighting=(LightingSegment(0.0, lighting),)))
         lines = [jp for jp in world.route.junctions if jp.kind == "signal" and jp.s_entry >= before_m + 5.0]
         if lines:
-            break
-    jp = lines[0]
-    world.reset()
-    world.place_ego(jp.s_entry - before_m)
-    cam = focus_camera(rig)
-    sensors = SensorSuite.from_rig(replace(rig, sensors=[cam], faults=[]), world)
-    names = {RED: "R", YELLOW: "Y", GREEN: "G"}
-    out = []
-    every = int(round(every_s * 20))
-    for k in range(int(round(seconds * 20))):
-        img = sensors.read()[cam.id][1]
-        if k >= 40 and k % every == 0:  # 2 s to let the auto-exposure settle first
-            gt = world.ground_truth()
-            mine = (gt.lights[:, LightCol.JUNCTION] == jp.junction) & (gt.lights[:, LightCol.ARM] == jp.arm_in)
-            state = names.get(int(gt.lights[mine][0, LightCol.STATE]), "?")
-            out.append((state, focus_view(img, rig.views.focus_crop, rig.views.focus, img)))
-        world.step(Control(brake=1.0))
-    return out
+            return frames_at_line(world, lines[0], load_rig("tiny_focus"), before_m, seconds, every_s)
+    raise AssertionError(f"{suite}: no signal line")
 
 
 @pytest.mark.slow

@@ -141,8 +141,8 @@ def test_an_axis_heading_model_refuses_detection_velocity(tmp_path):
 
 
 def test_with_lamp_check_the_agent_hands_its_focus_view_to_the_controller(suites, tmp_path):
-    """lamp_check.enabled: the controller reads the lamp from the same focus view the model saw (the de-normalised
-    64 px view); off (learned.yaml), it reads none."""
+    """lamp_check.enabled: the controller reads the lamp from the same focus view the model saw (the 64 px uint8
+    view its input was normalised from); off (learned.yaml), it reads none."""
     from idvs.control.controller import HybridController
     from idvs.control.lamp_check import LampReading, read_lamp
 
@@ -156,6 +156,8 @@ def test_with_lamp_check_the_agent_hands_its_focus_view_to_the_controller(suites
     agent.controller = HybridController(agent.cfg)
     agent.run_step(read, world.t + 0.05)
     lamp = agent.controller_debug().lamp
-    view = agent.norm.rgb_inverse(agent.observe(read, world.t + 0.1).batch.rgb_focus[0])
+    ob = agent.observe(read, world.t + 0.1)
+    view = ob.focus
     assert isinstance(lamp, LampReading) and view.shape == (64, 64, 3) and view.dtype == np.uint8
+    assert np.array_equal(agent.norm.rgb_inverse(ob.batch.rgb_focus[0]), view)  # the model's input, de-normalised
     assert lamp == read_lamp(view, agent.cfg.lamp_check)
