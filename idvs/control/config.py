@@ -354,8 +354,25 @@ class LidarCheckConfig:
     unexplained_range_m: float = 0.0  # [m]
     unexplained_cell_m: float = 0.5   # [m]
     unexplained_min_points: int = 3
+    # free-space carving (idvs.control.lidar_check, step 5; vehicles only): box parts the LiDAR sees through to a
+    # farther return at the same bearing are peeled off; sensor_* is the LiDAR mount in the ego frame (every rig of
+    # configs/sensors/ has it at x 1.3, y 0, z 2.5 m)
+    carve_free_space: bool = False
+    carve_cell_m: float = 0.25       # [m] footprint sampling
+    carve_azimuth_deg: float = 1.0   # [deg] bearing bins (the tiny rig's LiDAR: 0.7 deg between rays)
+    carve_margin_m: float = 0.3      # [m] the nearest return must lie this far beyond a cell to free it
+    # [m] cells nearer the sensor than this are not observed: the lowest channel (-30 deg from 2.5 m) is at 1.2 m
+    # above the ground 2.25 m out, over a car's roof nearer
+    carve_min_range_m: float = 2.5
+    carve_slice_frac: float = 0.5    # a slice is peeled when this share of its observable cells is free
+    sensor_x_m: float = 1.3          # [m] the LiDAR mount, ego frame
+    sensor_y_m: float = 0.0          # [m]
 
     def __post_init__(self) -> None:
+        require(self.carve_cell_m > 0 and self.carve_azimuth_deg > 0 and self.carve_margin_m >= 0
+                and self.carve_min_range_m >= 0 and 0 < self.carve_slice_frac <= 1,
+                "lidar_check: need carve_cell_m > 0, carve_azimuth_deg > 0, carve_margin_m >= 0, "
+                "carve_min_range_m >= 0, 0 < carve_slice_frac <= 1")
         require(self.trim_max_m >= 0, "lidar_check: need trim_max_m >= 0")
         require(self.unexplained_range_m >= 0 and self.unexplained_cell_m > 0 and self.unexplained_min_points >= 1,
                 "lidar_check: need unexplained_range_m >= 0, unexplained_cell_m > 0, unexplained_min_points >= 1")

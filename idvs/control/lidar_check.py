@@ -37,6 +37,20 @@ centre lies within ``range_m`` of the ego (ego frame, ``idvs.control.perception`
    density map never held; creeping out of an emergency stop into a right turn the car drove into her at 2.6
    m/s -- the LiDAR had her all along, inside the corridor the collision check sweeps.
 
+5. free-space carving (``carve_free_space``, vehicles only; after the trim): a box part the LiDAR sees through is
+   not there. Per azimuth bin of ``carve_azimuth_deg`` around the sensor (``sensor_x_m``, ``sensor_y_m``, ego
+   frame) the nearest obstacle return is the range up to which every ray of that bearing crossed the body-height
+   band (``z_min`` .. ``z_max``) unobstructed: a car standing there would have returned a ray at body height from
+   its near face. The box footprint is sampled in ``carve_cell_m`` cells; a cell is *free* when it lies at least
+   ``carve_min_range_m`` from the sensor (nearer, the lowest channel passes above a car's roof) and the nearest
+   return over its bin and the two beside it lies more than ``carve_margin_m`` beyond it. Slices of cells across
+   the box (then along it) are peeled off each end while at least ``carve_slice_frac`` of a slice's observable
+   cells are free; a box peeled to nothing is dropped. Unlike the trim this reaches the sides that do not face
+   the ego. Measured, issue 13 session 24: town_long route 4 stood 182 s (obstacle_false) in a tunnel, angled 18
+   deg towards the wall, under an emergency brake from a 6.3 m box the map put on the wall ahead of a real car
+   (the car's front and the wall's returns inside it kept it): its front corner reached 0.6 m into the ego's
+   corridor, over road the LiDAR saw to the wall.
+
 Detections beyond ``range_m`` (sparse returns) and every detection when no point cloud is given pass
 unchanged. Pedestrians (shorter boxes) are verified but never refitted.
 """
@@ -60,6 +74,7 @@ class LidarCheckReport:
     checked: int  # detections within range
     dropped: int  # ... without LiDAR evidence
     refitted: int  # ... whose heading the L-shape fit changed by more than 0.05 rad
+    carved: int = 0  # ... that free-space carving made smaller (step 5; those it peeled to nothing are dropped)
 
 
 def obstacle_points(points: np.ndarray, cfg: LidarCheckConfig) -> np.ndarray:
@@ -143,6 +158,76 @@ def trim_free_space(box: np.ndarray, xy: np.ndarray, margin: float, max_shift: f
     return out
 
 
+def nearest_per_bearing(xy: np.ndarray, cfg: LidarCheckConfig) -> np.ndarray:
+    """(n_bins,) [m] per bearing bin of ``carve_azimuth_deg`` around the sensor, the nearest obstacle return over
+    the bin and the two beside it (inf: none) -- how far every ray of that bearing crossed the body-height band
+    (module docstring, step 5)."""
+    width = math.radians(cfg.carve_azimuth_deg)
+    nearest = np.full(max(3, int(math.ceil(2 * math.pi / width))), np.inf)
+    if len(xy):
+        rel = np.asarray(xy, np.float64) - (cfg.sensor_x_m, cfg.sensor_y_m)
+        np.minimum.at(nearest, _bearing_bin(rel, width, len(nearest)), np.hypot(rel[:, 0], rel[:, 1]))
+    return np.minimum(nearest, np.minimum(np.roll(nearest, 1), np.roll(nearest, -1)))
+
+
+def _bearing_bin(rel: np.ndarray, width: float, n_bins: int) -> np.ndarray:
+    return np.floor((np.arctan2(rel[:, 1], rel[:, 0]) + math.pi) / width).astype(np.int64) % n_bins
+
+
+def free_cells(cells: np.ndarray, nearest: np.ndarray, cfg: LidarCheckConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(free, observable) masks of the ego-frame points `cells` (K, 2) given ``nearest_per_bearing`` (module
+    docstring, step 5)."""
+    rel = np.asarray(cells, np.float64) - (cfg.sensor_x_m, cfg.sensor_y_m)
+    r = np.hypot(rel[:, 0], rel[:, 1])
+    observable = r >= cfg.carve_min_range_m
+    near = nearest[_bearing_bin(rel, math.radians(cfg.carve_azimuth_deg), len(nearest))]
+    return observable & (near > r + cfg.carve_margin_m), observable
+
+
+def _peel(free: np.ndarray, obs: np.ndarray, frac: float) -> tuple[int, int]:
+    """[lo, hi) of the slices (axis 0) left after peeling each end while a slice's free cells are at least
+    `frac` of its observable ones (and it has one); lo == hi: all peeled."""
+    n_obs, n_free = obs.sum(1), (free & obs).sum(1)
+    gone = (n_obs > 0) & (n_free >= frac * n_obs)
+    lo, hi = 0, len(gone)
+    while lo < hi and gone[lo]:
+        lo += 1
+    while hi > lo and gone[hi - 1]:
+        hi -= 1
+    return lo, hi
+
+
+def carve_free_space(box: np.ndarray, nearest: np.ndarray, cfg: LidarCheckConfig) -> np.ndarray | None:
+    """The box (x, y, heading, length, width, ...) with the parts the LiDAR sees through peeled off (module
+    docstring, step 5; `nearest`: ``nearest_per_bearing`` of the step's obstacle returns), a copy; None when
+    nothing is left."""
+    out = np.array(box, dtype=np.float64)
+    cell = cfg.carve_cell_m
+    nu = max(1, int(math.ceil(out[OBJ_LENGTH] / cell)))
+    nv = max(1, int(math.ceil(out[OBJ_WIDTH] / cell)))
+    du, dv = out[OBJ_LENGTH] / nu, out[OBJ_WIDTH] / nv
+    u = (np.arange(nu) + 0.5) * du - out[OBJ_LENGTH] / 2
+    v = (np.arange(nv) + 0.5) * dv - out[OBJ_WIDTH] / 2
+    c, s = math.cos(out[OBJ_HEADING]), math.sin(out[OBJ_HEADING])
+    uu, vv = np.meshgrid(u, v, indexing="ij")  # (nu, nv)
+    cells = np.stack([out[OBJ_X] + uu * c - vv * s, out[OBJ_Y] + uu * s + vv * c], -1).reshape(-1, 2)
+    free, obs = free_cells(cells, nearest, cfg)
+    free, obs = free.reshape(nu, nv), obs.reshape(nu, nv)
+    u0, u1 = _peel(free, obs, cfg.carve_slice_frac)  # slices across the box, from its ends
+    if u0 == u1:
+        return None
+    v0, v1 = _peel(free[u0:u1].T, obs[u0:u1].T, cfg.carve_slice_frac)  # then slices along it, from its sides
+    if v0 == v1:
+        return None
+    lo_u, hi_u = u[u0] - du / 2, u[u1 - 1] + du / 2
+    lo_v, hi_v = v[v0] - dv / 2, v[v1 - 1] + dv / 2
+    mu, mv = (lo_u + hi_u) / 2, (lo_v + hi_v) / 2
+    out[OBJ_X] += mu * c - mv * s
+    out[OBJ_Y] += mu * s + mv * c
+    out[OBJ_LENGTH], out[OBJ_WIDTH] = hi_u - lo_u, hi_v - lo_v
+    return out
+
+
 def unexplained_obstacles(objects: np.ndarray, points: np.ndarray | None, cfg: LidarCheckConfig) -> np.ndarray:
     """(K, 7) standing square boxes (OBJ_* columns, ego frame, heading 0, probability 1) where obstacle returns
     within ``unexplained_range_m`` lie outside every box of `objects` grown by ``margin_m`` (module docstring,
@@ -183,7 +268,8 @@ def check_detections(objects: np.ndarray, points: np.ndarray | None,
     xy = obstacle_points(points, cfg)
     out = objects.copy()
     keep = np.ones(len(out), dtype=bool)
-    checked = refitted = 0
+    checked = refitted = shrunk = 0
+    nearest = nearest_per_bearing(xy, cfg) if cfg.carve_free_space else None
     for k, box in enumerate(out):
         if math.hypot(box[OBJ_X], box[OBJ_Y]) > cfg.range_m:
             continue
@@ -200,8 +286,17 @@ def check_detections(objects: np.ndarray, points: np.ndarray | None,
                 out[k, OBJ_HEADING] = h
         if cfg.trim_free_space and box[OBJ_LENGTH] >= cfg.vehicle_min_length:
             out[k] = trim_free_space(out[k], xy, cfg.margin_m, cfg.trim_max_m)
-    return out[keep], LidarCheckReport(checked, int((~keep).sum()), refitted)
+        if cfg.carve_free_space and box[OBJ_LENGTH] >= cfg.vehicle_min_length:
+            carved = carve_free_space(out[k], nearest, cfg)
+            if carved is None:
+                keep[k] = False
+                continue
+            if carved[OBJ_LENGTH] < out[k, OBJ_LENGTH] - 1e-9 or carved[OBJ_WIDTH] < out[k, OBJ_WIDTH] - 1e-9:
+                shrunk += 1
+            out[k] = carved
+    return out[keep], LidarCheckReport(checked, int((~keep).sum()), refitted, shrunk)
 
 
-__all__ = ["LidarCheckReport", "check_detections", "closeness_axes", "min_area_axes", "obstacle_points",
+__all__ = ["LidarCheckReport", "carve_free_space", "check_detections", "closeness_axes", "free_cells",
+           "min_area_axes", "nearest_per_bearing", "obstacle_points",
            "points_in_box", "refit_heading", "trim_free_space", "unexplained_obstacles"]
