@@ -97,10 +97,24 @@ traffic:
   # completed, DS 95.3, without it). Hysteresis (red_hold_release) stays off too: at those releases the heads'
   # P(red) fell to 0.05-0.4, below any release threshold.
   red_hold_clear: false
+  # A red hold the light head keeps at a green ends once the focus view has shown a lit green lamp and no lit red /
+  # yellow one for 0.5 s, the ego having stood 1 s at the line (idvs.control.lamp_check; the lamp_check block
+  # below); the car then crosses as after a forced crossover. 13 of the shipped interfuser_dvs's 15 town_long red
+  # lights (session 22) were forced crossovers after standing through greens its head read as red. A/B, session 23
+  # (docs/results/ab_controller/README.md; adopted session 24, the other arm configs/control/learned_session23.yaml):
+  # town_short DS 91.14 vs 80.72, 0 red lights vs 2; town_long DS 76.65 vs 58.83, 7 red lights vs 15, no red light
+  # after a lamp release. It never fires at dusk or in glare (the lamp's colour is not there to read) nor on the
+  # tiny RGB rig's cropped focus view (interfuser, town_short: every route as without it).
+  lamp_green_steps: 10          # 0.5 s of a lit green lamp
+  lamp_green_after_steps: 20    # the ego has stood 1 s at the red
 overtake:
   # Scenario B (a double-parked car on a two-way single-lane road, every town_long route has one) blocked
   # the learned agent for good: it stood 9.3 m behind the car until the 180 s blocked rule (town_long route 0,
   # 161 m of 1124). The expert's manoeuvre from tracks, the plan and GNSS + compass (idvs.control.overtake):
   # after 5 s behind a standing track on the plan, with the oncoming lane clear, no queue beyond it and no
   # junction of the plan within 25 m past it (measured on route 0: past it, 255 m by t = 173 s).
+  enabled: true
+lamp_check:
+  # the signal lamp's colour peaks in the focus view window (LampCheckConfig's window and margins: per frame they
+  # fired at no standing red at noon or dusk in the approach collections, at 21-33 % of standing greens at noon)
   enabled: true

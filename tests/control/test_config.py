@@ -91,8 +91,14 @@ def test_learned_agents_config_overrides_only_what_it_says():
                         route_turns=True, plan_path=True, route_lane_change_after_m=10.0, route_roundabouts=True),
         lidar_check=replace(base.lidar_check, enabled=True, trim_free_space=True, trim_max_m=0.6),
         traffic=replace(base.traffic, red_release_steps=20, forced_crossover_steps=500, cross_clear_steps=40,
-                        green_evidence_steps=0, green_after_steps=100),
-        overtake=replace(base.overtake, enabled=True))
+                        green_evidence_steps=0, green_after_steps=100, lamp_green_steps=10,
+                        lamp_green_after_steps=20),
+        overtake=replace(base.overtake, enabled=True),
+        lamp_check=replace(base.lamp_check, enabled=True))
+    # the A/B arm of the lamp's adoption (session 24) is learned.yaml without it
+    s23 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_session23.yaml")
+    assert s23 == replace(learned, lamp_check=replace(learned.lamp_check, enabled=False),
+                          traffic=replace(learned.traffic, lamp_green_steps=0))
     # the A/B baseline arm is learned.yaml without junction traffic as evidence
     no_junction = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_no_junction.yaml")
     assert no_junction == replace(learned, traffic=replace(learned.traffic, cross_clear_steps=0,
@@ -101,7 +107,7 @@ def test_learned_agents_config_overrides_only_what_it_says():
     assert green == replace(learned, traffic=replace(learned.traffic, green_evidence_steps=10))
     s20 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_session20.yaml")
     s21 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_session21.yaml")
-    assert s21 == replace(learned, lateral=replace(learned.lateral, route_roundabouts=False))
+    assert s21 == replace(s23, lateral=replace(s23.lateral, route_roundabouts=False))
     gate = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_crossover_gate.yaml")
     assert gate == replace(learned, traffic=replace(learned.traffic, crossover_clear_steps=160, crossover_min_speed=1.5,
                                                     forced_crossover_speed=4.0))
@@ -110,11 +116,10 @@ def test_learned_agents_config_overrides_only_what_it_says():
     assert cap == replace(gate, traffic=replace(gate.traffic, crossover_gate_max_steps=700))
     net = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_unexplained.yaml")
     assert net == replace(learned, lidar_check=replace(learned.lidar_check, unexplained_range_m=8.0))
-    lamp = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_lamp.yaml")
-    assert lamp == replace(learned, lamp_check=replace(learned.lamp_check, enabled=True),
-                           traffic=replace(learned.traffic, lamp_green_steps=10, lamp_green_after_steps=20))
+    carve = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_carve.yaml")
+    assert carve == replace(learned, lidar_check=replace(learned.lidar_check, carve_free_space=True))
     lamp_red = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_lamp_red.yaml")
-    assert lamp_red == replace(lamp, traffic=replace(lamp.traffic, lamp_red_first=True))
+    assert lamp_red == replace(learned, traffic=replace(learned.traffic, lamp_red_first=True))
 
 
 def test_a_controller_yaml_extends_another(tmp_path):
