@@ -92,11 +92,20 @@ def _snapshot(world, agent, readings) -> dict:
     return {"t": float(world.t), "ego": ego, "rule": d.rule.name, "d_safe": float(d.d_safe),
             "boxes": np.concatenate([col.centers[0], col.heading[:, None], col.length[:, None], col.width[:, None]], 1),
             "path": np.asarray(col.path.xy), "returns": pts[near].astype(np.float32),
-            "lidar_check": str(d.lidar_check), "path_source": d.path_source,
+            "lidar_check": str(d.lidar_check), "path_source": d.path_source, "overtake": d.overtake,
+            # the tracker's tracks, ego frame: x, y, speed, length (the overtake reads their speed)
+            "tracks": _tracks(d.tracks, ego),
             # the truth, ego frame: x, y, heading, length, width, speed
             "vehicles": np.concatenate([_ego_frame(veh[:, 1:3], ego), (veh[:, 3:4] - ego[2]), veh[:, 4:6],
                                         veh[:, 6:7]], 1) if len(veh) else np.zeros((0, 6)),
             "pedestrians": _ego_frame(peds[:, 1:3], ego) if len(peds) else np.zeros((0, 2))}
+
+
+def _tracks(tracks, ego: np.ndarray) -> np.ndarray:
+    if len(tracks) == 0:
+        return np.zeros((0, 4))
+    return np.concatenate([_ego_frame(tracks.xy, ego), np.hypot(tracks.v[:, 0], tracks.v[:, 1])[:, None],
+                           tracks.length[:, None]], 1)
 
 
 def table(records: list[dict], radius: tuple[float, float] = (20.0, 8.0)) -> str:
@@ -104,10 +113,14 @@ def table(records: list[dict], radius: tuple[float, float] = (20.0, 8.0)) -> str
     lines = []
     for r in records:
         lines.append(f"t {r['t']:.2f}  ego ({r['ego'][0]:.1f}, {r['ego'][1]:.1f}) yaw {r['ego'][2]:.2f} v "
-                     f"{r['ego'][3]:.1f}  {r['rule']}  d_safe {r['d_safe']:.1f}  {r['lidar_check']}")
+                     f"{r['ego'][3]:.1f}  {r['rule']}  d_safe {r['d_safe']:.1f}  overtake {r['overtake'] or '-'}  "
+                     f"{r['lidar_check']}")
         for b in r["boxes"]:
             if abs(b[0]) < radius[0] and abs(b[1]) < radius[1]:
                 lines.append(f"    box   ({b[0]:6.1f}, {b[1]:5.1f}) heading {b[2]:+.2f}  {b[3]:.1f} x {b[4]:.1f}")
+        for k in r["tracks"]:
+            if abs(k[0]) < radius[0] and abs(k[1]) < radius[1]:
+                lines.append(f"    track ({k[0]:6.1f}, {k[1]:5.1f}) speed {k[2]:.2f}  length {k[3]:.1f}")
         for v in r["vehicles"]:
             if abs(v[0]) < radius[0] and abs(v[1]) < radius[1]:
                 lines.append(f"    truth ({v[0]:6.1f}, {v[1]:5.1f}) heading {v[2]:+.2f}  {v[3]:.1f} x {v[4]:.1f}  "

@@ -16,7 +16,7 @@ def test_a_short_replay_records_what_the_check_saw(tmp_path):
         assert r["boxes"].ndim == 2 and r["boxes"].shape[1] == 5
         z = r["returns"][:, 2]
         assert len(z) > 0 and z.min() > 0.3 and z.max() < 2.5
-        assert r["vehicles"].shape[1] == 6 and r["path"].shape[1] == 2
+        assert r["vehicles"].shape[1] == 6 and r["path"].shape[1] == 2 and r["tracks"].shape[1] == 4
         assert r["rule"] and np.isfinite(r["ego"]).all()
     assert table(recs).count("\nt ") + 1 == len(recs)
     assert plot(recs, [recs[0]["t"]], tmp_path / "m.png").stat().st_size > 1000
