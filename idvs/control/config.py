@@ -400,10 +400,15 @@ class OvertakeConfig:
     speed: float = 4.5  # [m/s] speed during the manoeuvre (expert overtake_speed)
     margin_s: float = 3.0  # [s] extra time the oncoming lane must stay clear (expert overtake_margin_s)
     lost_s: float = 2.0  # [s] obstacle track unseen this long while waiting: start over
+    # a track within queue_gap_m beyond the obstacle slower than this makes a queue (the default: standing_speed's
+    # 0.5 m/s); town_long route 6 (session 24): the second car of a standing queue read 0.65 m/s in one frame, the
+    # wait saw no queue there and the overtake started into an oncoming car
+    queue_speed: float = 0.5  # [m/s]
+    queue_resets_wait: bool = False  # a queue seen while waiting starts the wait over (else it only skips a frame)
 
     def __post_init__(self) -> None:
         for name in ("wait_s", "stop_speed", "standing_speed", "max_gap_m", "lane_m", "queue_gap_m",
-                     "offset_m", "ramp_m", "speed", "lost_s"):
+                     "offset_m", "ramp_m", "speed", "lost_s", "queue_speed"):
             require(getattr(self, name) > 0, f"overtake.{name}: must be > 0")
         require(self.margin_s >= 0 and self.junction_clear_m >= 0, "overtake: margin_s, junction_clear_m >= 0")
 

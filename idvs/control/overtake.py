@@ -12,8 +12,8 @@ e = cross-track (``idvs.control.planner.to_reference``, the tangent line route k
               (|l| < lane_m, 0 < a < max_gap_m), no red / yellow light predicted, the plan usable (straight,
               lane-follow), no junction node of the plan within junction_clear_m past the obstacle (the plan,
               not the model's junction flag: a learned one says "junction" behind a parked car, P 0.67 on
-              town_long route 0), and no second standing track within queue_gap_m beyond it (a queue is
-              waited in, not overtaken)
+              town_long route 0), and no second track slower than queue_speed within queue_gap_m beyond it
+              (a queue is waited in, not overtaken; with queue_resets_wait a queue seen starts the wait over)
     commit    after wait_s of that, once the oncoming band (l in (1.5, 6) m) is clear: no track in it before
               the manoeuvre's end + 5 m, and none approaching that reaches the end before the ego
               (t_need = a_end / speed + margin_s), as the expert's _oncoming_clear
@@ -70,23 +70,25 @@ class Overtaker:
     def phase(self) -> str:
         return "" if self.state is None else self.state.phase
 
-    def _obstacle(self, tracks: TrackSet, ego: EgoState, route: RouteOffset) -> tuple[np.ndarray, float] | None:
-        """(world xy, half length) of the nearest standing track on the reference ahead, else None; None too
-        when another standing track stands within queue_gap_m beyond it (a queue)."""
+    def _obstacle(self, tracks: TrackSet, ego: EgoState, route: RouteOffset,
+                  ) -> tuple[np.ndarray, float] | str | None:
+        """(world xy, half length) of the nearest standing track on the reference ahead, else None; "queue"
+        when another track slower than queue_speed is within queue_gap_m beyond it."""
         cfg = self.cfg
         if len(tracks) == 0:
             return None
         xy = world_to_ego(tracks.xy, ego.x, ego.y, ego.yaw)
         a, l = to_reference(xy, route)
-        standing = np.hypot(tracks.v[:, 0], tracks.v[:, 1]) < cfg.standing_speed
-        on = standing & (a > 0) & (a < cfg.max_gap_m) & (np.abs(l) < cfg.lane_m)
+        speed = np.hypot(tracks.v[:, 0], tracks.v[:, 1])
+        on = (speed < cfg.standing_speed) & (a > 0) & (a < cfg.max_gap_m) & (np.abs(l) < cfg.lane_m)
         if not on.any():
             return None
         k = int(np.flatnonzero(on)[np.argmin(a[on])])
         half = float(tracks.length[k]) / 2
-        beyond = standing & (np.abs(l) < cfg.lane_m) & (a > a[k]) & (a - a[k] < half + cfg.queue_gap_m + 2.5)
+        beyond = (speed < cfg.queue_speed) & (np.abs(l) < cfg.lane_m) & (a > a[k]) \
+            & (a - a[k] < half + cfg.queue_gap_m + 2.5)
         if beyond.any():
-            return None
+            return "queue"
         return tracks.xy[k].copy(), half
 
     def _oncoming_clear(self, tracks: TrackSet, ego: EgoState, route: RouteOffset, a_end: float) -> bool:
@@ -129,6 +131,11 @@ class Overtaker:
             return self._waypoints(route, a_start, a_end)
         ok = route.usable and ego.speed < cfg.stop_speed and p_red_or_yellow < 0.5
         found = self._obstacle(tracks, ego, route) if ok else None
+        if isinstance(found, str):  # a queue
+            if cfg.queue_resets_wait:
+                self.state = None
+                return None
+            found = None
         span = None
         if found is not None:
             span = self._span(*found, ego, route)

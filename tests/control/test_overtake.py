@@ -90,3 +90,33 @@ def test_disabled_and_bad_config():
     assert ot.step(tracks((10.0, 0.0, 0.0, 0.0)), ego(100.0), STRAIGHT, 0.0, math.inf) is None
     with pytest.raises(ConfigError, match="wait_s"):
         OvertakeConfig(wait_s=0.0)
+
+
+def test_a_queue_whose_second_car_flickers_moving():
+    """Town_long route 6 (session 24): a standing queue (cars at 10 and 17.5 m) whose second car's track reads
+    0.65 m/s now and then. By default a frame with the flicker finds a lone standing car and keeps the wait alive
+    (the queue frames only skip), so after 5 s a flicker frame starts the overtake; with queue_speed 2.0 the
+    flicker is still a queue, and with queue_resets_wait every queue seen starts the wait over."""
+    queue = tracks((10.0, 0.0, 0.0, 0.0), (17.5, 0.0, 0.0, 0.0))
+    flicker = tracks((10.0, 0.0, 0.0, 0.0), (17.5, 0.0, 0.65, 0.0))
+
+    def drive(cfg):
+        ot, out = Overtaker(cfg), []
+        for k in range(140):  # 7 s, a flicker frame every 1 s
+            out.append(ot.step(flicker if k % 20 == 0 else queue, ego(0.05 * k), STRAIGHT, 0.0, math.inf))
+        return [w is not None for w in out], ot
+
+    started, ot = drive(CFG)
+    assert any(started) and started.index(True) == 100 and ot.phase == "drive"  # the failure: at the 5 s flicker
+    started, ot = drive(OvertakeConfig(enabled=True, queue_speed=2.0))
+    assert not any(started) and ot.phase == ""
+    started, ot = drive(OvertakeConfig(enabled=True, queue_resets_wait=True))
+    assert not any(started) and ot.phase in ("", "wait")
+    # ... and a parked car with nothing beyond is still overtaken after its 5 s
+    ot = Overtaker(OvertakeConfig(enabled=True, queue_speed=2.0, queue_resets_wait=True))
+    parked = tracks((10.0, 0.2, 0.0, 0.0))
+    for k in range(100):
+        assert ot.step(parked, ego(0.05 * k), STRAIGHT, 0.0, math.inf) is None
+    assert ot.step(parked, ego(5.0), STRAIGHT, 0.0, math.inf) is not None
+    with pytest.raises(ConfigError, match="queue_speed"):
+        OvertakeConfig(queue_speed=0.0)
