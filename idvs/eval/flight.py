@@ -129,7 +129,9 @@ def red_light_cause(context: dict, stop_decel: float = 4.0,
       light it believed red and was released on to the actual red; town_long route 1, session 17: released 5 s
       before the line, stopped by the collision check in between, then over at 0.9 m/s with P(red) 0.1);
     - ``lamp release``: the same, but the crossover was started by the lamp check (the row before it read a lit
-      green lamp: ``lamp_g`` >= LampCheckConfig.green_margin; traffic.lamp_green_steps);
+      green lamp and no lit red: ``lamp_g`` >= LampCheckConfig.green_margin, ``lamp_r`` <= red_margin, ``lamp_g``
+      - ``lamp_r`` >= lead_margin; traffic.lamp_green_steps) -- a green peak beside a brighter red one (both lit,
+      at night) is a forced crossover, not the lamp's;
     - ``turned red at the line``: the truth was not red until < 1 s before the crossing, with the car too close
       to stop at ``stop_decel`` m/s^2 when it turned (v^2 / 2a > distance);
     - ``not seen``: red in truth for >= 1 s before the crossing, P(red)+P(yellow) never above `seen_above`
@@ -152,7 +154,10 @@ def red_light_cause(context: dict, stop_decel: float = 4.0,
         while k0 > 0 and rows[k0 - 1]["rule"] == "forced_crossover":
             k0 -= 1
         before = rows[k0 - 1] if k0 > 0 else {}
-        if (before.get("lamp_g") or 0) >= LampCheckConfig.green_margin:
+        g, r = before.get("lamp_g"), before.get("lamp_r")
+        lamp = LampCheckConfig()
+        if g is not None and r is not None and g >= lamp.green_margin and r <= lamp.red_margin \
+                and g - r >= lamp.lead_margin:
             return "lamp release"
         return "forced crossover"
     red = [r for r in rows if r["light"] == "R"]

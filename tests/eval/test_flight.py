@@ -95,7 +95,8 @@ def test_red_light_causes_from_hand_made_traces():
 
 
 def test_a_crossover_the_lamp_check_started_is_named_so():
-    """The row before the crossover read a lit green lamp (lamp_g >= 90): "lamp release", else the forced one."""
+    """The row before the crossover read a lit green lamp (lamp_g >= 90, lamp_r <= 80, 30 below): "lamp release",
+    else the forced one."""
     from idvs.eval.flight import red_light_cause
 
     keys = ("t", "speed", "rule", "p_red", "light", "light_m", "lamp_g", "lamp_r")
@@ -109,3 +110,7 @@ def test_a_crossover_the_lamp_check_started_is_named_so():
     assert red_light_cause(ctx(rows)) == "lamp release"
     dark = [r[:6] + (20, 160) for r in rows]
     assert red_light_cause(ctx(dark)) == "forced crossover"
+    # at night both lamps can read lit (adverse route 8, session 24: G 151, R 166 before a forced crossover after
+    # 25 s at a red): no lamp release
+    both = [r[:6] + (151, 166) for r in rows]
+    assert red_light_cause(ctx(both)) == "forced crossover"
