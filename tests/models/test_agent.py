@@ -141,8 +141,8 @@ def test_an_axis_heading_model_refuses_detection_velocity(tmp_path):
 
 
 def test_with_lamp_check_the_agent_hands_its_focus_view_to_the_controller(suites, tmp_path):
-    """lamp_check.enabled: the controller reads the lamp from the same focus view the model saw (the 64 px uint8
-    view its input was normalised from); off (learned.yaml), it reads none."""
+    """lamp_check.enabled (learned.yaml since session 24): the controller reads the lamp from the same focus view
+    the model saw (the 64 px uint8 view its input was normalised from); off, it reads none."""
     from idvs.control.controller import HybridController
     from idvs.control.lamp_check import LampReading, read_lamp
 
@@ -150,9 +150,13 @@ def test_with_lamp_check_the_agent_hands_its_focus_view_to_the_controller(suites
     world = World(suites["town_short"][0])
     agent.set_global_plan(global_plan(world.route))
     read = SensorSuite.from_rig(agent.rig, world, fault_seed=1).read()
+    assert agent.cfg.lamp_check.enabled  # learned.yaml
+    on = agent.cfg
+    agent.cfg = dataclasses.replace(on, lamp_check=dataclasses.replace(on.lamp_check, enabled=False))
+    agent.controller = HybridController(agent.cfg)
     agent.run_step(read, world.t)
     assert agent.controller_debug().lamp is None
-    agent.cfg = dataclasses.replace(agent.cfg, lamp_check=dataclasses.replace(agent.cfg.lamp_check, enabled=True))
+    agent.cfg = on
     agent.controller = HybridController(agent.cfg)
     agent.run_step(read, world.t + 0.05)
     lamp = agent.controller_debug().lamp
