@@ -21,14 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from idvs.configio import ConfigError
+from idvs.control.planner import world_to_ego
 
 NEAR = (25.0, 12.0)  # [m] |x|, |y| of the returns kept per record, ego frame
-
-
-def _ego_frame(xy: np.ndarray, ego: np.ndarray) -> np.ndarray:
-    c, s = np.cos(ego[2]), np.sin(ego[2])
-    d = np.asarray(xy, np.float64).reshape(-1, 2) - ego[:2]
-    return np.stack([d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c], 1)
 
 
 def record_moment(suite: str, route: int | str, t_from: float, t_to: float, agent_name: str = "interfuser_dvs",
@@ -96,15 +91,15 @@ def _snapshot(world, agent, readings) -> dict:
             # the tracker's tracks, ego frame: x, y, speed, length (the overtake reads their speed)
             "tracks": _tracks(d.tracks, ego),
             # the truth, ego frame: x, y, heading, length, width, speed
-            "vehicles": np.concatenate([_ego_frame(veh[:, 1:3], ego), (veh[:, 3:4] - ego[2]), veh[:, 4:6],
+            "vehicles": np.concatenate([world_to_ego(veh[:, 1:3], *ego[:3]), (veh[:, 3:4] - ego[2]), veh[:, 4:6],
                                         veh[:, 6:7]], 1) if len(veh) else np.zeros((0, 6)),
-            "pedestrians": _ego_frame(peds[:, 1:3], ego) if len(peds) else np.zeros((0, 2))}
+            "pedestrians": world_to_ego(peds[:, 1:3], *ego[:3]) if len(peds) else np.zeros((0, 2))}
 
 
 def _tracks(tracks, ego: np.ndarray) -> np.ndarray:
     if len(tracks) == 0:
         return np.zeros((0, 4))
-    return np.concatenate([_ego_frame(tracks.xy, ego), np.hypot(tracks.v[:, 0], tracks.v[:, 1])[:, None],
+    return np.concatenate([world_to_ego(tracks.xy, *ego[:3]), np.hypot(tracks.v[:, 0], tracks.v[:, 1])[:, None],
                            tracks.length[:, None]], 1)
 
 

@@ -35,6 +35,11 @@ class LampReading:
     red_lit: bool = False  # red >= red_lit_margin: a lit red (or bright yellow) lamp
 
 
+def green_lit(red: float, green: float, cfg: LampCheckConfig) -> bool:
+    """The verdict on a pair of colour peaks: a lit green lamp and no lit red / yellow one (module docstring)."""
+    return green >= cfg.green_margin and red <= cfg.red_margin and green >= red + cfg.lead_margin
+
+
 def read_lamp(focus: np.ndarray, cfg: LampCheckConfig) -> LampReading:
     """(H, W, 3) uint8 focus view -> the lamp's colour peaks in ``cfg.window`` (module docstring)."""
     img = np.asarray(focus)
@@ -46,5 +51,4 @@ def read_lamp(focus: np.ndarray, cfg: LampCheckConfig) -> LampReading:
     w = img[r0:r1, c0:c1].astype(np.int16)
     red = int((w[..., 0] - np.maximum(w[..., 1], w[..., 2])).max())
     green = int((w[..., 1] - w[..., 0]).max())
-    return LampReading(red, green, green >= cfg.green_margin and red <= cfg.red_margin
-                       and green >= red + cfg.lead_margin, red >= cfg.red_lit_margin)
+    return LampReading(red, green, green_lit(red, green, cfg), red >= cfg.red_lit_margin)

@@ -32,6 +32,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from idvs.control.config import LampCheckConfig, TrafficRuleConfig
+from idvs.control.lamp_check import green_lit
 from idvs.eval.infractions import drives_into
 from idvs.sim.signals import GREEN, RED, YELLOW
 from idvs.sim.types import LINE_A, LINE_B, LightCol
@@ -155,9 +156,7 @@ def red_light_cause(context: dict, stop_decel: float = 4.0,
             k0 -= 1
         before = rows[k0 - 1] if k0 > 0 else {}
         g, r = before.get("lamp_g"), before.get("lamp_r")
-        lamp = LampCheckConfig()
-        if g is not None and r is not None and g >= lamp.green_margin and r <= lamp.red_margin \
-                and g - r >= lamp.lead_margin:
+        if g is not None and r is not None and green_lit(r, g, LampCheckConfig()):
             return "lamp release"
         return "forced crossover"
     red = [r for r in rows if r["light"] == "R"]
