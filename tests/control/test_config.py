@@ -120,6 +120,8 @@ def test_learned_agents_config_overrides_only_what_it_says():
     assert carve == replace(learned, lidar_check=replace(learned.lidar_check, carve_free_space=True))
     queue = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_overtake_queue.yaml")
     assert queue == replace(learned, overtake=replace(learned.overtake, queue_speed=2.0, queue_resets_wait=True))
+    both = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_carve_queue.yaml")
+    assert both == replace(carve, overtake=queue.overtake)
     lamp_red = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_lamp_red.yaml")
     assert lamp_red == replace(learned, traffic=replace(learned.traffic, lamp_red_first=True))
 
