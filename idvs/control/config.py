@@ -314,11 +314,20 @@ class LampCheckConfig:
     lead_margin: int = 30   # [uint8 levels] the green peak over the red one
     red_lit_margin: int = 120  # [uint8 levels] a red peak this high is a lit red lamp (the ego's own head 3.5 m
     #                            before the line: ~162; an unlit lens ~57; a head 40 m away, under a pixel: ~63)
+    # Which image the check reads: "view", the 64 px focus view the model sees, or "camera", the focus camera's own
+    # render (96 px on tiny_focus; the view is it area-resized, which averages a 1-2 px lamp into its surround).
+    # The window is in view pixels (a grid of view_px); an image of another side gets it scaled (96 / 64).
+    source: str = "view"
+    view_px: int = 64
 
     def __post_init__(self) -> None:
         w = self.window
         require(len(w) == 4 and 0 <= w[0] < w[1] and 0 <= w[2] < w[3],
                 "lamp_check: window (row0, row1, col0, col1) must be non-empty, all >= 0")
+        require(self.source in ("view", "camera"), f"lamp_check: source must be 'view' or 'camera', got "
+                                                   f"{self.source!r}")
+        require(self.view_px >= 1 and w[1] <= self.view_px and w[3] <= self.view_px,
+                f"lamp_check: window {tuple(w)} must lie inside the {self.view_px} px view (view_px)")
         require(0 < self.green_margin <= 255 and -255 <= self.red_margin <= 255 and -255 <= self.lead_margin <= 255
                 and 0 < self.red_lit_margin <= 255,
                 "lamp_check: need 0 < green_margin, red_lit_margin <= 255 and |red_margin|, |lead_margin| <= 255")

@@ -40,14 +40,32 @@ def green_lit(red: float, green: float, cfg: LampCheckConfig) -> bool:
     return green >= cfg.green_margin and red <= cfg.red_margin and green >= red + cfg.lead_margin
 
 
+def window_px(cfg: LampCheckConfig, side: int) -> tuple[int, int, int, int]:
+    """``cfg.window`` (view pixels, a grid of ``cfg.view_px``) on a square image of `side` px: scaled by
+    side / view_px (the focus view is the focus camera's square area-resized, so the same part of the scene)."""
+    if side == cfg.view_px:
+        return tuple(cfg.window)
+    k = side / cfg.view_px
+    return tuple(int(round(w * k)) for w in cfg.window)
+
+
+def camera_square(img: np.ndarray) -> np.ndarray:
+    """The centre square of a camera render: what the focus view is made of (``idvs.sensors.views``)."""
+    h, w = img.shape[:2]
+    s = min(h, w)
+    return img[(h - s) // 2:(h - s) // 2 + s, (w - s) // 2:(w - s) // 2 + s]
+
+
 def read_lamp(focus: np.ndarray, cfg: LampCheckConfig) -> LampReading:
-    """(H, W, 3) uint8 focus view -> the lamp's colour peaks in ``cfg.window`` (module docstring)."""
+    """(S, S, 3) uint8 focus view -- or the focus camera's square render, ``cfg.source`` "camera" -> the lamp's
+    colour peaks in ``cfg.window`` scaled to S (``window_px``; module docstring)."""
     img = np.asarray(focus)
     if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
         raise ValueError(f"read_lamp: need an (H, W, 3) uint8 view, got {img.shape} {img.dtype}")
-    r0, r1, c0, c1 = cfg.window
-    if r1 > img.shape[0] or c1 > img.shape[1]:
-        raise ValueError(f"read_lamp: window {cfg.window} outside the {img.shape[:2]} view")
+    if img.shape[0] != img.shape[1]:
+        raise ValueError(f"read_lamp: need a square view (the focus view or camera_square of the render), got "
+                         f"{img.shape[:2]}")
+    r0, r1, c0, c1 = window_px(cfg, img.shape[0])
     w = img[r0:r1, c0:c1].astype(np.int16)
     red = int((w[..., 0] - np.maximum(w[..., 1], w[..., 2])).max())
     green = int((w[..., 1] - w[..., 0]).max())

@@ -33,6 +33,7 @@ from idvs.configio import ConfigError, read_yaml, to_dict
 from idvs.control.agent import AutonomousAgent, GlobalPlan, SensorSpec
 from idvs.control.config import LEARNED_CONFIG_PATH, controller_config_from_dict, load_controller_config
 from idvs.control.controller import INTENT_WAYPOINT, ControllerDebug, HybridController
+from idvs.control.lamp_check import camera_square
 from idvs.control.perception import Perception
 from idvs.control.planner import RouteLine, RoutePlanner, world_to_ego
 from idvs.data.collect import load_collect_config
@@ -203,7 +204,7 @@ class InterFuserAgent(AutonomousAgent):
         route = None if self.route_line is None else \
             self.route_line.offset(ego.x, ego.y, yaw, perception.waypoints[INTENT_WAYPOINT])
         lidar = input_data["lidar"][1] if self.cfg.lidar_check.enabled else None
-        focus = ob.focus if self.cfg.lamp_check.enabled else None
+        focus = self.lamp_image(input_data, ob) if self.cfg.lamp_check.enabled else None
         control, debug = self.controller.step(perception, ego, ob.target_ego, ob.command, route, lidar, focus)
         t4 = time.perf_counter()
         ms = {"preprocess": (t1 - t0) * 1e3, "model": (t2 - t1) * 1e3, **self.timer.take(),
@@ -212,6 +213,14 @@ class InterFuserAgent(AutonomousAgent):
             self.latency.setdefault(k, []).append(v)
         self.last = LearnedStep(perception, debug, ob.target, int(ob.command))
         return control
+
+    def lamp_image(self, input_data: dict[str, tuple[int, Any]], ob: Observation) -> np.ndarray | None:
+        """The image the lamp check reads (``lamp_check.source``): the focus view, or the focus camera's own
+        square render (a rig without a focus camera has only the view, a crop of the front)."""
+        cam = self.rig.views.focus_camera
+        if self.cfg.lamp_check.source == "camera" and cam and cam in input_data:
+            return camera_square(np.asarray(input_data[cam][1]))
+        return ob.focus
 
     def controller_debug(self):
         return None if self.last is None else self.last.debug

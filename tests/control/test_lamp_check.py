@@ -44,12 +44,31 @@ def test_the_colour_peaks_by_hand():
     assert dim.green == 85 and not dim.green_lit
 
 
+def test_the_camera_render_reads_the_window_scaled_to_its_side():
+    """source: camera -- the window is in 64 px view pixels: (8, 32, 32, 64) on a 96 px render is rows 12-48,
+    columns 48-96 (window_px), so a lamp at the same place of the scene is read in both."""
+    from idvs.control.lamp_check import camera_square, window_px
+
+    cfg = LampCheckConfig(source="camera")
+    assert window_px(cfg, 64) == (8, 32, 32, 64) and window_px(cfg, 96) == (12, 48, 48, 96)
+    assert read_lamp(view((20, 60, GREEN), size=96), cfg).green_lit  # column 60: inside 48-96 on 96 px ...
+    assert not read_lamp(view((20, 44, GREEN), size=96), cfg).green_lit  # ... column 44 is not (it is on 64 px)
+    assert read_lamp(view((20, 44, GREEN)), cfg).green_lit
+    wide = np.zeros((72, 96, 3), np.uint8)
+    wide[:, 12:84] = 1
+    assert camera_square(wide).shape == (72, 72, 3) and camera_square(wide).min() == 1
+
+
 def test_bad_views_and_configs_are_refused():
     cfg = LampCheckConfig()
     with pytest.raises(ValueError, match="uint8"):
         read_lamp(view().astype(np.float32), cfg)
-    with pytest.raises(ValueError, match="outside the"):
-        read_lamp(view(size=16), cfg)
+    with pytest.raises(ValueError, match="square"):
+        read_lamp(np.zeros((64, 96, 3), np.uint8), cfg)
+    with pytest.raises(ConfigError, match="source"):
+        LampCheckConfig(source="front")
+    with pytest.raises(ConfigError, match="inside the 64 px view"):
+        LampCheckConfig(window=(8, 32, 32, 96))
     with pytest.raises(ConfigError, match="window"):
         LampCheckConfig(window=(32, 8, 0, 64))
     with pytest.raises(ConfigError, match="green_margin"):

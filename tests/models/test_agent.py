@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ from idvs.models.agent import InterFuserAgent, InterFuserDVSAgent
 from idvs.models.config import load_model_config
 from idvs.models.registry import build_model  # every family (InterFuser, idvs_snn's) by its config name
 from idvs.sensors.provenance import sensor_hash
-from idvs.sensors.rig import SensorSuite
+from idvs.sensors.rig import SensorSuite, load_rig
 from idvs.sim.world import World
 from idvs.train.trainer import load_checkpoint, model_config_dict, save_weights
 
@@ -142,11 +143,12 @@ def test_an_axis_heading_model_refuses_detection_velocity(tmp_path):
 
 def test_with_lamp_check_the_agent_hands_its_focus_view_to_the_controller(suites, tmp_path):
     """lamp_check.enabled (learned.yaml since session 24): the controller reads the lamp from the same focus view
-    the model saw (the 64 px uint8 view its input was normalised from); off, it reads none."""
+    the model saw (the 64 px uint8 view its input was normalised from); off, it reads none; with
+    ``lamp_check.source: camera`` it reads the focus camera's own 96 px render instead."""
     from idvs.control.controller import HybridController
     from idvs.control.lamp_check import LampReading, read_lamp
 
-    agent = _agent(InterFuserDVSAgent, _checkpoint(tmp_path, "interfuser_dvs_tiny"))
+    agent = _agent(InterFuserDVSAgent, _checkpoint(tmp_path, "interfuser_dvs_tiny_focus"))  # the shipped rig
     world = World(suites["town_short"][0])
     agent.set_global_plan(global_plan(world.route))
     read = SensorSuite.from_rig(agent.rig, world, fault_seed=1).read()
@@ -165,3 +167,13 @@ def test_with_lamp_check_the_agent_hands_its_focus_view_to_the_controller(suites
     assert isinstance(lamp, LampReading) and view.shape == (64, 64, 3) and view.dtype == np.uint8
     assert np.array_equal(agent.norm.rgb_inverse(ob.batch.rgb_focus[0]), view)  # the model's input, de-normalised
     assert lamp == read_lamp(view, agent.cfg.lamp_check)
+    # source: camera -- the focus camera's own square render, the window scaled to it (96 / 64)
+    cam = agent.rig.views.focus_camera
+    assert cam and read[cam][1].shape[:2] == (96, 96)
+    agent.cfg = dataclasses.replace(on, lamp_check=dataclasses.replace(on.lamp_check, source="camera"))
+    agent.controller = HybridController(agent.cfg)
+    agent.run_step(read, world.t + 0.15)
+    assert agent.controller_debug().lamp == read_lamp(np.asarray(read[cam][1]), agent.cfg.lamp_check)
+    # a rig without a focus camera (tiny: the view is a crop of the front) has only the view to give
+    tiny = SimpleNamespace(rig=load_rig("tiny"), cfg=agent.cfg)
+    assert InterFuserAgent.lamp_image(tiny, read, ob) is ob.focus

@@ -1,0 +1,150 @@
+"""Where does the lamp check see its lamp? Its verdicts for a car standing at every signal line of a suite.
+
+    .venv/bin/python -m paper_repro.lamp_reach --suite town_long [--routes 0,1] [--before 3.5,7] [--every 1]
+        [--rig tiny_focus] [--lighting noon] [--json OUT] [--frames DIR]
+
+For every signal line of the suite's routes and every ``--before`` distance (the car's centre that far before
+the line, on its lane centre, braked), the signal cycles for one full period while only the focus camera
+renders (``focus_geometry.frames_at_line``); every ``--every`` s the lamp check (``idvs.control.lamp_check``,
+learned.yaml's thresholds) reads
+
+- ``view``: the 64 px focus view the model and today's controller see (the camera's 96 px render area-resized),
+- ``camera``: the camera's own render (``lamp_check.source: camera``), the window scaled to it (x 96 / 64),
+
+against the light's true state. Printed per distance: the share of green frames read as a lit green (recall)
+and of red / yellow frames read as one (false releases), for both sources. The controller ends a red hold after
+``traffic.lamp_green_steps`` consecutive lit-green steps, so a line whose green frames are all missed is a stand
+through the green until the forced crossover. ``--frames DIR`` also writes each line's first green frame (view
+and camera) as PNG, to look at.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from idvs.control.config import LEARNED_CONFIG_PATH, LampCheckConfig, load_controller_config
+from idvs.control.lamp_check import camera_square, read_lamp
+from idvs.data.shards import focus_camera
+from idvs.sensors.rig import SensorSuite, load_rig
+from idvs.sensors.views import focus_view
+from idvs.sim.config import load_world_config
+from idvs.sim.routegen import load_suite
+from idvs.sim.routes import LightingSegment
+from idvs.sim.signals import GREEN, RED, YELLOW
+from idvs.sim.town import build_town
+from idvs.sim.types import Control, LightCol
+from idvs.sim.world import World, lanemap_for
+
+
+def stand_readings(world: World, jp, rig, before_m: float, seconds: float, every_s: float, cfg: LampCheckConfig,
+                   settle_s: float = 2.0) -> list[dict]:
+    """One row per sampled frame: the light's true state and both sources' readings (module docstring)."""
+    fc = focus_camera(rig)
+    if fc is None:
+        raise ValueError(f"lamp_reach: rig {rig.name} has no focus camera")
+    world.reset()
+    world.place_ego(jp.s_entry - before_m)
+    suite = SensorSuite.from_rig(replace(rig, sensors=[fc], faults=[]), world)
+    every, settle = max(1, int(round(every_s * 20))), int(round(settle_s * 20))
+    names = {RED: "R", YELLOW: "Y", GREEN: "G"}
+    rows = []
+    for k in range(int(round((seconds + settle_s) * 20))):
+        img = suite.read()[fc.id][1]
+        if k >= settle and (k - settle) % every == 0:
+            lights = world.ground_truth().lights
+            mine = (lights[:, LightCol.JUNCTION] == jp.junction) & (lights[:, LightCol.ARM] == jp.arm_in)
+            view = focus_view(img, rig.views.focus_crop, rig.views.focus, img)
+            sq = camera_square(img)
+            a, b = read_lamp(view, cfg), read_lamp(sq, cfg)
+            rows.append({"state": names.get(int(lights[mine][0, LightCol.STATE]), "?"),
+                         "view": (a.red, a.green, a.green_lit), "camera": (b.red, b.green, b.green_lit),
+                         "_img": (view, sq)})
+        world.step(Control(brake=1.0))
+    return rows
+
+
+def summarise(rows: list[dict]) -> dict:
+    out = {}
+    for src in ("view", "camera"):
+        g = [r[src][2] for r in rows if r["state"] == "G"]
+        ry = [r[src][2] for r in rows if r["state"] in ("R", "Y")]
+        out[src] = {"green_frames": len(g), "green_recall": float(np.mean(g)) if g else float("nan"),
+                    "red_frames": len(ry), "false_release": float(np.mean(ry)) if ry else float("nan"),
+                    "green_peak_at_green_median": float(np.median([r[src][1] for r in rows if r["state"] == "G"]))
+                    if g else float("nan")}
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--suite", default="town_long")
+    ap.add_argument("--routes", default="", help="comma-separated route indices (default: all)")
+    ap.add_argument("--before", default="3.5,7.0", help="comma-separated distances [m] of the car's centre before "
+                                                        "the line")
+    ap.add_argument("--every", type=float, default=1.0, help="seconds between sampled frames")
+    ap.add_argument("--rig", default="tiny_focus")
+    ap.add_argument("--lighting", default="noon")
+    ap.add_argument("--json")
+    ap.add_argument("--frames", help="write each line's first green frame (view, camera) here as PNG")
+    args = ap.parse_args(argv)
+    cfg = load_controller_config(LEARNED_CONFIG_PATH).lamp_check
+    wc = load_world_config()
+    town = build_town(wc.town)
+    sig = wc.town.signal
+    period = 2 * (sig.green_s + sig.yellow_s + sig.all_red_s)  # two signal groups (configs/town/default.yaml)
+    specs = load_suite(town, lanemap_for(town), args.suite)
+    if args.routes:
+        specs = [specs[int(i)] for i in args.routes.split(",")]
+    rig = load_rig(args.rig)
+    befores = [float(b) for b in args.before.split(",")]
+    res: dict = {"suite": args.suite, "rig": args.rig, "lighting": args.lighting, "period_s": period, "lines": []}
+    for spec in specs:
+        spec = replace(spec, lighting=(LightingSegment(0.0, args.lighting),))
+        world = World(spec)
+        for jp in world.route.junctions:
+            if jp.kind != "signal" or jp.s_entry < max(befores) + 5.0:
+                continue
+            for before in befores:
+                rows = stand_readings(world, jp, rig, before, period, args.every, cfg)
+                s = summarise(rows)
+                line = {"route": spec.route_id, "junction": int(jp.junction), "arm": int(jp.arm_in),
+                        "before_m": before, **s}
+                res["lines"].append(line)
+                print(f"{spec.route_id} junction {jp.junction:2d} arm {jp.arm_in} {before:4.1f} m: "
+                      + "  ".join(f"{k} recall {v['green_recall']:.2f} (G-R median {v['green_peak_at_green_median']:.0f})"
+                                  f" false {v['false_release']:.2f}" for k, v in s.items()), flush=True)
+                if args.frames:
+                    import cv2
+                    first = next((r for r in rows if r["state"] == "G"), None)
+                    if first is not None:
+                        d = Path(args.frames)
+                        d.mkdir(parents=True, exist_ok=True)
+                        stem = f"{spec.route_id}_j{jp.junction}_a{jp.arm_in}_{before:.1f}m"
+                        for name, im in zip(("view", "camera"), first["_img"]):
+                            cv2.imwrite(str(d / f"{stem}_{name}.png"), cv2.cvtColor(im, cv2.COLOR_RGB2BGR))
+    for before in befores:
+        ls = [x for x in res["lines"] if x["before_m"] == before]
+        agg = {}
+        for src in ("view", "camera"):
+            rec = np.asarray([x[src]["green_recall"] for x in ls], float)
+            fr = np.asarray([x[src]["false_release"] for x in ls], float)
+            agg[src] = {"lines": len(ls), "green_recall_mean": round(float(np.nanmean(rec)), 3),
+                        "lines_never_green": int(np.sum(rec == 0.0)),
+                        "false_release_mean": round(float(np.nanmean(fr)), 4),
+                        "lines_with_false_release": int(np.sum(fr > 0.0))}
+        res.setdefault("summary", {})[f"{before:.1f}"] = agg
+        print(f"{before:4.1f} m before the line, {len(ls)} lines: " + "; ".join(
+            f"{k}: green read at {v['green_recall_mean']:.0%} of green frames, {v['lines_never_green']} lines never, "
+            f"false release at {v['false_release_mean']:.2%} of red/yellow frames ({v['lines_with_false_release']} "
+            "lines)" for k, v in agg.items()))
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
