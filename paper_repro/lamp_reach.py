@@ -1,7 +1,7 @@
 """Where does the lamp check see its lamp? Its verdicts for a car standing at every signal line of a suite.
 
     .venv/bin/python -m paper_repro.lamp_reach --suite town_long [--routes 0,1] [--before 3.5,7] [--every 1]
-        [--rig tiny_focus] [--lighting noon] [--json OUT] [--frames DIR]
+        [--rig tiny_focus] [--lighting noon] [--preset lamp_face] [--max-lines N] [--json OUT] [--frames DIR]
 
 For every signal line of the suite's routes and every ``--before`` distance (the car's centre that far before
 the line, on its lane centre, braked), the signal cycles for one full period while only the focus camera
@@ -89,6 +89,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--every", type=float, default=1.0, help="seconds between sampled frames")
     ap.add_argument("--rig", default="tiny_focus")
     ap.add_argument("--lighting", default="noon")
+    ap.add_argument("--preset", help="the rig's camera preset instead of its own (e.g. lamp_face: a lamp emits from "
+                                     "its face only; configs/sensors/camera_lamp_face.yaml)")
+    ap.add_argument("--max-lines", type=int, default=0, help="stop after this many signal lines (0: all)")
     ap.add_argument("--json")
     ap.add_argument("--frames", help="write each line's first green frame (view, camera) here as PNG")
     args = ap.parse_args(argv)
@@ -101,23 +104,28 @@ def main(argv: list[str] | None = None) -> None:
     if args.routes:
         specs = [specs[int(i)] for i in args.routes.split(",")]
     rig = load_rig(args.rig)
+    if args.preset:
+        rig = replace(rig, camera=args.preset)
     befores = [float(b) for b in args.before.split(",")]
-    res: dict = {"suite": args.suite, "rig": args.rig, "lighting": args.lighting, "period_s": period, "lines": []}
+    res: dict = {"suite": args.suite, "rig": args.rig, "preset": args.preset, "lighting": args.lighting,
+                 "period_s": period, "lines": []}
+    n_lines = 0
     for spec in specs:
         spec = replace(spec, lighting=(LightingSegment(0.0, args.lighting),))
         world = World(spec)
         for jp in world.route.junctions:
-            if jp.kind != "signal" or jp.s_entry < max(befores) + 5.0:
+            if jp.kind != "signal" or jp.s_entry < max(befores) + 5.0 or (args.max_lines and n_lines >= args.max_lines):
                 continue
+            n_lines += 1
             for before in befores:
                 rows = stand_readings(world, jp, rig, before, period, args.every, cfg)
                 s = summarise(rows)
                 line = {"route": spec.route_id, "junction": int(jp.junction), "arm": int(jp.arm_in),
                         "before_m": before, **s}
                 res["lines"].append(line)
-                print(f"{spec.route_id} junction {jp.junction:2d} arm {jp.arm_in} {before:4.1f} m: "
-                      + "  ".join(f"{k} recall {v['green_recall']:.2f} (G-R median {v['green_peak_at_green_median']:.0f})"
-                                  f" false {v['false_release']:.2f}" for k, v in s.items()), flush=True)
+                print(f"{spec.route_id} junction {jp.junction:2d} arm {jp.arm_in} {before:4.1f} m: " + "  ".join(
+                    f"{k} recall {v['green_recall']:.2f} (G-R median {v['green_peak_at_green_median']:.0f}) "
+                    f"false {v['false_release']:.2f}" for k, v in s.items()), flush=True)
                 if args.frames:
                     import cv2
                     first = next((r for r in rows if r["state"] == "G"), None)
@@ -125,7 +133,7 @@ def main(argv: list[str] | None = None) -> None:
                         d = Path(args.frames)
                         d.mkdir(parents=True, exist_ok=True)
                         stem = f"{spec.route_id}_j{jp.junction}_a{jp.arm_in}_{before:.1f}m"
-                        for name, im in zip(("view", "camera"), first["_img"]):
+                        for name, im in zip(("view", "camera"), first["_img"], strict=True):
                             cv2.imwrite(str(d / f"{stem}_{name}.png"), cv2.cvtColor(im, cv2.COLOR_RGB2BGR))
     for before in befores:
         ls = [x for x in res["lines"] if x["before_m"] == before]
