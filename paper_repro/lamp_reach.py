@@ -1,7 +1,8 @@
 """Where does the lamp check see its lamp? Its verdicts for a car standing at every signal line of a suite.
 
     .venv/bin/python -m paper_repro.lamp_reach --suite town_long [--routes 0,1] [--before 3.5,7] [--every 1]
-        [--rig tiny_focus] [--lighting noon] [--preset lamp_face] [--max-lines N] [--json OUT] [--frames DIR]
+        [--rig tiny_focus] [--lighting noon] [--preset lamp_face] [--max-lines N] [--white-lamp] [--json OUT]
+        [--frames DIR]
 
 For every signal line of the suite's routes and every ``--before`` distance (the car's centre that far before
 the line, on its lane centre, braked), the signal cycles for one full period while only the focus camera
@@ -62,7 +63,8 @@ def stand_readings(world: World, jp, rig, before_m: float, seconds: float, every
             sq = camera_square(img)
             a, b = read_lamp(view, cfg), read_lamp(sq, cfg)
             rows.append({"state": names.get(int(lights[mine][0, LightCol.STATE]), "?"),
-                         "view": (a.red, a.green, a.green_lit), "camera": (b.red, b.green, b.green_lit),
+                         "view": (a.red, a.green, a.green_lit, a.red_lit),
+                         "camera": (b.red, b.green, b.green_lit, b.red_lit),
                          "_img": (view, sq)})
         world.step(Control(brake=1.0))
     return rows
@@ -73,10 +75,15 @@ def summarise(rows: list[dict]) -> dict:
     for src in ("view", "camera"):
         g = [r[src][2] for r in rows if r["state"] == "G"]
         ry = [r[src][2] for r in rows if r["state"] in ("R", "Y")]
+        red = [r[src][3] for r in rows if r["state"] == "R" and len(r[src]) > 3]
+        red_at_g = [r[src][3] for r in rows if r["state"] == "G" and len(r[src]) > 3]
         out[src] = {"green_frames": len(g), "green_recall": float(np.mean(g)) if g else float("nan"),
                     "red_frames": len(ry), "false_release": float(np.mean(ry)) if ry else float("nan"),
                     "green_peak_at_green_median": float(np.median([r[src][1] for r in rows if r["state"] == "G"]))
-                    if g else float("nan")}
+                    if g else float("nan"),
+                    # red_lit (LampCheckConfig.red_lit_margin): at a red, and (false) at a green
+                    "red_lit_at_red": float(np.mean(red)) if red else float("nan"),
+                    "red_lit_at_green": float(np.mean(red_at_g)) if red_at_g else float("nan")}
     return out
 
 
@@ -92,10 +99,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--preset", help="the rig's camera preset instead of its own (e.g. lamp_face: a lamp emits from "
                                      "its face only; configs/sensors/camera_lamp_face.yaml)")
     ap.add_argument("--max-lines", type=int, default=0, help="stop after this many signal lines (0: all)")
+    ap.add_argument("--white-lamp", action="store_true", help="the check with lamp_check.white_lamp on (the dusk read)")
     ap.add_argument("--json")
     ap.add_argument("--frames", help="write each line's first green frame (view, camera) here as PNG")
     args = ap.parse_args(argv)
     cfg = load_controller_config(LEARNED_CONFIG_PATH).lamp_check
+    if args.white_lamp:
+        cfg = replace(cfg, white_lamp=True)
     wc = load_world_config()
     town = build_town(wc.town)
     sig = wc.town.signal
@@ -108,6 +118,7 @@ def main(argv: list[str] | None = None) -> None:
         rig = replace(rig, camera=args.preset)
     befores = [float(b) for b in args.before.split(",")]
     res: dict = {"suite": args.suite, "rig": args.rig, "preset": args.preset, "lighting": args.lighting,
+                 "white_lamp": args.white_lamp,
                  "period_s": period, "lines": []}
     n_lines = 0
     for spec in specs:
@@ -144,12 +155,15 @@ def main(argv: list[str] | None = None) -> None:
             agg[src] = {"lines": len(ls), "green_recall_mean": round(float(np.nanmean(rec)), 3),
                         "lines_never_green": int(np.sum(rec == 0.0)),
                         "false_release_mean": round(float(np.nanmean(fr)), 4),
-                        "lines_with_false_release": int(np.sum(fr > 0.0))}
+                        "lines_with_false_release": int(np.sum(fr > 0.0)),
+                        "red_lit_at_red_mean": round(float(np.nanmean([x[src]["red_lit_at_red"] for x in ls])), 3),
+                        "red_lit_at_green_mean": round(float(np.nanmean([x[src]["red_lit_at_green"] for x in ls])), 4)}
         res.setdefault("summary", {})[f"{before:.1f}"] = agg
         print(f"{before:4.1f} m before the line, {len(ls)} lines: " + "; ".join(
             f"{k}: green read at {v['green_recall_mean']:.0%} of green frames, {v['lines_never_green']} lines never, "
             f"false release at {v['false_release_mean']:.2%} of red/yellow frames ({v['lines_with_false_release']} "
-            "lines)" for k, v in agg.items()))
+            f"lines), a lit red read at {v['red_lit_at_red_mean']:.0%} of red frames and "
+            f"{v['red_lit_at_green_mean']:.2%} of green ones" for k, v in agg.items()))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=1) + "\n")
 

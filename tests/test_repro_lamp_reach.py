@@ -10,15 +10,16 @@ from paper_repro.lamp_reach import stand_readings, summarise
 
 
 def test_the_summary_counts_greens_read_and_false_releases():
-    rows = [{"state": "G", "view": (0, 95, True), "camera": (0, 130, True)},
-            {"state": "G", "view": (0, 60, False), "camera": (0, 120, True)},
-            {"state": "R", "view": (57, 5, False), "camera": (90, 5, False)},
-            {"state": "Y", "view": (100, 92, False), "camera": (40, 140, True)},
-            {"state": "?", "view": (0, 0, False), "camera": (0, 0, False)}]
+    rows = [{"state": "G", "view": (0, 95, True, False), "camera": (0, 130, True, False)},
+            {"state": "G", "view": (0, 60, False, False), "camera": (130, 120, False, True)},
+            {"state": "R", "view": (57, 5, False, False), "camera": (160, 5, False, True)},
+            {"state": "Y", "view": (100, 92, False, False), "camera": (40, 140, True, False)},
+            {"state": "?", "view": (0, 0, False, False), "camera": (0, 0, False, False)}]
     s = summarise(rows)
     assert s["view"] == {"green_frames": 2, "green_recall": 0.5, "red_frames": 2, "false_release": 0.0,
-                         "green_peak_at_green_median": 77.5}
-    assert s["camera"]["green_recall"] == 1.0 and s["camera"]["false_release"] == 0.5
+                         "green_peak_at_green_median": 77.5, "red_lit_at_red": 0.0, "red_lit_at_green": 0.0}
+    assert s["camera"]["green_recall"] == 0.5 and s["camera"]["false_release"] == 0.5
+    assert s["camera"]["red_lit_at_red"] == 1.0 and s["camera"]["red_lit_at_green"] == 0.5
 
 
 def test_a_stand_at_a_town_short_line_reads_both_sources():

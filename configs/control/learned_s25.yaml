@@ -6,3 +6,6 @@
 extends: learned_carve_queue
 lamp_check:
   source: camera
+  # a lit green in the render reads 112-151 (G - R) at noon at every line measured; at dusk a cross street's green
+  # lamp (the opposite phase) reads 88-92 at a red (town_long route 3, junction 11), the view's margin of 90
+  green_margin: 105

@@ -319,6 +319,14 @@ class LampCheckConfig:
     # The window is in view pixels (a grid of view_px); an image of another side gets it scaled (96 / 64).
     source: str = "view"
     view_px: int = 64
+    # Dusk: a lit lamp clips to white under the unlit lenses' colour (idvs.control.lamp_check, white_green): a
+    # saturated pixel below an unlit yellow and an unlit red lens reads as a lit green. At dusk in the focus
+    # camera's render (town_long, 5 m before a line) the lit green lamp is (255, 255, 255) under an unlit yellow
+    # lens (96, 76, 25) and an unlit red one (95, 33, 30).
+    white_lamp: bool = False
+    white_level: int = 240  # [uint8] min(R, G, B) of a saturated lamp
+    lens_margin: int = 35   # [uint8 levels] an unlit lens: red R - max(G, B) ~62, yellow min(R, G) - B ~51
+    lens_max: int = 200     # [uint8] an unlit lens is no brighter than this in its brightest channel
 
     def __post_init__(self) -> None:
         w = self.window

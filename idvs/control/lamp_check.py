@@ -14,6 +14,17 @@ a lit green lamp and no lit red / yellow one, for a run of steps. It never start
     green = max over the window of  G - R             (a lit green lamp)
     green_lit = green >= green_margin  and  red <= red_margin  and  green >= red + lead_margin
     red_lit   = red >= red_lit_margin          (with traffic.lamp_red_first, a release needs one first)
+
+At dusk (session 25) a lit lamp clips to white -- the camera exposes for the dim scene -- while the head's unlit
+lenses keep their colour: a green lamp is a saturated white pixel BELOW an unlit yellow lens below an unlit red one
+(the head stacks red / yellow / green top down, ``idvs.sensors.render.LAMP_DZ_M``). With
+``LampCheckConfig.white_lamp`` that vertical signature also reads as a lit green (``LampReading.white_green``):
+
+    white_green = some pixel with min(R, G, B) >= white_level that has, within +-1 column, an unlit yellow lens
+                  (min(R, G) - B >= lens_margin, max(R, G) <= lens_max) 1-4 rows above and an unlit red one
+                  (R - max(G, B) >= lens_margin, R <= lens_max) 2-6 rows above
+
+A lit red (the top lens white) has no lens above it, a lit yellow (the middle one) no yellow lens above it.
 """
 
 from __future__ import annotations
@@ -31,8 +42,9 @@ class LampReading:
 
     red: int  # [uint8 levels] max of R - max(G, B)
     green: int  # [uint8 levels] max of G - R
-    green_lit: bool
+    green_lit: bool  # the colour verdict (green_lit), or white_green
     red_lit: bool = False  # red >= red_lit_margin: a lit red (or bright yellow) lamp
+    white_green: bool = False  # white_lamp: a saturated lamp in the green lens's place (module docstring)
 
 
 def green_lit(red: float, green: float, cfg: LampCheckConfig) -> bool:
@@ -69,4 +81,29 @@ def read_lamp(focus: np.ndarray, cfg: LampCheckConfig) -> LampReading:
     w = img[r0:r1, c0:c1].astype(np.int16)
     red = int((w[..., 0] - np.maximum(w[..., 1], w[..., 2])).max())
     green = int((w[..., 1] - w[..., 0]).max())
-    return LampReading(red, green, green_lit(red, green, cfg), red >= cfg.red_lit_margin)
+    white = cfg.white_lamp and white_green(w, cfg)
+    return LampReading(red, green, green_lit(red, green, cfg) or white, red >= cfg.red_lit_margin, white)
+
+
+def _above(mask: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """out[i, j] = mask has a True at rows i - hi .. i - lo, columns j - 1 .. j + 1 (inside the array)."""
+    h, w = mask.shape
+    pad = np.zeros((h + hi, w + 2), bool)
+    pad[hi:, 1:-1] = mask
+    out = np.zeros((h, w), bool)
+    for a in range(lo, hi + 1):
+        rows = pad[hi - a:hi - a + h]
+        out |= rows[:, :-2] | rows[:, 1:-1] | rows[:, 2:]
+    return out
+
+
+def white_green(w: np.ndarray, cfg: LampCheckConfig) -> bool:
+    """(h, w, 3) int window -> a saturated white pixel below an unlit yellow lens below an unlit red one (the
+    module docstring's dusk read of a green lamp)."""
+    r, g, b = w[..., 0], w[..., 1], w[..., 2]
+    sat = np.minimum(np.minimum(r, g), b) >= cfg.white_level
+    if not sat.any():
+        return False
+    red_lens = (r - np.maximum(g, b) >= cfg.lens_margin) & (r <= cfg.lens_max)
+    yellow_lens = (np.minimum(r, g) - b >= cfg.lens_margin) & (np.maximum(r, g) <= cfg.lens_max)
+    return bool((sat & _above(yellow_lens, 1, 4) & _above(red_lens, 2, 6)).any())

@@ -123,7 +123,7 @@ def test_learned_agents_config_overrides_only_what_it_says():
     both = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_carve_queue.yaml")
     assert both == replace(carve, overtake=queue.overtake)
     cam = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_lamp_camera.yaml")
-    assert cam == replace(learned, lamp_check=replace(learned.lamp_check, source="camera"))
+    assert cam == replace(learned, lamp_check=replace(learned.lamp_check, source="camera", green_margin=105))
     s25 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_s25.yaml")
     assert s25 == replace(both, lamp_check=cam.lamp_check)
     lamp_red = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_lamp_red.yaml")

@@ -59,6 +59,28 @@ def test_the_camera_render_reads_the_window_scaled_to_its_side():
     assert camera_square(wide).shape == (72, 72, 3) and camera_square(wide).min() == 1
 
 
+def test_at_dusk_a_white_lamp_below_the_unlit_lenses_reads_green():
+    """white_lamp: a saturated pixel with an unlit yellow lens 1-4 rows and an unlit red one 2-6 rows above it
+    (+-1 column) is a lit green (the render's dusk head, columns 86-88 of the 96 px camera, rows 29-34); the same
+    white pixel at the top (a lit red: no lens above) or in the middle (a lit yellow: no yellow lens above) is not,
+    nor is any of it with white_lamp off."""
+    red_lens, yellow_lens, white = (95, 33, 30), (96, 76, 25), (255, 255, 255)
+    on = LampCheckConfig(white_lamp=True)
+
+    def head(*lenses):
+        img = np.full((64, 64, 3), 60, np.uint8)
+        for k, rgb in enumerate(lenses):
+            img[16 + 2 * k:18 + 2 * k, 50:52] = rgb
+        return img
+
+    g = read_lamp(head(red_lens, yellow_lens, white), on)
+    assert g.white_green and g.green_lit and g.green < on.green_margin  # no colour to read: white alone
+    assert not read_lamp(head(red_lens, yellow_lens, white), LampCheckConfig()).green_lit
+    assert not read_lamp(head(white, yellow_lens, (30, 60, 40)), on).green_lit  # lit red
+    assert not read_lamp(head(red_lens, white, (30, 60, 40)), on).green_lit  # lit yellow
+    assert not read_lamp(head((60, 60, 60), (60, 60, 60), white), on).green_lit  # a white spot, no head
+
+
 def test_bad_views_and_configs_are_refused():
     cfg = LampCheckConfig()
     with pytest.raises(ValueError, match="uint8"):
