@@ -10,7 +10,8 @@ renders (``focus_geometry.frames_at_line``); every ``--every`` s the lamp check 
 learned.yaml's thresholds) reads
 
 - ``view``: the 64 px focus view the model and today's controller see (the camera's 96 px render area-resized),
-- ``camera``: the camera's own render (``lamp_check.source: camera``), the window scaled to it (x 96 / 64),
+- ``camera``: the camera's own render (``lamp_check.source: camera``), the window scaled to it (x 96 / 64), with
+  ``--camera-controller``'s margins (default configs/control/learned_lamp_camera.yaml),
 
 against the light's true state. Printed per distance: the share of green frames read as a lit green (recall)
 and of red / yellow frames read as one (false releases), for both sources. The controller ends a red hold after
@@ -43,8 +44,10 @@ from idvs.sim.world import World, lanemap_for
 
 
 def stand_readings(world: World, jp, rig, before_m: float, seconds: float, every_s: float, cfg: LampCheckConfig,
-                   settle_s: float = 2.0) -> list[dict]:
-    """One row per sampled frame: the light's true state and both sources' readings (module docstring)."""
+                   camera_cfg: LampCheckConfig | None = None, settle_s: float = 2.0) -> list[dict]:
+    """One row per sampled frame: the light's true state and both sources' readings, (red peak, green peak,
+    green_lit, red_lit), the view's with `cfg`, the camera's with `camera_cfg` (default: `cfg`)."""
+    camera_cfg = camera_cfg or cfg
     fc = focus_camera(rig)
     if fc is None:
         raise ValueError(f"lamp_reach: rig {rig.name} has no focus camera")
@@ -61,7 +64,7 @@ def stand_readings(world: World, jp, rig, before_m: float, seconds: float, every
             mine = (lights[:, LightCol.JUNCTION] == jp.junction) & (lights[:, LightCol.ARM] == jp.arm_in)
             view = focus_view(img, rig.views.focus_crop, rig.views.focus, img)
             sq = camera_square(img)
-            a, b = read_lamp(view, cfg), read_lamp(sq, cfg)
+            a, b = read_lamp(view, cfg), read_lamp(sq, camera_cfg)
             rows.append({"state": names.get(int(lights[mine][0, LightCol.STATE]), "?"),
                          "view": (a.red, a.green, a.green_lit, a.red_lit),
                          "camera": (b.red, b.green, b.green_lit, b.red_lit),
@@ -77,13 +80,18 @@ def summarise(rows: list[dict]) -> dict:
         ry = [r[src][2] for r in rows if r["state"] in ("R", "Y")]
         red = [r[src][3] for r in rows if r["state"] == "R" and len(r[src]) > 3]
         red_at_g = [r[src][3] for r in rows if r["state"] == "G" and len(r[src]) > 3]
+        peak_g = [r[src][1] for r in rows if r["state"] == "G"]
+        peak_ry = [r[src][1] for r in rows if r["state"] in ("R", "Y")]
         out[src] = {"green_frames": len(g), "green_recall": float(np.mean(g)) if g else float("nan"),
                     "red_frames": len(ry), "false_release": float(np.mean(ry)) if ry else float("nan"),
                     "green_peak_at_green_median": float(np.median([r[src][1] for r in rows if r["state"] == "G"]))
                     if g else float("nan"),
                     # red_lit (LampCheckConfig.red_lit_margin): at a red, and (false) at a green
                     "red_lit_at_red": float(np.mean(red)) if red else float("nan"),
-                    "red_lit_at_green": float(np.mean(red_at_g)) if red_at_g else float("nan")}
+                    "red_lit_at_green": float(np.mean(red_at_g)) if red_at_g else float("nan"),
+                    # the green peak's range: its least at a green, its most at a red / yellow (the margin between)
+                    "green_peak_at_green_min": float(min(peak_g)) if peak_g else float("nan"),
+                    "green_peak_at_red_max": float(max(peak_ry)) if peak_ry else float("nan")}
     return out
 
 
@@ -95,17 +103,21 @@ def main(argv: list[str] | None = None) -> None:
                                                         "the line")
     ap.add_argument("--every", type=float, default=1.0, help="seconds between sampled frames")
     ap.add_argument("--rig", default="tiny_focus")
-    ap.add_argument("--lighting", default="noon")
+    ap.add_argument("--lighting", default="noon", help="a lighting preset, or 'route': each route's own")
     ap.add_argument("--preset", help="the rig's camera preset instead of its own (e.g. lamp_face: a lamp emits from "
                                      "its face only; configs/sensors/camera_lamp_face.yaml)")
     ap.add_argument("--max-lines", type=int, default=0, help="stop after this many signal lines (0: all)")
     ap.add_argument("--white-lamp", action="store_true", help="the check with lamp_check.white_lamp on (the dusk read)")
+    ap.add_argument("--controller", default=str(LEARNED_CONFIG_PATH), help="controller YAML of the view's check")
+    ap.add_argument("--camera-controller", default=str(LEARNED_CONFIG_PATH.parent / "learned_lamp_camera.yaml"),
+                    help="controller YAML of the camera's check (its margins)")
     ap.add_argument("--json")
     ap.add_argument("--frames", help="write each line's first green frame (view, camera) here as PNG")
     args = ap.parse_args(argv)
-    cfg = load_controller_config(LEARNED_CONFIG_PATH).lamp_check
+    cfg = load_controller_config(args.controller).lamp_check
+    cam_cfg = load_controller_config(args.camera_controller).lamp_check
     if args.white_lamp:
-        cfg = replace(cfg, white_lamp=True)
+        cfg, cam_cfg = replace(cfg, white_lamp=True), replace(cam_cfg, white_lamp=True)
     wc = load_world_config()
     town = build_town(wc.town)
     sig = wc.town.signal
@@ -118,18 +130,20 @@ def main(argv: list[str] | None = None) -> None:
         rig = replace(rig, camera=args.preset)
     befores = [float(b) for b in args.before.split(",")]
     res: dict = {"suite": args.suite, "rig": args.rig, "preset": args.preset, "lighting": args.lighting,
-                 "white_lamp": args.white_lamp,
+                 "white_lamp": args.white_lamp, "controller": args.controller,
+                 "camera_controller": args.camera_controller,
                  "period_s": period, "lines": []}
     n_lines = 0
     for spec in specs:
-        spec = replace(spec, lighting=(LightingSegment(0.0, args.lighting),))
+        if args.lighting != "route":
+            spec = replace(spec, lighting=(LightingSegment(0.0, args.lighting),))
         world = World(spec)
         for jp in world.route.junctions:
             if jp.kind != "signal" or jp.s_entry < max(befores) + 5.0 or (args.max_lines and n_lines >= args.max_lines):
                 continue
             n_lines += 1
             for before in befores:
-                rows = stand_readings(world, jp, rig, before, period, args.every, cfg)
+                rows = stand_readings(world, jp, rig, before, period, args.every, cfg, cam_cfg)
                 s = summarise(rows)
                 line = {"route": spec.route_id, "junction": int(jp.junction), "arm": int(jp.arm_in),
                         "before_m": before, **s}
@@ -156,6 +170,8 @@ def main(argv: list[str] | None = None) -> None:
                         "lines_never_green": int(np.sum(rec == 0.0)),
                         "false_release_mean": round(float(np.nanmean(fr)), 4),
                         "lines_with_false_release": int(np.sum(fr > 0.0)),
+                        "green_peak_at_green_min": float(np.nanmin([x[src]["green_peak_at_green_min"] for x in ls])),
+                        "green_peak_at_red_max": float(np.nanmax([x[src]["green_peak_at_red_max"] for x in ls])),
                         "red_lit_at_red_mean": round(float(np.nanmean([x[src]["red_lit_at_red"] for x in ls])), 3),
                         "red_lit_at_green_mean": round(float(np.nanmean([x[src]["red_lit_at_green"] for x in ls])), 4)}
         res.setdefault("summary", {})[f"{before:.1f}"] = agg
@@ -163,7 +179,8 @@ def main(argv: list[str] | None = None) -> None:
             f"{k}: green read at {v['green_recall_mean']:.0%} of green frames, {v['lines_never_green']} lines never, "
             f"false release at {v['false_release_mean']:.2%} of red/yellow frames ({v['lines_with_false_release']} "
             f"lines), a lit red read at {v['red_lit_at_red_mean']:.0%} of red frames and "
-            f"{v['red_lit_at_green_mean']:.2%} of green ones" for k, v in agg.items()))
+            f"{v['red_lit_at_green_mean']:.2%} of green ones; green peak >= {v['green_peak_at_green_min']:.0f} at "
+            f"greens, <= {v['green_peak_at_red_max']:.0f} at reds" for k, v in agg.items()))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=1) + "\n")
 

@@ -17,7 +17,8 @@ def test_the_summary_counts_greens_read_and_false_releases():
             {"state": "?", "view": (0, 0, False, False), "camera": (0, 0, False, False)}]
     s = summarise(rows)
     assert s["view"] == {"green_frames": 2, "green_recall": 0.5, "red_frames": 2, "false_release": 0.0,
-                         "green_peak_at_green_median": 77.5, "red_lit_at_red": 0.0, "red_lit_at_green": 0.0}
+                         "green_peak_at_green_median": 77.5, "red_lit_at_red": 0.0, "red_lit_at_green": 0.0,
+                         "green_peak_at_green_min": 60.0, "green_peak_at_red_max": 92.0}
     assert s["camera"]["green_recall"] == 0.5 and s["camera"]["false_release"] == 0.5
     assert s["camera"]["red_lit_at_red"] == 1.0 and s["camera"]["red_lit_at_green"] == 0.5
 
