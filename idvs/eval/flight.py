@@ -17,7 +17,9 @@ Each trace row (``FIELDS``):
 - ``light``, ``light_m``: ground truth, the state (R / Y / G) of the nearest signal ahead that governs the ego's
   approach and the distance from the ego's front to its stop line [m] ("" / None: none within ``light_range``);
 - ``cross_clear``: steps since a track last crossed the path ahead (the forced crossover's gate, TrafficDecision);
-- ``lamp_g``, ``lamp_r``: the focus view's green and red lamp peaks (idvs.control.lamp_check; None: not run).
+- ``lamp_g``, ``lamp_r``: the focus view's green and red lamp peaks (idvs.control.lamp_check; None: not run);
+- ``lamp_lit``: the check's own verdict, 1 for a lit green (its source and margins, or the dusk white read), else 0
+  (records before session 25 lack it).
 
 Agents without a controller debug (test fixtures) give rows of the control and the truth only (None
 elsewhere). Values are rounded to keep a record small (a context is ~40 rows).
@@ -39,7 +41,7 @@ from idvs.sim.types import LINE_A, LINE_B, LightCol
 
 FIELDS = ("t", "speed", "throttle", "brake", "steer", "rule", "path", "overtake", "p_red", "p_junction",
           "p_stop", "red_steps", "crossover_left", "d_safe", "light", "light_m", "cross_clear",
-          "lamp_g", "lamp_r")
+          "lamp_g", "lamp_r", "lamp_lit")
 _STATE = {RED: "R", YELLOW: "Y", GREEN: "G"}
 
 
@@ -103,7 +105,8 @@ class FlightRecorder:
                None if tr is None else int(tr.red_stopped_steps), None if tr is None else int(tr.crossover_steps_left),
                None if d is None else _r(d.d_safe, 1), light, light_m,
                None if tr is None else int(tr.crossover_clear_steps),
-               *((None, None) if d is None or d.lamp is None else (d.lamp.green, d.lamp.red))]
+               *((None, None, None) if d is None or d.lamp is None else
+                 (d.lamp.green, d.lamp.red, int(d.lamp.green_lit)))]
         self.rows.append(row)
 
     def attach(self, monitor) -> None:
@@ -130,9 +133,9 @@ def red_light_cause(context: dict, stop_decel: float = 4.0,
       light it believed red and was released on to the actual red; town_long route 1, session 17: released 5 s
       before the line, stopped by the collision check in between, then over at 0.9 m/s with P(red) 0.1);
     - ``lamp release``: the same, but the crossover was started by the lamp check (the row before it read a lit
-      green lamp and no lit red: ``lamp_g`` >= LampCheckConfig.green_margin, ``lamp_r`` <= red_margin, ``lamp_g``
-      - ``lamp_r`` >= lead_margin; traffic.lamp_green_steps) -- a green peak beside a brighter red one (both lit,
-      at night) is a forced crossover, not the lamp's;
+      green lamp: ``lamp_lit``; in records without it, ``lamp_g`` >= LampCheckConfig.green_margin, ``lamp_r`` <=
+      red_margin, ``lamp_g`` - ``lamp_r`` >= lead_margin; traffic.lamp_green_steps) -- a green peak beside a
+      brighter red one (both lit, at night) is a forced crossover, not the lamp's;
     - ``turned red at the line``: the truth was not red until < 1 s before the crossing, with the car too close
       to stop at ``stop_decel`` m/s^2 when it turned (v^2 / 2a > distance);
     - ``not seen``: red in truth for >= 1 s before the crossing, P(red)+P(yellow) never above `seen_above`
@@ -155,8 +158,11 @@ def red_light_cause(context: dict, stop_decel: float = 4.0,
         while k0 > 0 and rows[k0 - 1]["rule"] == "forced_crossover":
             k0 -= 1
         before = rows[k0 - 1] if k0 > 0 else {}
-        g, r = before.get("lamp_g"), before.get("lamp_r")
-        if g is not None and r is not None and green_lit(r, g, LampCheckConfig()):
+        g, r, lit = before.get("lamp_g"), before.get("lamp_r"), before.get("lamp_lit")
+        if lit is not None:  # the check's own verdict (session 25 on)
+            if lit:
+                return "lamp release"
+        elif g is not None and r is not None and green_lit(r, g, LampCheckConfig()):
             return "lamp release"
         return "forced crossover"
     red = [r for r in rows if r["light"] == "R"]

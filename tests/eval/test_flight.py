@@ -114,3 +114,8 @@ def test_a_crossover_the_lamp_check_started_is_named_so():
     # 25 s at a red): no lamp release
     both = [r[:6] + (151, 166) for r in rows]
     assert red_light_cause(ctx(both)) == "forced crossover"
+    # with the check's own verdict recorded (lamp_lit, session 25) it decides: a camera-source margin of 105 that
+    # did not call 95 lit, or the dusk white read that calls a peak of 18 lit
+    keys += ("lamp_lit",)
+    assert red_light_cause(ctx([r[:6] + (95, 20, 0) for r in rows])) == "forced crossover"
+    assert red_light_cause(ctx([r[:6] + (18, 62, 1) for r in rows])) == "lamp release"
