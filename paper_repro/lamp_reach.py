@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -42,12 +42,24 @@ from idvs.sim.town import build_town
 from idvs.sim.types import Control, LightCol
 from idvs.sim.world import World, lanemap_for
 
+Check = tuple[str, LampCheckConfig]  # (source "view" | "camera", the check's config)
 
-def stand_readings(world: World, jp, rig, before_m: float, seconds: float, every_s: float, cfg: LampCheckConfig,
-                   camera_cfg: LampCheckConfig | None = None, settle_s: float = 2.0) -> list[dict]:
-    """One row per sampled frame: the light's true state and both sources' readings, (red peak, green peak,
-    green_lit, red_lit), the view's with `cfg`, the camera's with `camera_cfg` (default: `cfg`)."""
-    camera_cfg = camera_cfg or cfg
+
+def default_checks(white_lamp: bool = False) -> dict[str, Check]:
+    """learned.yaml's check on the view, learned_lamp_camera.yaml's on the camera's render (``white_lamp``: both
+    with lamp_check.white_lamp on)."""
+    out = {}
+    camera = LEARNED_CONFIG_PATH.parent / "learned_lamp_camera.yaml"
+    for name, path in (("view", LEARNED_CONFIG_PATH), ("camera", camera)):
+        cfg = load_controller_config(path).lamp_check
+        out[name] = (cfg.source, replace(cfg, white_lamp=True) if white_lamp else cfg)
+    return out
+
+
+def stand_readings(world: World, jp, rig, before_m: float, seconds: float, every_s: float,
+                   checks: dict[str, Check], settle_s: float = 2.0) -> list[dict]:
+    """One row per sampled frame: the light's true state and, per named check, (red peak, green peak, green_lit,
+    red_lit) read from its source image (the view, or the camera's square render)."""
     fc = focus_camera(rig)
     if fc is None:
         raise ValueError(f"lamp_reach: rig {rig.name} has no focus camera")
@@ -64,28 +76,27 @@ def stand_readings(world: World, jp, rig, before_m: float, seconds: float, every
             mine = (lights[:, LightCol.JUNCTION] == jp.junction) & (lights[:, LightCol.ARM] == jp.arm_in)
             view = focus_view(img, rig.views.focus_crop, rig.views.focus, img)
             sq = camera_square(img)
-            a, b = read_lamp(view, cfg), read_lamp(sq, camera_cfg)
-            rows.append({"state": names.get(int(lights[mine][0, LightCol.STATE]), "?"),
-                         "view": (a.red, a.green, a.green_lit, a.red_lit),
-                         "camera": (b.red, b.green, b.green_lit, b.red_lit),
-                         "_img": (view, sq)})
+            row = {"state": names.get(int(lights[mine][0, LightCol.STATE]), "?"), "_img": (view, sq)}
+            for name, (source, cfg) in checks.items():
+                r = read_lamp(view if source == "view" else sq, cfg)
+                row[name] = (r.red, r.green, r.green_lit, r.red_lit)
+            rows.append(row)
         world.step(Control(brake=1.0))
     return rows
 
 
-def summarise(rows: list[dict]) -> dict:
+def summarise(rows: list[dict], names: tuple[str, ...] = ("view", "camera")) -> dict:
     out = {}
-    for src in ("view", "camera"):
+    for src in names:
         g = [r[src][2] for r in rows if r["state"] == "G"]
         ry = [r[src][2] for r in rows if r["state"] in ("R", "Y")]
-        red = [r[src][3] for r in rows if r["state"] == "R" and len(r[src]) > 3]
-        red_at_g = [r[src][3] for r in rows if r["state"] == "G" and len(r[src]) > 3]
+        red = [r[src][3] for r in rows if r["state"] == "R"]
+        red_at_g = [r[src][3] for r in rows if r["state"] == "G"]
         peak_g = [r[src][1] for r in rows if r["state"] == "G"]
         peak_ry = [r[src][1] for r in rows if r["state"] in ("R", "Y")]
         out[src] = {"green_frames": len(g), "green_recall": float(np.mean(g)) if g else float("nan"),
                     "red_frames": len(ry), "false_release": float(np.mean(ry)) if ry else float("nan"),
-                    "green_peak_at_green_median": float(np.median([r[src][1] for r in rows if r["state"] == "G"]))
-                    if g else float("nan"),
+                    "green_peak_at_green_median": float(np.median(peak_g)) if g else float("nan"),
                     # red_lit (LampCheckConfig.red_lit_margin): at a red, and (false) at a green
                     "red_lit_at_red": float(np.mean(red)) if red else float("nan"),
                     "red_lit_at_green": float(np.mean(red_at_g)) if red_at_g else float("nan"),
@@ -108,16 +119,19 @@ def main(argv: list[str] | None = None) -> None:
                                      "its face only; configs/sensors/camera_lamp_face.yaml)")
     ap.add_argument("--max-lines", type=int, default=0, help="stop after this many signal lines (0: all)")
     ap.add_argument("--white-lamp", action="store_true", help="the check with lamp_check.white_lamp on (the dusk read)")
-    ap.add_argument("--controller", default=str(LEARNED_CONFIG_PATH), help="controller YAML of the view's check")
-    ap.add_argument("--camera-controller", default=str(LEARNED_CONFIG_PATH.parent / "learned_lamp_camera.yaml"),
-                    help="controller YAML of the camera's check (its margins)")
+    ap.add_argument("--check", action="append", default=[], metavar="NAME=CONTROLLER_YAML",
+                    help="another check: a controller YAML's lamp_check (its source and margins); repeatable")
     ap.add_argument("--json")
     ap.add_argument("--frames", help="write each line's first green frame (view, camera) here as PNG")
     args = ap.parse_args(argv)
-    cfg = load_controller_config(args.controller).lamp_check
-    cam_cfg = load_controller_config(args.camera_controller).lamp_check
-    if args.white_lamp:
-        cfg, cam_cfg = replace(cfg, white_lamp=True), replace(cam_cfg, white_lamp=True)
+    checks = default_checks(args.white_lamp)
+    for c in args.check:
+        name, _, path = c.partition("=")
+        if not name or not path:
+            raise SystemExit(f"--check {c!r}: need NAME=CONTROLLER_YAML")
+        cfg = load_controller_config(path).lamp_check
+        checks[name] = (cfg.source, cfg)
+    names = tuple(checks)
     wc = load_world_config()
     town = build_town(wc.town)
     sig = wc.town.signal
@@ -130,8 +144,7 @@ def main(argv: list[str] | None = None) -> None:
         rig = replace(rig, camera=args.preset)
     befores = [float(b) for b in args.before.split(",")]
     res: dict = {"suite": args.suite, "rig": args.rig, "preset": args.preset, "lighting": args.lighting,
-                 "white_lamp": args.white_lamp, "controller": args.controller,
-                 "camera_controller": args.camera_controller,
+                 "white_lamp": args.white_lamp, "checks": {k: [v[0], asdict(v[1])] for k, v in checks.items()},
                  "period_s": period, "lines": []}
     n_lines = 0
     for spec in specs:
@@ -143,8 +156,8 @@ def main(argv: list[str] | None = None) -> None:
                 continue
             n_lines += 1
             for before in befores:
-                rows = stand_readings(world, jp, rig, before, period, args.every, cfg, cam_cfg)
-                s = summarise(rows)
+                rows = stand_readings(world, jp, rig, before, period, args.every, checks)
+                s = summarise(rows, names)
                 line = {"route": spec.route_id, "junction": int(jp.junction), "arm": int(jp.arm_in),
                         "before_m": before, **s}
                 res["lines"].append(line)
@@ -163,7 +176,7 @@ def main(argv: list[str] | None = None) -> None:
     for before in befores:
         ls = [x for x in res["lines"] if x["before_m"] == before]
         agg = {}
-        for src in ("view", "camera"):
+        for src in names:
             rec = np.asarray([x[src]["green_recall"] for x in ls], float)
             fr = np.asarray([x[src]["false_release"] for x in ls], float)
             agg[src] = {"lines": len(ls), "green_recall_mean": round(float(np.nanmean(rec)), 3),

@@ -39,11 +39,14 @@ def test_a_stand_at_a_town_short_line_reads_both_sources():
         lines = [jp for jp in world.route.junctions if jp.kind == "signal" and jp.s_entry >= 8.5]
         if lines:
             break
-    rows = stand_readings(world, lines[0], load_rig("tiny_focus"), 3.5, 4.0, 1.0, LampCheckConfig())
+    checks = {"view": ("view", LampCheckConfig()), "camera": ("camera", LampCheckConfig(source="camera")),
+              "camera_strict": ("camera", LampCheckConfig(source="camera", green_margin=255))}
+    rows = stand_readings(world, lines[0], load_rig("tiny_focus"), 3.5, 4.0, 1.0, checks)
     assert len(rows) == 4 and {r["state"] for r in rows} <= {"R", "Y", "G"}
     for r in rows:
         view, cam = r["_img"]
         assert view.shape == (64, 64, 3) and cam.shape == (96, 96, 3)
         assert r["camera"][1] >= r["view"][1] - 5  # area-resizing only averages a peak down (+- rounding)
+        assert r["camera_strict"][:2] == r["camera"][:2] and not r["camera_strict"][2]
     with pytest.raises(ValueError, match="no focus camera"):
-        stand_readings(world, lines[0], load_rig("tiny"), 3.5, 1.0, 1.0, LampCheckConfig())
+        stand_readings(world, lines[0], load_rig("tiny"), 3.5, 1.0, 1.0, checks)

@@ -25,6 +25,9 @@ lenses keep their colour: a green lamp is a saturated white pixel BELOW an unlit
                   (R - max(G, B) >= lens_margin, R <= lens_max) 2-6 rows above
 
 A lit red (the top lens white) has no lens above it, a lit yellow (the middle one) no yellow lens above it.
+And where lamps clip to white, the ego's own lit red is white too and no longer vetoes a green peak of another,
+farther head (at night the cross street's green, in the opposite phase): with ``LampCheckConfig.white_veto`` a
+window holding any saturated pixel calls no lit green by colour (the white read still may).
 """
 
 from __future__ import annotations
@@ -45,6 +48,7 @@ class LampReading:
     green_lit: bool  # the colour verdict (green_lit), or white_green
     red_lit: bool = False  # red >= red_lit_margin: a lit red (or bright yellow) lamp
     white_green: bool = False  # white_lamp: a saturated lamp in the green lens's place (module docstring)
+    saturated: bool = False  # the window holds a pixel with min(R, G, B) >= white_level (a lamp clipped to white)
 
 
 def green_lit(red: float, green: float, cfg: LampCheckConfig) -> bool:
@@ -82,7 +86,9 @@ def read_lamp(focus: np.ndarray, cfg: LampCheckConfig) -> LampReading:
     red = int((w[..., 0] - np.maximum(w[..., 1], w[..., 2])).max())
     green = int((w[..., 1] - w[..., 0]).max())
     white = cfg.white_lamp and white_green(w, cfg)
-    return LampReading(red, green, green_lit(red, green, cfg) or white, red >= cfg.red_lit_margin, white)
+    sat = bool((w.min(axis=-1) >= cfg.white_level).any())
+    colour = green_lit(red, green, cfg) and not (cfg.white_veto and sat)
+    return LampReading(red, green, colour or white, red >= cfg.red_lit_margin, white, sat)
 
 
 def _above(mask: np.ndarray, lo: int, hi: int) -> np.ndarray:
