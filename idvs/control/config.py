@@ -229,9 +229,20 @@ class TrafficRuleConfig:
     # (G - R 112, red peak 65) at a red, standing in a queue 23 m before the line: by place and timing another
     # head's green lamp (RenderConfig.lamp_face_only), the ego's own head 40 m away under a pixel.
     lamp_red_first: bool = False
+    # A lit red (or yellow) lamp holds a car that stands -- slower than lamp_red_hold_speed -- near a junction, and
+    # ends a crossover there (forced or lamp-started), for at most lamp_red_hold_max_steps in a row (then the lamp
+    # is ignored until it stops reading red: a stuck reading cannot block a route). It never brakes a moving car.
+    # Town_long route 0 (session 25, the camera-source arm): a lamp release at the green was held back by the
+    # collision check behind a car, the light turned yellow and red, the car stood 5 m before the line with the lamp
+    # reading a lit red (159-163) for 1.5 s, and the crossover took it over at red.
+    lamp_red_hold: bool = False
+    lamp_red_hold_speed: float = 1.0  # [m/s]
+    lamp_red_hold_max_steps: int = 600  # 30 s at 20 Hz: longer than any red of the town (20 s)
 
     def __post_init__(self) -> None:
         require(self.stop_sign_release < self.stop_sign_threshold, "traffic: need release < threshold")
+        require(self.lamp_red_hold_speed > 0 and self.lamp_red_hold_max_steps >= 1,
+                "traffic: need lamp_red_hold_speed > 0 and lamp_red_hold_max_steps >= 1")
         require(self.lamp_green_steps >= 0 and self.lamp_green_after_steps >= 0,
                 "traffic: need lamp_green_steps, lamp_green_after_steps >= 0")
         require(self.cross_clear_steps >= 0 and self.green_evidence_steps >= 0 and self.green_after_steps >= 0

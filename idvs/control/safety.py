@@ -149,7 +149,9 @@ class TrafficRules:
     With ``lamp_green_steps`` a red hold of at least ``lamp_green_after_steps`` also ends once that many consecutive
     steps saw a lit green lamp and no red / yellow one in the focus view (``lamp_green``, idvs.control.lamp_check),
     and starts a crossover like the forced one; with ``lamp_red_first`` only once the hold has seen a lit red lamp
-    there (``lamp_red``: the ego's own head resolved).
+    there (``lamp_red``: the ego's own head resolved). With ``lamp_red_hold`` a lit red lamp (``lamp_red``) holds
+    an ego slower than ``lamp_red_hold_speed`` near a junction like a seen red, and ends a crossover there, for at
+    most ``lamp_red_hold_max_steps`` consecutive steps; no release starts meanwhile.
 
     Red hold (ours, off by default): once the red-light rule has held the ego standing, the hold goes on while
     P(red) + P(yellow) > ``red_hold_release`` (hysteresis below §3.7's 0.7) or, with ``red_hold_clear``, until
@@ -172,6 +174,7 @@ class TrafficRules:
         self.green_steps = 0  # consecutive steps with a track moving with the light and none crossing
         self.lamp_steps = 0  # consecutive steps with a lit green lamp in the focus view (lamp_check)
         self.lamp_red_seen = False  # this red hold has seen a lit red lamp in the focus view
+        self.lamp_red_steps = 0  # consecutive steps a lit red lamp held the standing ego (lamp_red_hold)
 
     def step(
         self, p_red_or_yellow: float, p_junction: float, p_stop_sign: float, speed: float,
@@ -197,9 +200,15 @@ class TrafficRules:
         lamp = cfg.lamp_green_steps > 0 and self.lamp_steps >= cfg.lamp_green_steps \
             and (self.lamp_red_seen or not cfg.lamp_red_first)
 
+        if cfg.lamp_red_hold and lamp_red and near_junction and speed < cfg.lamp_red_hold_speed:
+            self.lamp_red_steps += 1
+        else:
+            self.lamp_red_steps = 0
+        lamp_hold = 0 < self.lamp_red_steps <= cfg.lamp_red_hold_max_steps
+
         crossing = False
         if self.crossover_steps_left > 0:
-            if near_junction:
+            if near_junction and not lamp_hold:
                 self.crossover_steps_left -= 1
                 crossing = True
             else:
@@ -208,16 +217,17 @@ class TrafficRules:
         release = cfg.light_threshold if cfg.red_hold_release is None else cfg.red_hold_release
         held = self.red_holding and near_junction and not crossing and (
             p_red_or_yellow > release or (cfg.red_hold_clear and not clear))
-        red_seen = red_seen or held
+        red_seen = red_seen or held or lamp_hold
         self.red_unseen_steps = 0 if red_seen else self.red_unseen_steps + 1
         if not red_seen:
             if self.red_unseen_steps >= cfg.red_release_steps:
                 self.red_stopped_steps = 0
                 self.lamp_red_seen = False
         elif near_junction and not crossing:
-            if (self.red_stopped_steps >= cfg.forced_crossover_steps and crossover_clear) or \
-                    (stopped and green and self.red_stopped_steps >= cfg.green_after_steps) or \
-                    (stopped and lamp and self.red_stopped_steps >= cfg.lamp_green_after_steps):
+            if not lamp_hold and (
+                    (self.red_stopped_steps >= cfg.forced_crossover_steps and crossover_clear) or
+                    (stopped and green and self.red_stopped_steps >= cfg.green_after_steps) or
+                    (stopped and lamp and self.red_stopped_steps >= cfg.lamp_green_after_steps)):
                 self.red_stopped_steps = 0
                 self.lamp_red_seen = False
                 self.crossover_steps_left = cfg.forced_crossover_max_steps - 1  # this step is the first

@@ -117,6 +117,31 @@ def test_a_lit_green_lamp_ends_a_red_hold_after_its_run_of_steps():
     assert all(rolling.step(0.9, 0.9, 0.0, 3.0, lamp_green=True).rule is SafetyRule.RED_LIGHT for _ in range(20))
 
 
+def test_a_lit_red_lamp_holds_a_standing_car_and_ends_its_crossover():
+    """lamp_red_hold: standing near a junction, a lit red lamp holds the car though the head says green (P 0.1)
+    and ends a lamp-started crossover while the car is still slow; a moving car is never braked by it; after
+    lamp_red_hold_max_steps in a row the lamp is ignored (the forced crossover comes) until it stops reading red."""
+    cfg = TrafficRuleConfig(lamp_green_steps=2, lamp_green_after_steps=0, lamp_red_hold=True,
+                            lamp_red_hold_max_steps=30, forced_crossover_steps=5, cross_clear_steps=0)
+    r = TrafficRules(cfg)
+    assert r.step(0.1, 0.9, 0.0, 0.0, lamp_red=True).rule is SafetyRule.RED_LIGHT  # P(red) 0.1: the lamp holds
+    assert r.step(0.1, 0.9, 0.0, 0.0).rule is SafetyRule.NONE  # no lamp: the head decides
+    assert r.step(0.1, 0.9, 0.0, 3.0, lamp_red=True).rule is SafetyRule.NONE  # moving at 3 m/s: never braked
+    # a lamp release at the green, then (held back) the light turns red: the crossover ends while slow
+    r = TrafficRules(cfg)
+    out = [r.step(0.9, 0.9, 0.0, 0.0, lamp_green=True).rule for _ in range(2)]
+    assert out == [SafetyRule.RED_LIGHT, SafetyRule.FORCED_CROSSOVER] and r.crossover_steps_left > 0
+    assert r.step(0.9, 0.9, 0.0, 0.5, lamp_red=True).rule is SafetyRule.RED_LIGHT and r.crossover_steps_left == 0
+    # standing at a red the lamp reads for ever: 30 steps held (no forced crossover after 5), then it is ignored
+    r = TrafficRules(cfg)
+    out = [r.step(0.9, 0.9, 0.0, 0.0, lamp_red=True).rule for _ in range(32)]
+    assert out[:30] == [SafetyRule.RED_LIGHT] * 30 and SafetyRule.FORCED_CROSSOVER in out[30:]
+    off = TrafficRules(TrafficRuleConfig())
+    assert off.step(0.1, 0.9, 0.0, 0.0, lamp_red=True).rule is SafetyRule.NONE
+    with pytest.raises(ConfigError, match="lamp_red_hold_speed"):
+        TrafficRuleConfig(lamp_red_hold_speed=0.0)
+
+
 def _perception(light=(0.9, 0.0, 0.05, 0.05), junction=0.9):
     wp = np.stack([np.arange(1, 11) * 0.1, np.zeros(10)], 1).astype(np.float32)
     return Perception(wp, np.asarray(light, np.float32), 0.0, junction, objects_to_density(np.zeros((0, 7))))
