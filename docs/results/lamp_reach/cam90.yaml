@@ -1,0 +1,3 @@
+extends: ../../../configs/control/learned.yaml
+lamp_check:
+  source: camera

@@ -1,0 +1,4 @@
+extends: ../../../configs/control/learned_lamp_camera.yaml
+lamp_check:
+  white_veto: true
+  white_lamp: true
