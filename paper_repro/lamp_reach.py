@@ -11,7 +11,7 @@ learned.yaml's thresholds) reads
 
 - ``view``: the 64 px focus view the model and today's controller see (the camera's 96 px render area-resized),
 - ``camera``: the camera's own render (``lamp_check.source: camera``), the window scaled to it (x 96 / 64), with
-  ``--camera-controller``'s margins (default configs/control/learned_lamp_camera.yaml),
+  configs/control/learned_lamp_camera.yaml's margins (``--check NAME=YAML`` adds any other controller's check),
 
 against the light's true state. Printed per distance: the share of green frames read as a lit green (recall)
 and of red / yellow frames read as one (false releases), for both sources. The controller ends a red hold after
@@ -32,15 +32,15 @@ import numpy as np
 from idvs.control.config import LEARNED_CONFIG_PATH, LampCheckConfig, load_controller_config
 from idvs.control.lamp_check import camera_square, read_lamp
 from idvs.data.shards import focus_camera
-from idvs.sensors.rig import SensorSuite, load_rig
+from idvs.sensors.rig import load_rig
 from idvs.sensors.views import focus_view
 from idvs.sim.config import load_world_config
 from idvs.sim.routegen import load_suite
 from idvs.sim.routes import LightingSegment
-from idvs.sim.signals import GREEN, RED, YELLOW
+from idvs.sim.signals import SignalTiming
 from idvs.sim.town import build_town
-from idvs.sim.types import Control, LightCol
 from idvs.sim.world import World, lanemap_for
+from paper_repro.focus_geometry import frames_at_line
 
 Check = tuple[str, LampCheckConfig]  # (source "view" | "camera", the check's config)
 
@@ -58,30 +58,20 @@ def default_checks(white_lamp: bool = False) -> dict[str, Check]:
 
 def stand_readings(world: World, jp, rig, before_m: float, seconds: float, every_s: float,
                    checks: dict[str, Check], settle_s: float = 2.0) -> list[dict]:
-    """One row per sampled frame: the light's true state and, per named check, (red peak, green peak, green_lit,
-    red_lit) read from its source image (the view, or the camera's square render)."""
-    fc = focus_camera(rig)
-    if fc is None:
+    """One row per sampled frame of ``focus_geometry.frames_at_line`` (`seconds` after the `settle_s`): the
+    light's true state and, per named check, (red peak, green peak, green_lit, red_lit) read from its source image
+    (the view, or the camera's square render)."""
+    if focus_camera(rig) is None:
         raise ValueError(f"lamp_reach: rig {rig.name} has no focus camera")
-    world.reset()
-    world.place_ego(jp.s_entry - before_m)
-    suite = SensorSuite.from_rig(replace(rig, sensors=[fc], faults=[]), world)
-    every, settle = max(1, int(round(every_s * 20))), int(round(settle_s * 20))
-    names = {RED: "R", YELLOW: "Y", GREEN: "G"}
     rows = []
-    for k in range(int(round((seconds + settle_s) * 20))):
-        img = suite.read()[fc.id][1]
-        if k >= settle and (k - settle) % every == 0:
-            lights = world.ground_truth().lights
-            mine = (lights[:, LightCol.JUNCTION] == jp.junction) & (lights[:, LightCol.ARM] == jp.arm_in)
-            view = focus_view(img, rig.views.focus_crop, rig.views.focus, img)
-            sq = camera_square(img)
-            row = {"state": names.get(int(lights[mine][0, LightCol.STATE]), "?"), "_img": (view, sq)}
-            for name, (source, cfg) in checks.items():
-                r = read_lamp(view if source == "view" else sq, cfg)
-                row[name] = (r.red, r.green, r.green_lit, r.red_lit)
-            rows.append(row)
-        world.step(Control(brake=1.0))
+    for state, img in frames_at_line(world, jp, rig, before_m, seconds + settle_s, every_s, settle_s, raw=True):
+        view = focus_view(img, rig.views.focus_crop, rig.views.focus, img)
+        sq = camera_square(img)
+        row = {"state": state, "_img": (view, sq)}
+        for name, (source, cfg) in checks.items():
+            r = read_lamp(view if source == "view" else sq, cfg)
+            row[name] = (r.red, r.green, r.green_lit, r.red_lit)
+        rows.append(row)
     return rows
 
 
@@ -134,8 +124,7 @@ def main(argv: list[str] | None = None) -> None:
     names = tuple(checks)
     wc = load_world_config()
     town = build_town(wc.town)
-    sig = wc.town.signal
-    period = 2 * (sig.green_s + sig.yellow_s + sig.all_red_s)  # two signal groups (configs/town/default.yaml)
+    period = SignalTiming(wc.town.signal).cycle
     specs = load_suite(town, lanemap_for(town), args.suite)
     if args.routes:
         specs = [specs[int(i)] for i in args.routes.split(",")]

@@ -338,9 +338,9 @@ class LampCheckConfig:
     white_level: int = 240  # [uint8] min(R, G, B) of a saturated lamp
     lens_margin: int = 35   # [uint8 levels] an unlit lens: red R - max(G, B) ~62, yellow min(R, G) - B ~51
     lens_max: int = 200     # [uint8] an unlit lens is no brighter than this in its brightest channel
-    # ... and where a lamp clips to white the colour read is vetoed: the ego's own lit red, white, no longer vetoes
-    # another head's green (at night in the camera's render: a lit green at 26-96 % of the red seconds at 3 of
-    # adverse route 0's 5 lines, session 25)
+    # ... and where a lamp clips to white the colour read is vetoed (the ego's own lit red, white, no longer vetoes
+    # another head's green). Measured, session 25 (docs/results/lamp_reach): it removes no false release the colour
+    # read makes at night or in glare (there are none in the render) and every green read at night with them: off.
     white_veto: bool = False
 
     def __post_init__(self) -> None:

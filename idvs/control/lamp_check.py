@@ -26,8 +26,8 @@ lenses keep their colour: a green lamp is a saturated white pixel BELOW an unlit
 
 A lit red (the top lens white) has no lens above it, a lit yellow (the middle one) no yellow lens above it.
 And where lamps clip to white, the ego's own lit red is white too and no longer vetoes a green peak of another,
-farther head (at night the cross street's green, in the opposite phase): with ``LampCheckConfig.white_veto`` a
-window holding any saturated pixel calls no lit green by colour (the white read still may).
+farther head: with ``LampCheckConfig.white_veto`` a window holding any saturated pixel calls no lit green by colour
+(the white read still may). Measured (docs/results/lamp_reach): at night it vetoes every green with the reds.
 """
 
 from __future__ import annotations
@@ -85,10 +85,10 @@ def read_lamp(focus: np.ndarray, cfg: LampCheckConfig) -> LampReading:
     w = img[r0:r1, c0:c1].astype(np.int16)
     red = int((w[..., 0] - np.maximum(w[..., 1], w[..., 2])).max())
     green = int((w[..., 1] - w[..., 0]).max())
-    white = cfg.white_lamp and white_green(w, cfg)
-    sat = bool((w.min(axis=-1) >= cfg.white_level).any())
-    colour = green_lit(red, green, cfg) and not (cfg.white_veto and sat)
-    return LampReading(red, green, colour or white, red >= cfg.red_lit_margin, white, sat)
+    sat = w.min(axis=-1) >= cfg.white_level
+    white = cfg.white_lamp and white_green(w, sat, cfg)
+    colour = green_lit(red, green, cfg) and not (cfg.white_veto and sat.any())
+    return LampReading(red, green, colour or white, red >= cfg.red_lit_margin, white, bool(sat.any()))
 
 
 def _above(mask: np.ndarray, lo: int, hi: int) -> np.ndarray:
@@ -103,11 +103,10 @@ def _above(mask: np.ndarray, lo: int, hi: int) -> np.ndarray:
     return out
 
 
-def white_green(w: np.ndarray, cfg: LampCheckConfig) -> bool:
-    """(h, w, 3) int window -> a saturated white pixel below an unlit yellow lens below an unlit red one (the
-    module docstring's dusk read of a green lamp)."""
+def white_green(w: np.ndarray, sat: np.ndarray, cfg: LampCheckConfig) -> bool:
+    """(h, w, 3) int window and its (h, w) saturated pixels -> one of them below an unlit yellow lens below an
+    unlit red one (the module docstring's dusk read of a green lamp)."""
     r, g, b = w[..., 0], w[..., 1], w[..., 2]
-    sat = np.minimum(np.minimum(r, g), b) >= cfg.white_level
     if not sat.any():
         return False
     red_lens = (r - np.maximum(g, b) >= cfg.lens_margin) & (r <= cfg.lens_max)
