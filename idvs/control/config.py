@@ -238,6 +238,23 @@ class TrafficRuleConfig:
     lamp_red_hold: bool = False
     lamp_red_hold_speed: float = 1.0  # [m/s]
     lamp_red_hold_max_steps: int = 600  # 30 s at 20 Hz: longer than any red of the town (20 s)
+    # A lamp-started crossover ends while the ego can still stop before the line once the lamp has read no lit green
+    # for lamp_abort_steps consecutive steps (0 = off, the default): the ego's front more than lamp_abort_min_m
+    # before the line and more than v^2 / (2 lamp_abort_decel) -- the line: the plan's next junction node
+    # (RouteOffset.junction_ahead_m; the sparse plan keeps every command change, and a junction's connector lanes
+    # start at its stop lines) less half of collision.ego_length. The red-light rule then holds the ego until the
+    # lamp has read green for lamp_green_steps again (a lamp release may follow) or the forced crossover comes. A
+    # yellow lamp reads as no colour, a lit red one as red_lit: not green either way. Measured causes (session 25,
+    # the render's lamp, learned_lamp_camera.yaml): town_short routes 2 and 5 released late in a green 7.3 m before
+    # the line, crept at the crossover's 1.2-2 m/s into the yellow and crossed at red; town_long route 8 released
+    # 11.3 m before it and the light went yellow 6.7 m before it; route 0 was held back by a car after its release
+    # and stood 5 m before the line reading a lit red.
+    lamp_abort_steps: int = 0
+    lamp_abort_decel: float = 4.0  # [m/s^2] the braking the stop may take (the flight recorder's stop test: 4.0)
+    lamp_abort_min_m: float = 2.0  # [m] closer than this the crossover goes on (the lamp leaves the window)
+    # The desired-speed floor while a lamp-started crossover lasts (None: forced_crossover_speed): the lamp read a
+    # green, so the ego need not creep over the line at the forced crossover's 2 m/s.
+    lamp_crossover_speed: float | None = None  # [m/s]
 
     def __post_init__(self) -> None:
         require(self.stop_sign_release < self.stop_sign_threshold, "traffic: need release < threshold")
@@ -245,6 +262,10 @@ class TrafficRuleConfig:
                 "traffic: need lamp_red_hold_speed > 0 and lamp_red_hold_max_steps >= 1")
         require(self.lamp_green_steps >= 0 and self.lamp_green_after_steps >= 0,
                 "traffic: need lamp_green_steps, lamp_green_after_steps >= 0")
+        require(self.lamp_abort_steps >= 0 and self.lamp_abort_decel > 0 and self.lamp_abort_min_m >= 0
+                and (self.lamp_crossover_speed is None or self.lamp_crossover_speed > 0),
+                "traffic: need lamp_abort_steps >= 0, lamp_abort_decel > 0, lamp_abort_min_m >= 0 and "
+                "lamp_crossover_speed > 0 (or null)")
         require(self.cross_clear_steps >= 0 and self.green_evidence_steps >= 0 and self.green_after_steps >= 0
                 and self.scene_ahead_m > 0
                 and self.scene_lateral_m > 0 and self.scene_min_speed > 0,

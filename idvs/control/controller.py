@@ -322,6 +322,7 @@ class HybridController:
         traffic = self.rules.step(
             perception.p_red_or_yellow, perception.junction, perception.stop_sign, speed, scene,
             lamp_green=lamp is not None and lamp.green_lit, lamp_red=lamp is not None and lamp.red_lit,
+            line_m=math.inf if route is None else route.junction_ahead_m - cfg.collision.ego_length / 2.0,
         )
 
         # Longitudinal proposal.
@@ -331,7 +332,9 @@ class HybridController:
             col.path, col.path.waypoint_length, lon.curvature_chord, lon.max_lateral_accel
         )
         if traffic.rule is SafetyRule.FORCED_CROSSOVER:  # clear the junction even if the waypoints stall
-            v_wp = max(v_wp, cfg.traffic.forced_crossover_speed)
+            floor = tr.lamp_crossover_speed if traffic.lamp_crossing and tr.lamp_crossover_speed is not None \
+                else tr.forced_crossover_speed
+            v_wp = max(v_wp, floor)
         v_nominal = min(v_wp, v_curve, cfg.collision.v_max)
         if overtake is not None:
             v_nominal = min(v_nominal, cfg.overtake.speed)

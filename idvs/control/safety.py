@@ -118,6 +118,8 @@ class TrafficDecision:
     stop_sign_state: str  # "armed" | "stopping" | "cleared"
     crossover_clear_steps: int = 0  # consecutive steps without a crossing track (the forced crossover's gate)
     lamp_green_steps: int = 0  # consecutive steps the focus view showed a lit green lamp (lamp_check)
+    lamp_crossing: bool = False  # the crossover under way was started by the lamp (lamp_green_steps)
+    lamp_aborted: bool = False  # a lamp-started crossover was ended before the line: the red-light rule holds
 
 
 class TrafficRules:
@@ -151,7 +153,11 @@ class TrafficRules:
     and starts a crossover like the forced one; with ``lamp_red_first`` only once the hold has seen a lit red lamp
     there (``lamp_red``: the ego's own head resolved). With ``lamp_red_hold`` a lit red lamp (``lamp_red``) holds
     an ego slower than ``lamp_red_hold_speed`` near a junction like a seen red, and ends a crossover there, for at
-    most ``lamp_red_hold_max_steps`` consecutive steps; no release starts meanwhile.
+    most ``lamp_red_hold_max_steps`` consecutive steps; no release starts meanwhile. With ``lamp_abort_steps`` a
+    lamp-started crossover ends once the lamp has read no green for that many steps while the ego can still stop
+    before the line (``line_m``, its front's distance along the plan: more than ``lamp_abort_min_m`` and than
+    v^2 / (2 ``lamp_abort_decel``)); the ego is then held as at a red until the lamp reads green for
+    ``lamp_green_steps`` again or a release (the forced crossover's included) starts.
 
     Red hold (ours, off by default): once the red-light rule has held the ego standing, the hold goes on while
     P(red) + P(yellow) > ``red_hold_release`` (hysteresis below §3.7's 0.7) or, with ``red_hold_clear``, until
@@ -175,11 +181,17 @@ class TrafficRules:
         self.lamp_steps = 0  # consecutive steps with a lit green lamp in the focus view (lamp_check)
         self.lamp_red_seen = False  # this red hold has seen a lit red lamp in the focus view
         self.lamp_red_steps = 0  # consecutive steps a lit red lamp held the standing ego (lamp_red_hold)
+        self.lamp_lost = 0  # consecutive steps without a lit green lamp (lamp_abort_steps)
+        self.lamp_crossing = False  # the crossover under way was started by the lamp
+        self.lamp_aborted = False  # a lamp-started crossover was ended before the line: held as at a red
 
     def step(
         self, p_red_or_yellow: float, p_junction: float, p_stop_sign: float, speed: float,
         scene: JunctionScene | None = None, lamp_green: bool = False, lamp_red: bool = False,
+        line_m: float = math.inf,
     ) -> TrafficDecision:
+        """``line_m``: [m] the ego's front to the next junction's line along the plan (inf: unknown; only
+        ``lamp_abort_steps`` uses it)."""
         cfg = self.config
         stopped = speed < cfg.stopped_speed
         near_junction = p_junction > cfg.junction_threshold
@@ -197,6 +209,7 @@ class TrafficRules:
             crossover_clear = clear  # the gate waited long enough: the stop-sign release's gap acceptance
         green = cfg.green_evidence_steps > 0 and self.green_steps >= cfg.green_evidence_steps
         self.lamp_steps = self.lamp_steps + 1 if lamp_green else 0
+        self.lamp_lost = 0 if lamp_green else self.lamp_lost + 1
         lamp = cfg.lamp_green_steps > 0 and self.lamp_steps >= cfg.lamp_green_steps \
             and (self.lamp_red_seen or not cfg.lamp_red_first)
 
@@ -208,28 +221,36 @@ class TrafficRules:
 
         crossing = False
         if self.crossover_steps_left > 0:
-            if near_junction and not lamp_hold:
+            abort = (self.lamp_crossing and cfg.lamp_abort_steps > 0 and self.lamp_lost >= cfg.lamp_abort_steps
+                     and line_m > max(cfg.lamp_abort_min_m, speed * speed / (2.0 * cfg.lamp_abort_decel)))
+            if near_junction and not lamp_hold and not abort:
                 self.crossover_steps_left -= 1
                 crossing = True
             else:
                 self.crossover_steps_left = 0
+                self.lamp_aborted = abort
+        if not crossing:
+            self.lamp_crossing = False
+        if self.lamp_aborted and (not near_junction or lamp):
+            self.lamp_aborted = False  # the lamp reads green again (a release may follow), or the junction is left
         red_stop = False
         release = cfg.light_threshold if cfg.red_hold_release is None else cfg.red_hold_release
         held = self.red_holding and near_junction and not crossing and (
             p_red_or_yellow > release or (cfg.red_hold_clear and not clear))
-        red_seen = red_seen or held or lamp_hold
+        red_seen = red_seen or held or lamp_hold or self.lamp_aborted
         self.red_unseen_steps = 0 if red_seen else self.red_unseen_steps + 1
         if not red_seen:
             if self.red_unseen_steps >= cfg.red_release_steps:
                 self.red_stopped_steps = 0
                 self.lamp_red_seen = False
         elif near_junction and not crossing:
+            by_lamp = stopped and lamp and self.red_stopped_steps >= cfg.lamp_green_after_steps
             if not lamp_hold and (
                     (self.red_stopped_steps >= cfg.forced_crossover_steps and crossover_clear) or
-                    (stopped and green and self.red_stopped_steps >= cfg.green_after_steps) or
-                    (stopped and lamp and self.red_stopped_steps >= cfg.lamp_green_after_steps)):
+                    (stopped and green and self.red_stopped_steps >= cfg.green_after_steps) or by_lamp):
                 self.red_stopped_steps = 0
                 self.lamp_red_seen = False
+                self.lamp_crossing, self.lamp_aborted = by_lamp, False
                 self.crossover_steps_left = cfg.forced_crossover_max_steps - 1  # this step is the first
                 crossing = True
             else:
@@ -255,6 +276,8 @@ class TrafficRules:
             self.stop_sign_state,
             self.crossover_clear,
             self.lamp_steps,
+            self.lamp_crossing and crossing,
+            self.lamp_aborted,
         )
 
     def _stop_sign(self, p_sign: float, stopped: bool, clear: bool = True) -> bool:

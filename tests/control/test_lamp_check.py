@@ -222,3 +222,68 @@ def test_with_red_first_only_the_egos_own_head_going_green_ends_the_hold():
     assert out == [SafetyRule.RED_LIGHT, SafetyRule.FORCED_CROSSOVER]
     r.step(0.0, 0.1, 0.0, 3.0)  # across the junction: the crossover ends, no red
     assert all(r.step(0.9, 0.9, 0.0, 0.0, lamp_green=True).rule is SafetyRule.RED_LIGHT for _ in range(10))
+
+
+def _released(cfg: TrafficRuleConfig) -> TrafficRules:
+    """Rules that have just started a lamp crossover: the head says red (P 0.9), the lamp green for 2 steps."""
+    r = TrafficRules(cfg)
+    out = [r.step(0.9, 0.9, 0.0, 0.0, lamp_green=True).rule for _ in range(2)]
+    assert out == [SafetyRule.RED_LIGHT, SafetyRule.FORCED_CROSSOVER] and r.lamp_crossing
+    return r
+
+
+def test_a_lamp_crossover_ends_before_the_line_once_the_lamp_stops_reading_green():
+    """lamp_abort_steps: released by the lamp, the ego creeps (2 m/s) 6 m before the line; 3 steps without a lit
+    green end the crossover (it can stop: 2^2 / 8 = 0.5 m < 6 m) and the red-light rule holds it though the head
+    now says green (P 0.1) -- until the lamp reads green for lamp_green_steps (2) again."""
+    cfg = TrafficRuleConfig(lamp_green_steps=2, lamp_green_after_steps=0, lamp_abort_steps=3, lamp_abort_decel=4.0,
+                            lamp_abort_min_m=2.0)
+    r = _released(cfg)
+    d = [r.step(0.1, 0.9, 0.0, 2.0, line_m=6.0) for _ in range(4)]
+    assert [x.rule for x in d] == [SafetyRule.FORCED_CROSSOVER] * 2 + [SafetyRule.RED_LIGHT] * 2
+    assert d[1].lamp_crossing and not d[1].lamp_aborted and d[2].lamp_aborted and r.crossover_steps_left == 0
+    assert all(r.step(0.1, 0.9, 0.0, 0.0, line_m=5.5).rule is SafetyRule.RED_LIGHT for _ in range(40))
+    assert r.step(0.1, 0.9, 0.0, 0.0, lamp_green=True, line_m=5.5).rule is SafetyRule.RED_LIGHT  # 1 of 2 steps
+    d = r.step(0.1, 0.9, 0.0, 0.0, lamp_green=True, line_m=5.5)
+    assert d.rule is SafetyRule.NONE and not d.lamp_aborted  # green again and the head says green: go
+
+
+def test_a_lamp_crossover_goes_on_where_the_ego_cannot_stop_or_the_line_is_near():
+    """No abort 1.5 m before the line (< lamp_abort_min_m 2), nor at 6 m/s 4 m before it (36 / 8 = 4.5 m to stop),
+    nor with the feature off (0, the default), nor for a forced crossover (not started by the lamp)."""
+    cfg = TrafficRuleConfig(lamp_green_steps=2, lamp_green_after_steps=0, lamp_abort_steps=3, lamp_abort_min_m=2.0)
+    for speed, line in ((2.0, 1.5), (6.0, 4.0)):
+        r = _released(cfg)
+        assert all(r.step(0.1, 0.9, 0.0, speed, line_m=line).rule is SafetyRule.FORCED_CROSSOVER for _ in range(10))
+    r = _released(replace(cfg, lamp_abort_steps=0))
+    assert all(r.step(0.1, 0.9, 0.0, 2.0, line_m=6.0).rule is SafetyRule.FORCED_CROSSOVER for _ in range(10))
+    r = TrafficRules(replace(cfg, lamp_green_steps=0, forced_crossover_steps=5, cross_clear_steps=0))
+    out = [r.step(0.9, 0.9, 0.0, 0.0).rule for _ in range(6)]
+    assert out[-1] is SafetyRule.FORCED_CROSSOVER and not r.lamp_crossing
+    assert all(r.step(0.1, 0.9, 0.0, 2.0, line_m=6.0).rule is SafetyRule.FORCED_CROSSOVER for _ in range(10))
+    assert TrafficRules(TrafficRuleConfig()).step(0.1, 0.9, 0.0, 2.0, line_m=6.0).rule is SafetyRule.NONE
+    with pytest.raises(ConfigError, match="lamp_abort_steps"):
+        TrafficRuleConfig(lamp_abort_decel=0.0)
+
+
+def test_the_controller_stops_a_lamp_crossover_at_the_yellow_and_crosses_a_green_at_its_own_floor():
+    """End to end with a plan whose junction lies 8.5 m ahead (the line 6 m before the ego's front: ego 5 m long):
+    released by the green lamp, the lamp crossover's desired speed is lamp_crossover_speed (4 m/s, not the forced
+    crossover's 2); when the view shows the yellow lamp (no green) for lamp_abort_steps the controller brakes."""
+    from idvs.control.planner import RouteOffset
+
+    base = ControllerConfig()
+    cfg = replace(base, lamp_check=LampCheckConfig(enabled=True),
+                  traffic=replace(base.traffic, lamp_green_steps=2, lamp_green_after_steps=0, lamp_abort_steps=3,
+                                  lamp_crossover_speed=4.0))
+    ctrl = HybridController(cfg)
+    route = RouteOffset(0.0, 0.0, False, junction_ahead_m=8.5)
+    views = [view((24, 44, GREEN))] * 2 + [view((24, 44, YELLOW))] * 3
+    out = []
+    for k, v in enumerate(views):
+        ego = EgoState(x=0.0, y=0.0, yaw=0.0, speed=0.0 if k < 2 else 1.5, steer_angle=0.0, t=0.05 * k)
+        out.append(ctrl.step(_perception(), ego, (20.0, 0.0), Command.LANEFOLLOW, route=route, focus=v))
+    rules = [d.rule for _, d in out]
+    assert rules == [SafetyRule.RED_LIGHT] + [SafetyRule.FORCED_CROSSOVER] * 3 + [SafetyRule.RED_LIGHT]
+    assert out[1][1].traffic.lamp_crossing and out[1][1].v_waypoints == 4.0 and out[1][0].brake == 0.0
+    assert out[4][1].traffic.lamp_aborted and out[4][0].brake == 1.0
