@@ -122,11 +122,12 @@ def lamp_margin(rig: RigConfig, world: World, focus_view: np.ndarray, light_row:
 
 
 def frames_at_line(world: World, jp, rig: RigConfig, before_m: float, seconds: float, every_s: float = 1.0,
-                   settle_s: float = 2.0, raw: bool = False) -> list[tuple[str, np.ndarray]]:
+                   settle_s: float = 2.0, raw: bool = False, with_exposure: bool = False) -> list[tuple]:
     """[(the true state "R" / "Y" / "G" of signal line `jp`'s light, the focus view)] every `every_s` over
     `seconds`, from `settle_s` on (the auto-exposure settles: tau 0.8 s), the ego standing `before_m` (centre)
     before the line, braked, while only the camera the focus view is made of renders and the signal cycles;
-    `raw`: that camera's render instead of the view."""
+    `raw`: that camera's render instead of the view; `with_exposure`: (state, image, the camera's exposure [s x
+    gain]) triples."""
     names = {RED: "R", YELLOW: "Y", GREEN: "G"}
     world.reset()
     world.place_ego(jp.s_entry - before_m)
@@ -140,8 +141,9 @@ def frames_at_line(world: World, jp, rig: RigConfig, before_m: float, seconds: f
         if k >= settle and (k - settle) % every == 0:
             lights = world.ground_truth().lights
             mine = (lights[:, LightCol.JUNCTION] == jp.junction) & (lights[:, LightCol.ARM] == jp.arm_in)
-            out.append((names.get(int(lights[mine][0, LightCol.STATE]), "?"), img if raw else
-                        focus_view(img, rig.views.focus_crop, rig.views.focus, img if fc else None)))
+            row = (names.get(int(lights[mine][0, LightCol.STATE]), "?"), img if raw else
+                   focus_view(img, rig.views.focus_crop, rig.views.focus, img if fc else None))
+            out.append((*row, suite.exposure(cam.id)) if with_exposure else row)
         world.step(Control(brake=1.0))
     return out
 

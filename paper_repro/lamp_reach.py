@@ -59,17 +59,18 @@ def default_checks(white_lamp: bool = False) -> dict[str, Check]:
 def stand_readings(world: World, jp, rig, before_m: float, seconds: float, every_s: float,
                    checks: dict[str, Check], settle_s: float = 2.0) -> list[dict]:
     """One row per sampled frame of ``focus_geometry.frames_at_line`` (`seconds` after the `settle_s`): the
-    light's true state and, per named check, (red peak, green peak, green_lit, red_lit) read from its source image
-    (the view, or the camera's square render)."""
+    light's true state, the camera's exposure and, per named check, (red peak, green peak, green_lit, red_lit) read
+    from its source image (the view, or the camera's square render) at that exposure."""
     if focus_camera(rig) is None:
         raise ValueError(f"lamp_reach: rig {rig.name} has no focus camera")
     rows = []
-    for state, img in frames_at_line(world, jp, rig, before_m, seconds + settle_s, every_s, settle_s, raw=True):
+    for state, img, exposure in frames_at_line(world, jp, rig, before_m, seconds + settle_s, every_s, settle_s,
+                                               raw=True, with_exposure=True):
         view = focus_view(img, rig.views.focus_crop, rig.views.focus, img)
         sq = camera_square(img)
-        row = {"state": state, "_img": (view, sq)}
+        row = {"state": state, "_img": (view, sq), "exposure": exposure}
         for name, (source, cfg) in checks.items():
-            r = read_lamp(view if source == "view" else sq, cfg)
+            r = read_lamp(view if source == "view" else sq, cfg, exposure)
             row[name] = (r.red, r.green, r.green_lit, r.red_lit)
         rows.append(row)
     return rows
@@ -147,10 +148,12 @@ def main(argv: list[str] | None = None) -> None:
             for before in befores:
                 rows = stand_readings(world, jp, rig, before, period, args.every, checks)
                 s = summarise(rows, names)
+                ex = [r["exposure"] for r in rows]
                 line = {"route": spec.route_id, "junction": int(jp.junction), "arm": int(jp.arm_in),
-                        "before_m": before, **s}
+                        "before_m": before, "exposure_min": float(min(ex)), "exposure_max": float(max(ex)), **s}
                 res["lines"].append(line)
-                print(f"{spec.route_id} junction {jp.junction:2d} arm {jp.arm_in} {before:4.1f} m: " + "  ".join(
+                print(f"{spec.route_id} junction {jp.junction:2d} arm {jp.arm_in} {before:4.1f} m "
+                      f"(exposure {min(ex):.2g}-{max(ex):.2g}): " + "  ".join(
                     f"{k} recall {v['green_recall']:.2f} (G-R median {v['green_peak_at_green_median']:.0f}) "
                     f"false {v['false_release']:.2f}" for k, v in s.items()), flush=True)
                 if args.frames:

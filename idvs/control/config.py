@@ -363,6 +363,15 @@ class LampCheckConfig:
     # another head's green). Measured, session 25 (docs/results/lamp_reach): it removes no false release the colour
     # read makes at night or in glare (there are none in the render) and every green read at night with them: off.
     white_veto: bool = False
+    # The lighting the camera's own exposure names (ours; None = off, the default): with the camera's exposure X
+    # (t g [s x gain], SensorSuite's EXPOSURE_KEY) in [dusk_exposure_min, dusk_exposure_max) the scene is at dusk,
+    # where a lit lamp clips to white and the colour read is blind (0 % recall) but not mute (false releases at 1-2
+    # of 25 town_long lines 3.5 m back: another head's green): the check reads only the clipped lamp under its
+    # unlit lenses (white_green, whatever white_lamp says); outside the band only the colour (at night every lamp
+    # clips, and the white read fired at 10-37 % of the reds). Measured at town_long's signal lines 5 m back
+    # (session 26): noon 0.96-1.46e-4, glare 1.1-4.0e-4, dusk 1.0-1.6e-3, night 0.45-0.80.
+    dusk_exposure_min: float | None = None  # [s x gain]
+    dusk_exposure_max: float = 0.03         # [s x gain]
 
     def __post_init__(self) -> None:
         w = self.window
@@ -375,6 +384,8 @@ class LampCheckConfig:
         require(0 < self.green_margin <= 255 and -255 <= self.red_margin <= 255 and -255 <= self.lead_margin <= 255
                 and 0 < self.red_lit_margin <= 255,
                 "lamp_check: need 0 < green_margin, red_lit_margin <= 255 and |red_margin|, |lead_margin| <= 255")
+        require(self.dusk_exposure_min is None or 0 < self.dusk_exposure_min < self.dusk_exposure_max,
+                "lamp_check: need 0 < dusk_exposure_min < dusk_exposure_max (or dusk_exposure_min null)")
 
 
 @dataclass(frozen=True)

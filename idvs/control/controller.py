@@ -240,11 +240,13 @@ class HybridController:
         route: RouteOffset | None = None,
         lidar: np.ndarray | None = None,
         focus: np.ndarray | None = None,
+        focus_exposure: float | None = None,
     ) -> tuple[Control, ControllerDebug]:
         """One 20 Hz control step. ``route``: the ego against the sparse plan (``RouteLine.offset``), used
         only with ``lateral.route_keeping``; ``lidar``: the sweep's (N, >=3) ego-frame points, used only with
         ``lidar_check.enabled`` (idvs.control.lidar_check); ``focus``: the (H, W, 3) uint8 focus view, used only
-        with ``lamp_check.enabled`` (idvs.control.lamp_check)."""
+        with ``lamp_check.enabled`` (idvs.control.lamp_check), ``focus_exposure`` its camera's exposure [s x gain]
+        (``lamp_check.dusk_exposure_min``; None: unknown)."""
         cfg = self.config
         if not isinstance(perception, Perception):
             raise ValueError(f"perception must be a Perception, got {type(perception).__name__}")
@@ -318,7 +320,8 @@ class HybridController:
         tr = cfg.traffic
         scene = junction_scene(tracks, ego.x, ego.y, ego.yaw, tr) \
             if tr.cross_clear_steps > 0 or tr.green_evidence_steps > 0 or (tr.crossover_clear_steps or 0) > 0 else None
-        lamp = read_lamp(focus, cfg.lamp_check) if cfg.lamp_check.enabled and focus is not None else None
+        lamp = read_lamp(focus, cfg.lamp_check, focus_exposure) if cfg.lamp_check.enabled and focus is not None \
+            else None
         traffic = self.rules.step(
             perception.p_red_or_yellow, perception.junction, perception.stop_sign, speed, scene,
             lamp_green=lamp is not None and lamp.green_lit, lamp_red=lamp is not None and lamp.red_lit,

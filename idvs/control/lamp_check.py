@@ -28,6 +28,12 @@ A lit red (the top lens white) has no lens above it, a lit yellow (the middle on
 And where lamps clip to white, the ego's own lit red is white too and no longer vetoes a green peak of another,
 farther head: with ``LampCheckConfig.white_veto`` a window holding any saturated pixel calls no lit green by colour
 (the white read still may). Measured (docs/results/lamp_reach): at night it vetoes every green with the reds.
+
+Which read, by the camera's own exposure (session 26; ``LampCheckConfig.dusk_exposure_*``): a camera reports its
+auto-exposure beside the image (``idvs.sensors.rig.EXPOSURE_KEY``), and it names the light: at town_long's lines
+~1e-4 at noon and in glare, ~1e-3 at dusk, ~0.5 at night. Inside the dusk band only the white read counts (the
+colour read is blind there, and its rare greens are another head's); outside it only the colour read (at night
+every lamp clips to white, and the white read fires at the reds too).
 """
 
 from __future__ import annotations
@@ -49,6 +55,7 @@ class LampReading:
     red_lit: bool = False  # red >= red_lit_margin: a lit red (or bright yellow) lamp
     white_green: bool = False  # white_lamp: a saturated lamp in the green lens's place (module docstring)
     saturated: bool = False  # the window holds a pixel with min(R, G, B) >= white_level (a lamp clipped to white)
+    dusk: bool = False  # the camera's exposure lies in the dusk band (dusk_exposure_*): the white read only
 
 
 def green_lit(red: float, green: float, cfg: LampCheckConfig) -> bool:
@@ -72,9 +79,17 @@ def camera_square(img: np.ndarray) -> np.ndarray:
     return img[(h - s) // 2:(h - s) // 2 + s, (w - s) // 2:(w - s) // 2 + s]
 
 
-def read_lamp(focus: np.ndarray, cfg: LampCheckConfig) -> LampReading:
+def is_dusk(exposure: float | None, cfg: LampCheckConfig) -> bool:
+    """The camera's exposure [s x gain] in ``cfg``'s dusk band (False: no band, or the exposure unknown)."""
+    return cfg.dusk_exposure_min is not None and exposure is not None and \
+        cfg.dusk_exposure_min <= exposure < cfg.dusk_exposure_max
+
+
+def read_lamp(focus: np.ndarray, cfg: LampCheckConfig, exposure: float | None = None) -> LampReading:
     """(S, S, 3) uint8 focus view -- or the focus camera's square render, ``cfg.source`` "camera" -> the lamp's
-    colour peaks in ``cfg.window`` scaled to S (``window_px``; module docstring)."""
+    colour peaks in ``cfg.window`` scaled to S (``window_px``; module docstring). ``exposure``: the camera's
+    [s x gain]; with ``cfg.dusk_exposure_min`` it picks the read (``LampCheckConfig``: the white one in the dusk
+    band, the colour one outside it)."""
     img = np.asarray(focus)
     if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
         raise ValueError(f"read_lamp: need an (H, W, 3) uint8 view, got {img.shape} {img.dtype}")
@@ -86,9 +101,11 @@ def read_lamp(focus: np.ndarray, cfg: LampCheckConfig) -> LampReading:
     red = int((w[..., 0] - np.maximum(w[..., 1], w[..., 2])).max())
     green = int((w[..., 1] - w[..., 0]).max())
     sat = w.min(axis=-1) >= cfg.white_level
-    white = cfg.white_lamp and white_green(w, sat, cfg)
-    colour = green_lit(red, green, cfg) and not (cfg.white_veto and sat.any())
-    return LampReading(red, green, colour or white, red >= cfg.red_lit_margin, white, bool(sat.any()))
+    dusk = is_dusk(exposure, cfg)
+    banded = cfg.dusk_exposure_min is not None and exposure is not None
+    white = (dusk or (cfg.white_lamp and not banded)) and white_green(w, sat, cfg)
+    colour = not dusk and green_lit(red, green, cfg) and not (cfg.white_veto and sat.any())
+    return LampReading(red, green, colour or white, red >= cfg.red_lit_margin, white, bool(sat.any()), dusk)
 
 
 def _above(mask: np.ndarray, lo: int, hi: int) -> np.ndarray:

@@ -39,10 +39,11 @@ from idvs.control.planner import RouteLine, RoutePlanner, world_to_ego
 from idvs.data.collect import load_collect_config
 from idvs.data.dataset import Normalizer, Sample, collate, events_tensor, frame_sample, load_norm_config
 from idvs.data.features import EventWindow, frame_features
+from idvs.data.shards import camera_roles, focus_camera
 from idvs.models.decode import to_perception
 from idvs.models.interfuser import fuse_for_inference
 from idvs.sensors.provenance import sensor_hash
-from idvs.sensors.rig import RigConfig, load_rig
+from idvs.sensors.rig import EXPOSURE_KEY, RGB, RigConfig, load_rig
 from idvs.sim.types import Control, EgoState
 from idvs.train.export import CHECKPOINT_DIR
 from idvs.train.trainer import load_checkpoint
@@ -205,7 +206,9 @@ class InterFuserAgent(AutonomousAgent):
             self.route_line.offset(ego.x, ego.y, yaw, perception.waypoints[INTENT_WAYPOINT])
         lidar = input_data["lidar"][1] if self.cfg.lidar_check.enabled else None
         focus = self.lamp_image(input_data, ob) if self.cfg.lamp_check.enabled else None
-        control, debug = self.controller.step(perception, ego, ob.target_ego, ob.command, route, lidar, focus)
+        exposure = self.lamp_exposure(input_data) if self.cfg.lamp_check.enabled else None
+        control, debug = self.controller.step(perception, ego, ob.target_ego, ob.command, route, lidar, focus,
+                                              exposure)
         t4 = time.perf_counter()
         ms = {"preprocess": (t1 - t0) * 1e3, "model": (t2 - t1) * 1e3, **self.timer.take(),
               "decode": (t3 - t2) * 1e3, "controller": (t4 - t3) * 1e3, "step": (t4 - t0) * 1e3}
@@ -221,6 +224,14 @@ class InterFuserAgent(AutonomousAgent):
         if self.cfg.lamp_check.source == "camera" and cam and cam in input_data:
             return camera_square(np.asarray(input_data[cam][1]))
         return ob.focus
+
+    def lamp_exposure(self, input_data: dict[str, tuple[int, Any]]) -> float | None:
+        """The exposure [s x gain] of the camera the lamp image came from (the focus camera, else the front one
+        the view is cropped from; ``EXPOSURE_KEY``), None where the readings carry none."""
+        cam = focus_camera(self.rig) or camera_roles(self.rig, RGB).get("front")
+        meta = input_data.get(EXPOSURE_KEY)
+        e = None if meta is None or cam is None else meta[1].get(cam.id)
+        return None if e is None or not np.isfinite(e) else float(e)
 
     def controller_debug(self):
         return None if self.last is None else self.last.debug

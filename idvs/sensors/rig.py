@@ -12,6 +12,9 @@
   other actors held at the current step) so timestamps interpolate between closer renders
 * ``sensor.lidar.ray_cast``: (N, 4) float32 x, y, z [m] ego frame, intensity (``idvs.sensors.lidar``;
   the BEV histogram is ``lidar.bev_from_config(points, rig.lidar)``, called on the model side)
+* ``camera_exposure`` (key ``EXPOSURE_KEY``, present with any RGB camera): {RGB sensor id: its auto-exposure's
+  X = t g [s x gain] for the frame} -- the metadata a real camera reports beside its image (not in CARLA's
+  layout): noon ~1e-4, dusk ~1e-3, night ~0.5 at town_long's signal lines (issue 13, session 26)
 
 The sensor models read the world's ground truth internally to build the scene; nothing else of it
 reaches the agent. Rigs live in ``configs/sensors/rig_<name>.yaml`` (``load_rig``). The rig's ``faults``
@@ -39,6 +42,7 @@ from idvs.sim.geometry import wrap_angle
 
 SUPPORTED = ("sensor.other.gnss", "sensor.other.imu", "sensor.speedometer", RGB, DVS, LIDAR)
 CAMERAS = (RGB, DVS)
+EXPOSURE_KEY = "camera_exposure"  # input_data key of the RGB cameras' exposures (module docstring)
 
 
 class SensorError(ValueError):
@@ -201,6 +205,7 @@ class SensorSuite:
         same = not fresh and t_us <= self._prev_t_us  # read twice without a world step: no new events
         dt = DT if fresh or same else (t_us - self._prev_t_us) / 1e6
         out: dict[str, tuple[int, Any]] = {}
+        exposures: dict[str, float] = {}
         for cam, rgbs, dvss in self._groups.values():
             r = cam.render(scene)
             rad = r.radiance
@@ -208,6 +213,7 @@ class SensorSuite:
                 img = cam.expose(r, dt)
                 for s in rgbs:
                     out[s.id] = (frame, img)
+                    exposures[s.id] = cam.model.exposure
             if not dvss:
                 continue
             log_l = cam.log_luminance(rad)
@@ -230,6 +236,8 @@ class SensorSuite:
                     parts = [sim.step(li, tk) for tk, li in subs] + [sim.step(log_l, t_us)]
                     ev = np.concatenate(parts) if len(parts) > 1 else parts[0]
                 out[s.id] = (frame, ev)
+        if exposures:
+            out[EXPOSURE_KEY] = (frame, exposures)
         for sid, lid in self._lidars.items():
             out[sid] = (frame, lid.sweep(scene))
         if not same:

@@ -81,6 +81,29 @@ def test_at_dusk_a_white_lamp_below_the_unlit_lenses_reads_green():
     assert not read_lamp(head((60, 60, 60), (60, 60, 60), white), on).green_lit  # a white spot, no head
 
 
+def test_the_cameras_exposure_picks_the_white_read_at_dusk_and_the_colour_read_elsewhere():
+    """dusk_exposure_min / _max: with the exposure in the band (dusk, 1e-3) only the white read counts -- the
+    clipped lamp under its lenses is green, a lit green colour peak (another head's) is not; outside it (noon
+    1e-4, night 0.5) only the colour: the white lamp is not green there even with white_lamp on; an unknown
+    exposure reads as without the band."""
+    red_lens, yellow_lens, white = (95, 33, 30), (96, 76, 25), (255, 255, 255)
+    img = np.full((64, 64, 3), 60, np.uint8)
+    for k, rgb in enumerate((red_lens, yellow_lens, white)):
+        img[16 + 2 * k:18 + 2 * k, 50:52] = rgb
+    colour = view((24, 40, GREEN))
+    band = LampCheckConfig(dusk_exposure_min=6e-4, dusk_exposure_max=0.03, white_lamp=True)
+    dusk = read_lamp(img, band, 1e-3)
+    assert dusk.dusk and dusk.white_green and dusk.green_lit
+    assert not read_lamp(colour, band, 1e-3).green_lit and read_lamp(colour, band, 1e-3).green == 250 - 26
+    for e in (1e-4, 0.5):
+        assert not read_lamp(img, band, e).green_lit and not read_lamp(img, band, e).dusk
+        assert read_lamp(colour, band, e).green_lit
+    assert read_lamp(img, band).green_lit and read_lamp(colour, band).green_lit  # no exposure: both reads
+    assert read_lamp(img, replace(band, white_lamp=False), 1e-3).green_lit  # the band reads white at dusk anyway
+    with pytest.raises(ConfigError, match="dusk_exposure_min"):
+        LampCheckConfig(dusk_exposure_min=0.05, dusk_exposure_max=0.03)
+
+
 def test_bad_views_and_configs_are_refused():
     cfg = LampCheckConfig()
     with pytest.raises(ValueError, match="uint8"):

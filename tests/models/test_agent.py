@@ -18,7 +18,7 @@ from idvs.models.agent import InterFuserAgent, InterFuserDVSAgent
 from idvs.models.config import load_model_config
 from idvs.models.registry import build_model  # every family (InterFuser, idvs_snn's) by its config name
 from idvs.sensors.provenance import sensor_hash
-from idvs.sensors.rig import SensorSuite, load_rig
+from idvs.sensors.rig import EXPOSURE_KEY, SensorSuite, load_rig
 from idvs.sim.world import World
 from idvs.train.trainer import load_checkpoint, model_config_dict, save_weights
 
@@ -177,3 +177,7 @@ def test_with_lamp_check_the_agent_hands_its_focus_view_to_the_controller(suites
     # a rig without a focus camera (tiny: the view is a crop of the front) has only the view to give
     tiny = SimpleNamespace(rig=load_rig("tiny"), cfg=agent.cfg)
     assert InterFuserAgent.lamp_image(tiny, read, ob) is ob.focus
+    # the exposure the dusk band reads: the focus camera's (tiny: the front camera's), none without the metadata
+    assert InterFuserAgent.lamp_exposure(agent, read) == read[EXPOSURE_KEY][1][cam] > 0
+    assert InterFuserAgent.lamp_exposure(agent, {k: v for k, v in read.items() if k != EXPOSURE_KEY}) is None
+    assert InterFuserAgent.lamp_exposure(tiny, {EXPOSURE_KEY: (0, {"rgb": 2e-3})}) == 2e-3

@@ -5,7 +5,7 @@ import pytest
 
 from idvs.configio import ConfigError
 from idvs.sensors.dvs import EVENT_DTYPE
-from idvs.sensors.rig import SensorSuite, load_rig
+from idvs.sensors.rig import EXPOSURE_KEY, SensorSuite, load_rig
 from idvs.sensors.spec import SensorSpec
 from idvs.sim.benchmark import follow_route
 from idvs.sim.routegen import load_suite
@@ -74,6 +74,31 @@ def test_suite_readings_have_the_right_shapes(spec, name):
         elif s.type == "sensor.lidar.ray_cast":
             assert x.ndim == 2 and x.shape[1] == 4 and x.dtype == np.float32 and len(x) > 1000
     assert data["gps"][1].shape == (2,) and data["imu"][1].shape == (7,) and isinstance(data["speed"][1], float)
+    exposure = data[EXPOSURE_KEY]
+    assert exposure[0] == world.steps
+    assert set(exposure[1]) == {s.id for s in rig.sensors if s.type == "sensor.camera.rgb"}
+    assert all(lo <= e <= hi for e in exposure[1].values() for lo, hi in [suite.camera_cfg.model.exposure_limits])
+
+
+def test_the_cameras_report_their_exposure_which_names_the_light(spec):
+    """EXPOSURE_KEY: the tiny rig's front camera settles (2 s, tau 0.8 s) to a ~1e-4 exposure at noon, >= 5x that
+    at dusk and >= 100x at night (a real camera's metadata; the lamp check's dusk band reads it)."""
+    from dataclasses import replace
+
+    from idvs.sim.routes import LightingSegment
+
+    settled = {}
+    for light in ("noon", "dusk", "night"):
+        world = World(replace(spec, lighting=(LightingSegment(0.0, light),)))
+        world.place_ego(200.0, 6.0)
+        rig = load_rig("tiny")
+        suite = SensorSuite.from_rig(replace(rig, sensors=[s for s in rig.sensors if s.id == "rgb"]), world)
+        for _ in range(40):
+            data = suite.read()
+            world.step(follow_route(world))
+        settled[light] = data[EXPOSURE_KEY][1]["rgb"]
+        assert settled[light] == suite.exposure("rgb")
+    assert settled["dusk"] > 5 * settled["noon"] and settled["night"] > 100 * settled["noon"]
 
 
 def test_dvs_substeps_and_legacy_suite(spec):
