@@ -369,7 +369,8 @@ class LampCheckConfig:
     # of 25 town_long lines 3.5 m back: another head's green): the check reads only the clipped lamp under its
     # unlit lenses (white_green, whatever white_lamp says); outside the band only the colour (at night every lamp
     # clips, and the white read fired at 10-37 % of the reds). Measured at town_long's signal lines 5 m back
-    # (session 26): noon 0.96-1.46e-4, glare 1.1-4.0e-4, dusk 1.0-1.6e-3, night 0.45-0.80.
+    # (session 26, 3.5-5 m back; docs/results/lamp_reach): noon 0.96-1.58e-4, glare 1.1-4.4e-4, dusk 0.61-1.8e-3,
+    # night 0.34-0.80.
     dusk_exposure_min: float | None = None  # [s x gain]
     dusk_exposure_max: float = 0.03         # [s x gain]
 
