@@ -71,6 +71,9 @@ class RouteRecord:
     scenario_c: list[dict] = field(default_factory=list)
     # per scenario A / B / C of the route: its measures, key moments and timeline (idvs.eval.casestudy)
     scenarios: list[dict] = field(default_factory=list)
+    # the traffic rules' crossover events -- lamp releases, other crossovers, lamp aborts -- with the true light
+    # state at each (idvs.eval.crossings); empty for agents without a HybridController debug and in older records
+    crossovers: list[dict] = field(default_factory=list)
 
     def to_json(self) -> dict:
         return asdict(self)

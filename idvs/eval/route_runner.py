@@ -11,6 +11,7 @@ import numpy as np
 from idvs.configio import read_yaml
 from idvs.control.agent import AutonomousAgent, GlobalPlan, make_agent
 from idvs.eval.casestudy import CaseWatch
+from idvs.eval.crossings import CrossoverLedger
 from idvs.eval.delay import ActionDelay, delay_steps
 from idvs.eval.evaluator import RouteCrash
 from idvs.eval.flight import FlightRecorder
@@ -122,6 +123,7 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
     hazards = HazardWatch(world, reference_cameras(agent, reaction), reaction)
     delay = ActionDelay(delay_steps(job.action_delay_ms))
     flight = FlightRecorder()  # the seconds before each infraction, into its context (idvs.eval.flight)
+    crossings = CrossoverLedger()  # lamp releases, forced crossovers, lamp aborts (idvs.eval.crossings)
     cases = CaseWatch(world, scene_dir=job.scene_dir, hazards=hazards)  # scenarios A / B / C (idvs.eval.casestudy)
     status = ""
     try:
@@ -132,6 +134,7 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
             readings = suite.read()
             control = delay.push(agent.run_step(readings, world.t))  # what acts now
             stops.update(agent, world)
+            crossings.update(agent, world)
             hazards.update(agent, control)
             cases.update(agent, control, readings)
             flight.update(agent, world, control)
@@ -140,13 +143,14 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
             flight.attach(monitor)
     except Exception as exc:
         hz = hazards.summary()
-        rec = _record(job, world, monitor, "Started", wall0, _latency(agent), stops.summary(), hz, cases.summary(hz))
+        rec = _record(job, world, monitor, "Started", wall0, _latency(agent), stops.summary(), hz, cases.summary(hz),
+                      crossings.events)
         raise RouteCrash(f"{type(exc).__name__}: {exc}", partial=rec) from exc
     finally:
         agent.destroy()
     hz = hazards.summary()
     rec = _record(job, world, monitor, status or monitor.end_reason, wall0, _latency(agent), stops.summary(), hz,
-                  cases.summary(hz))
+                  cases.summary(hz), crossings.events)
     cases.write_strips(job.route_id)
     with open(log_path, "a") as f:
         f.write(f"{job.route_id} seed {job.seed}: {rec.status}, {world.steps} steps, "
@@ -164,7 +168,8 @@ def _latency(agent: AutonomousAgent) -> dict:
 
 def _record(job: RouteJob, world: World, monitor: RouteMonitor, status: str, wall0: float,
             latency: dict | None = None, stopped: dict | None = None,
-            scenario_c: list[dict] | None = None, scenarios: list[dict] | None = None) -> RouteRecord:
+            scenario_c: list[dict] | None = None, scenarios: list[dict] | None = None,
+            crossovers: list[dict] | None = None) -> RouteRecord:
     return RouteRecord(
         route_id=job.route_id, seed=job.seed, length_m=round(world.route.length, 3),
         completed_m=round(monitor.completed_m, 3), driven_km=round(world.ego.odometer / 1000.0, 5),
@@ -172,7 +177,7 @@ def _record(job: RouteJob, world: World, monitor: RouteMonitor, status: str, wal
         infractions=list(monitor.infractions), reached_end=monitor.reached_end, status=status,
         wall_s=round(time.perf_counter() - wall0, 3), sim_steps=world.steps, sim_s=round(world.t, 3),
         agent=job.agent, suite=job.suite, faults=list(job.faults), latency_ms=latency or {},
-        stopped_s=stopped or {}, scenario_c=scenario_c or [], scenarios=scenarios or [])
+        stopped_s=stopped or {}, scenario_c=scenario_c or [], scenarios=scenarios or [], crossovers=crossovers or [])
 
 
 __all__ = ["RouteJob", "run_route", "global_plan", "RoadOption"]
