@@ -30,9 +30,9 @@ class _Scripted:
 
 
 def test_each_start_and_abort_is_booked_once_with_the_true_light(suites, tmp_path):
-    """10 m before a red line (the world not stepped): a lamp release (3 steps of crossover), its abort (held 2 steps), then a
-    forced crossover: three events, each with light "R" and the line's distance; a step without debug books
-    nothing; counts by hand; the events survive the record's JSON and the CLI prints them."""
+    """10 m before a red line at 5 m/s (the world not stepped): a lamp release (3 steps of crossover), its abort
+    (held 2 steps), then a forced crossover: three events, each with light "R" and the line's distance; a step
+    without debug books nothing; counts by hand; the events survive the record's JSON and the CLI prints them."""
     w = _signal_world(suites, RED)
     seq = [_decision(), _decision(199, lamp=True), _decision(198, lamp=True), _decision(197, lamp=True),
            _decision(aborted=True), _decision(aborted=True), None, _decision(), _decision(199), _decision(198)]
