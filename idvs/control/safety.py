@@ -157,7 +157,8 @@ class TrafficRules:
     lamp-started crossover ends once the lamp has read no green for that many steps while the ego can still stop
     before the line (``line_m``, its front's distance along the plan: more than ``lamp_abort_min_m`` and than
     v^2 / (2 ``lamp_abort_decel``)); the ego is then held as at a red until the lamp reads green for
-    ``lamp_green_steps`` again or a release (the forced crossover's included) starts.
+    ``lamp_green_steps`` again or a release (the forced crossover's included) starts -- while the line is ahead
+    whatever P(junction) says (with no line known, while near a junction).
 
     Red hold (ours, off by default): once the red-light rule has held the ego standing, the hold goes on while
     P(red) + P(yellow) > ``red_hold_release`` (hysteresis below §3.7's 0.7) or, with ``red_hold_clear``, until
@@ -231,8 +232,11 @@ class TrafficRules:
                 self.lamp_aborted = abort
         if not crossing:
             self.lamp_crossing = False
-        if self.lamp_aborted and (not near_junction or lamp):
-            self.lamp_aborted = False  # the lamp reads green again (a release may follow), or the junction is left
+        # the hold lasts while the plan's line is ahead (the head's P(junction) dips at a line: town_long route 3,
+        # session 26, standing 0.9 m before it at a red) -- with no line known, while near a junction
+        line_ahead = 0.0 < line_m < math.inf or (line_m == math.inf and near_junction)
+        if self.lamp_aborted and (lamp or not line_ahead):
+            self.lamp_aborted = False  # the lamp reads green again (a release may follow), or the line is passed
         red_stop = False
         release = cfg.light_threshold if cfg.red_hold_release is None else cfg.red_hold_release
         held = self.red_holding and near_junction and not crossing and (
@@ -243,7 +247,7 @@ class TrafficRules:
             if self.red_unseen_steps >= cfg.red_release_steps:
                 self.red_stopped_steps = 0
                 self.lamp_red_seen = False
-        elif near_junction and not crossing:
+        elif (near_junction or self.lamp_aborted) and not crossing:
             by_lamp = stopped and lamp and self.red_stopped_steps >= cfg.lamp_green_after_steps
             if not lamp_hold and (
                     (self.red_stopped_steps >= cfg.forced_crossover_steps and crossover_clear) or

@@ -269,6 +269,16 @@ def test_a_lamp_crossover_ends_before_the_line_once_the_lamp_stops_reading_green
     assert r.step(0.1, 0.9, 0.0, 0.0, lamp_green=True, line_m=5.5).rule is SafetyRule.RED_LIGHT  # 1 of 2 steps
     d = r.step(0.1, 0.9, 0.0, 0.0, lamp_green=True, line_m=5.5)
     assert d.rule is SafetyRule.NONE and not d.lamp_aborted  # green again and the head says green: go
+    # the hold outlasts the head's P(junction) dipping (0.3) while the plan's line is ahead; it ends past the line
+    r = _released(cfg)
+    assert [r.step(0.1, 0.9, 0.0, 2.0, line_m=6.0).rule for _ in range(3)][-1] is SafetyRule.RED_LIGHT
+    assert all(r.step(0.1, 0.3, 0.0, 0.0, line_m=0.9).rule is SafetyRule.RED_LIGHT for _ in range(20))
+    assert r.step(0.1, 0.3, 0.0, 0.0, line_m=-1.0).rule is SafetyRule.NONE and not r.lamp_aborted
+    # with no line known (inf) it ends when the junction does
+    r = _released(cfg)
+    [r.step(0.1, 0.9, 0.0, 2.0, line_m=6.0) for _ in range(3)]
+    assert r.step(0.1, 0.9, 0.0, 0.0).rule is SafetyRule.RED_LIGHT
+    assert r.step(0.1, 0.3, 0.0, 0.0).rule is SafetyRule.NONE and not r.lamp_aborted
 
 
 def test_a_lamp_crossover_goes_on_where_the_ego_cannot_stop_or_the_line_is_near():
