@@ -3,6 +3,8 @@
 # (TrafficRuleConfig.lamp_abort_*: session 25's three red lights after lamp releases late in a green) and crosses at
 # 4 m/s rather than creeping at the forced crossover's 2 -- and the queue-aware overtake (learned_overtake_queue.yaml:
 # session 25 fixed town_long route 6's block with it). No free-space carving (implicated in route 4's block).
+# Driven (session 26; docs/results/ab_controller/README.md): town_long DS 86.36 / RC 100 %, 10 of 10 completed, 5 red
+# lights, no collision (learned.yaml: 76.65 / 95.3 %); town_short 91.66 / 97.7 % (learned.yaml: 91.14 / 96.0 %).
 #   idvs eval --agent interfuser_dvs --suite town_long --workers 2 --agent-config A.yaml
 # with A.yaml holding the one line `controller: configs/control/learned_s26.yaml`.
 extends: learned_lamp_camera

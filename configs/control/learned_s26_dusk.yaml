@@ -9,6 +9,8 @@
 #    at noon, night and glare as the colour read.
 # 2. A lit red lamp holds a standing car (TrafficRuleConfig.lamp_red_hold): town_long route 0 with learned_s26.yaml
 #    stood at a red reading a lit red (R - max(G, B) 157-169) while its head's P(red) fell from 0.75 to 0.16, and went.
+# Driven on town_long routes 0, 1, 3, 5, 7, 9 (session 26, docs/results/ab_controller/README.md): DS 61.18 vs
+# learned_s26.yaml's 78.1 -- routes 0 and 1 fixed (98.6 each), routes 3, 5, 7 lost to other events; not adopted.
 #   idvs eval --agent interfuser_dvs --suite town_long --workers 2 --agent-config A.yaml
 # with A.yaml holding the one line `controller: configs/control/learned_s26_dusk.yaml`.
 extends: learned_s26
