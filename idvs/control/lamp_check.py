@@ -79,12 +79,6 @@ def camera_square(img: np.ndarray) -> np.ndarray:
     return img[(h - s) // 2:(h - s) // 2 + s, (w - s) // 2:(w - s) // 2 + s]
 
 
-def is_dusk(exposure: float | None, cfg: LampCheckConfig) -> bool:
-    """The camera's exposure [s x gain] in ``cfg``'s dusk band (False: no band, or the exposure unknown)."""
-    return cfg.dusk_exposure_min is not None and exposure is not None and \
-        cfg.dusk_exposure_min <= exposure < cfg.dusk_exposure_max
-
-
 def read_lamp(focus: np.ndarray, cfg: LampCheckConfig, exposure: float | None = None) -> LampReading:
     """(S, S, 3) uint8 focus view -- or the focus camera's square render, ``cfg.source`` "camera" -> the lamp's
     colour peaks in ``cfg.window`` scaled to S (``window_px``; module docstring). ``exposure``: the camera's
@@ -101,8 +95,8 @@ def read_lamp(focus: np.ndarray, cfg: LampCheckConfig, exposure: float | None = 
     red = int((w[..., 0] - np.maximum(w[..., 1], w[..., 2])).max())
     green = int((w[..., 1] - w[..., 0]).max())
     sat = w.min(axis=-1) >= cfg.white_level
-    dusk = is_dusk(exposure, cfg)
-    banded = cfg.dusk_exposure_min is not None and exposure is not None
+    banded = cfg.dusk_exposure_min is not None and exposure is not None  # the band picks the read
+    dusk = banded and cfg.dusk_exposure_min <= exposure < cfg.dusk_exposure_max
     white = (dusk or (cfg.white_lamp and not banded)) and white_green(w, sat, cfg)
     colour = not dusk and green_lit(red, green, cfg) and not (cfg.white_veto and sat.any())
     return LampReading(red, green, colour or white, red >= cfg.red_lit_margin, white, bool(sat.any()), dusk)
