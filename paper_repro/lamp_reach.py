@@ -6,12 +6,14 @@
 
 For every signal line of the suite's routes and every ``--before`` distance (the car's centre that far before
 the line, on its lane centre, braked), the signal cycles for one full period while only the focus camera
-renders (``focus_geometry.frames_at_line``); every ``--every`` s the lamp check (``idvs.control.lamp_check``,
-learned.yaml's thresholds) reads
+renders (``focus_geometry.frames_at_line``); every ``--every`` s the lamp check (``idvs.control.lamp_check``)
+reads
 
-- ``view``: the 64 px focus view the model and today's controller see (the camera's 96 px render area-resized),
+- ``view``: the 64 px focus view the model sees (the camera's 96 px render area-resized), with
+  configs/control/learned_session24.yaml's margins (the learned controller's read in sessions 24-26),
 - ``camera``: the camera's own render (``lamp_check.source: camera``), the window scaled to it (x 96 / 64), with
-  configs/control/learned_lamp_camera.yaml's margins (``--check NAME=YAML`` adds any other controller's check),
+  configs/control/learned.yaml's margins (learned_lamp_camera.yaml's; adopted session 27); ``--check NAME=YAML``
+  adds any other controller's check,
 
 against the light's true state. Printed per distance: the share of green frames read as a lit green (recall)
 and of red / yellow frames read as one (false releases), for both sources. The controller ends a red hold after
@@ -46,11 +48,11 @@ Check = tuple[str, LampCheckConfig]  # (source "view" | "camera", the check's co
 
 
 def default_checks(white_lamp: bool = False) -> dict[str, Check]:
-    """learned.yaml's check on the view, learned_lamp_camera.yaml's on the camera's render (``white_lamp``: both
-    with lamp_check.white_lamp on)."""
+    """learned_session24.yaml's check on the view, learned.yaml's on the camera's render (= learned_lamp_camera.yaml's;
+    ``white_lamp``: both with lamp_check.white_lamp on)."""
     out = {}
-    camera = LEARNED_CONFIG_PATH.parent / "learned_lamp_camera.yaml"
-    for name, path in (("view", LEARNED_CONFIG_PATH), ("camera", camera)):
+    view = LEARNED_CONFIG_PATH.parent / "learned_session24.yaml"
+    for name, path in (("view", view), ("camera", LEARNED_CONFIG_PATH)):
         cfg = load_controller_config(path).lamp_check
         out[name] = (cfg.source, replace(cfg, white_lamp=True) if white_lamp else cfg)
     return out

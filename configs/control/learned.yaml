@@ -107,6 +107,18 @@ traffic:
   # tiny RGB rig's cropped focus view (interfuser, town_short: every route as without it).
   lamp_green_steps: 10          # 0.5 s of a lit green lamp
   lamp_green_after_steps: 20    # the ego has stood 1 s at the red
+  # A lamp-started crossover ends before the line once the lamp has read no lit green for 0.5 s (a yellow reads as
+  # no colour) while the car's front is > 2 m before the plan's line and it can stop there at 4 m/s^2; the red hold
+  # then lasts until the lamp reads green again (TrafficRuleConfig.lamp_abort_*; session 25's three red lights after
+  # lamp releases late in a green). A lamp crossover runs at 4 m/s, not the forced crossover's creep at 2.
+  # Session 26's arm learned_s26.yaml, adopted session 27 (the other arm: learned_session24.yaml): town_long DS
+  # 86.36 / RC 100 %, 10 of 10 completed, 5 red lights, no collision (this file before: 76.65 / 95.3 %, 7 red
+  # lights); town_short 91.66 / 97.7 % (91.14 / 96.0 %), 9 lamp releases all at a green, 3 aborts all at a yellow;
+  # the RGB interfuser 65.65 (64.22: its tiny rig's lamp never fires), snn_aft 74.50 (78.97, session 13's run).
+  lamp_abort_steps: 10          # 0.5 s without a lit green lamp
+  lamp_abort_decel: 4.0         # [m/s^2]
+  lamp_abort_min_m: 2.0         # [m] the front this close to the line: go on
+  lamp_crossover_speed: 4.0     # [m/s]
 overtake:
   # Scenario B (a double-parked car on a two-way single-lane road, every town_long route has one) blocked
   # the learned agent for good: it stood 9.3 m behind the car until the 180 s blocked rule (town_long route 0,
@@ -114,7 +126,20 @@ overtake:
   # after 5 s behind a standing track on the plan, with the oncoming lane clear, no queue beyond it and no
   # junction of the plan within 25 m past it (measured on route 0: past it, 255 m by t = 173 s).
   enabled: true
+  # A queue (a car standing ahead of the standing one) is one that moves slower than 2 m/s, not 0.5, and seeing
+  # one starts the wait over (OvertakeConfig.queue_*; learned_overtake_queue.yaml, session 25: it ended town_long
+  # route 6's block behind a car whose tracked speed wandered 0.5-1.5 m/s). Adopted session 27 with the lamp below.
+  queue_speed: 2.0          # [m/s]
+  queue_resets_wait: true
 lamp_check:
   # the signal lamp's colour peaks in the focus view window (LampCheckConfig's window and margins: per frame they
   # fired at no standing red at noon or dusk in the approach collections, at 21-33 % of standing greens at noon)
   enabled: true
+  # ... read in the focus camera's own 96 px render, not the 64 px view the model sees (LampCheckConfig.source;
+  # learned_lamp_camera.yaml, session 25): the view area-averages a 1-2 px lamp 19-38 m away into its surround; at
+  # town_long's signal lines at noon (`python -m paper_repro.lamp_reach --suite town_long`) the view read a lit green
+  # at about half of the green seconds and never at several lines, the render at every green second, neither a
+  # false green. A lit green reads 112-151 (G - R) in the render at noon; at dusk a cross street's green lamp (the
+  # opposite phase) reads 88-92 at a red (town_long route 3, junction 11), hence the margin of 105, not 90.
+  source: camera
+  green_margin: 105

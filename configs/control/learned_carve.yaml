@@ -6,6 +6,6 @@
 # nothing.
 #   idvs eval --agent interfuser_dvs --suite docs/results/ab_controller/suite_town_long_4.yaml --agent-config A.yaml
 # with A.yaml holding the one line `controller: configs/control/learned_carve.yaml`.
-extends: learned
+extends: learned_session24
 lidar_check:
   carve_free_space: true

@@ -8,7 +8,7 @@
 # the flight traces: crossers inside the ego's own green (likely oncoming left-turners, not checked) restart the 8 s and push the
 # release to its yellow; at a stop-sign junction the head believes red the priority road never leaves 8 s
 # (route 9: 176 s, blocked) -- configs/control/learned_crossover_cap.yaml caps that wait.
-extends: learned
+extends: learned_session24
 traffic:
   crossover_clear_steps: 160
   crossover_min_speed: 1.5     # [m/s]

@@ -3,6 +3,6 @@
 # the light head trained on the 6 m label needed (it believed red at a green line) and the range-target one
 # does not. Use: `idvs eval ... --agent-config A.yaml`, A.yaml holding
 # `controller: configs/control/learned_green_evidence.yaml`.
-extends: learned
+extends: learned_session24
 traffic:
   green_evidence_steps: 10     # [steps] 0.5 s at 20 Hz

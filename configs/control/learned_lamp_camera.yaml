@@ -5,7 +5,7 @@
 # cycle), the view read a lit green at about half of the green seconds and never at several lines, the render at
 # every green second, with no false green at a red or yellow in either. Town_long's red lights are forced
 # crossovers after the car stood through a green its light head read as red (session 24: 6 of 7).
-extends: learned
+extends: learned_session24
 lamp_check:
   source: camera
   # a lit green in the render reads 112-151 (G - R) at noon at every line measured; at dusk a cross street's green

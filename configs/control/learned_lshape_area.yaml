@@ -3,6 +3,6 @@
 # "before" columns of docs/results/ab_controller/README.md's closeness rows:
 #   idvs eval --agent interfuser_dvs --suite town_long --workers 2 --agent-config A.yaml
 # with A.yaml holding the one line `controller: configs/control/learned_lshape_area.yaml`.
-extends: learned
+extends: learned_session24
 lidar_check:
   fit: area

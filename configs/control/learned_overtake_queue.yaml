@@ -8,7 +8,7 @@
 # ego in its lane, and both stood until the 180 s blocked rule (obstacle_true).
 #   idvs eval --agent interfuser_dvs --suite town_long --workers 2 --agent-config A.yaml
 # with A.yaml holding the one line `controller: configs/control/learned_overtake_queue.yaml`.
-extends: learned
+extends: learned_session24
 overtake:
   queue_speed: 2.0        # [m/s]
   queue_resets_wait: true

@@ -7,6 +7,7 @@
 # lights, no collision (learned.yaml: 76.65 / 95.3 %); town_short 91.66 / 97.7 % (learned.yaml: 91.14 / 96.0 %).
 #   idvs eval --agent interfuser_dvs --suite town_long --workers 2 --agent-config A.yaml
 # with A.yaml holding the one line `controller: configs/control/learned_s26.yaml`.
+# Adopted in session 27: learned.yaml is this arm (tests/control/test_config.py checks it).
 extends: learned_lamp_camera
 overtake:
   queue_speed: 2.0        # [m/s]

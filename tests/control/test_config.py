@@ -92,9 +92,20 @@ def test_learned_agents_config_overrides_only_what_it_says():
         lidar_check=replace(base.lidar_check, enabled=True, trim_free_space=True, trim_max_m=0.6),
         traffic=replace(base.traffic, red_release_steps=20, forced_crossover_steps=500, cross_clear_steps=40,
                         green_evidence_steps=0, green_after_steps=100, lamp_green_steps=10,
-                        lamp_green_after_steps=20),
-        overtake=replace(base.overtake, enabled=True),
-        lamp_check=replace(base.lamp_check, enabled=True))
+                        lamp_green_after_steps=20, lamp_abort_steps=10, lamp_abort_decel=4.0,
+                        lamp_abort_min_m=2.0, lamp_crossover_speed=4.0),
+        overtake=replace(base.overtake, enabled=True, queue_speed=2.0, queue_resets_wait=True),
+        lamp_check=replace(base.lamp_check, enabled=True, source="camera", green_margin=105))
+    # session 26's arm, adopted in session 27, is learned.yaml; the A/B arm of that adoption (learned_session24.yaml)
+    # is learned.yaml as sessions 24-26 drove it, and the arms written against it extend that
+    s26 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_s26.yaml")
+    assert s26 == learned
+    s24 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_session24.yaml")
+    assert s24 == replace(
+        learned, traffic=replace(learned.traffic, lamp_abort_steps=0, lamp_crossover_speed=None),
+        overtake=replace(learned.overtake, queue_speed=0.5, queue_resets_wait=False),
+        lamp_check=replace(learned.lamp_check, source="view", green_margin=90))
+    learned = s24
     # the A/B arm of the lamp's adoption (session 24) is learned.yaml without it
     s23 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_session23.yaml")
     assert s23 == replace(learned, lamp_check=replace(learned.lamp_check, enabled=False),

@@ -142,9 +142,9 @@ def test_an_axis_heading_model_refuses_detection_velocity(tmp_path):
 
 
 def test_with_lamp_check_the_agent_hands_its_focus_view_to_the_controller(suites, tmp_path):
-    """lamp_check.enabled (learned.yaml since session 24): the controller reads the lamp from the same focus view
-    the model saw (the 64 px uint8 view its input was normalised from); off, it reads none; with
-    ``lamp_check.source: camera`` it reads the focus camera's own 96 px render instead."""
+    """lamp_check.enabled (learned.yaml since session 24): with ``lamp_check.source: view`` the controller reads the
+    lamp from the same focus view the model saw (the 64 px uint8 view its input was normalised from); off, it reads
+    none; with ``source: camera`` (learned.yaml since session 27) the focus camera's own 96 px render instead."""
     from idvs.control.controller import HybridController
     from idvs.control.lamp_check import LampReading, read_lamp
 
@@ -152,8 +152,8 @@ def test_with_lamp_check_the_agent_hands_its_focus_view_to_the_controller(suites
     world = World(suites["town_short"][0])
     agent.set_global_plan(global_plan(world.route))
     read = SensorSuite.from_rig(agent.rig, world, fault_seed=1).read()
-    assert agent.cfg.lamp_check.enabled  # learned.yaml
-    on = agent.cfg
+    assert agent.cfg.lamp_check.enabled and agent.cfg.lamp_check.source == "camera"  # learned.yaml (session 27)
+    on = dataclasses.replace(agent.cfg, lamp_check=dataclasses.replace(agent.cfg.lamp_check, source="view"))
     agent.cfg = dataclasses.replace(on, lamp_check=dataclasses.replace(on.lamp_check, enabled=False))
     agent.controller = HybridController(agent.cfg)
     agent.run_step(read, world.t)
