@@ -6,10 +6,12 @@
 Drives the route as ``idvs eval`` does (the same world config, agent config, sensor seed) up to ``--to`` s of
 sim time and, every ``--every`` steps from ``--from`` on, records (ego frame): the boxes the collision check swept
 (the tracks after the LiDAR check, horizon 0), the LiDAR's obstacle returns within 25 x 12 m (z 0.3-2.5 m), the
-true vehicles and pedestrians, the planned path, the rule and d_safe. Writes ``moment.npz``-style records to
-``OUT/moment.npy`` (a list of dicts), a text table ``OUT/moment.txt`` and, for the ``--plot`` times, a top-down
-figure ``OUT/moment.png`` (red: the check's boxes; dashed black: the truth; blue: the ego and its path; dots: the
-returns coloured by height). ``paper_repro.route_diagnosis`` says where a route went wrong from its record; this
+true vehicles and pedestrians, the planned path, the rule and d_safe, the lamp check's reading and the image it
+read. Writes ``moment.npz``-style records to ``OUT/moment.npy`` (a list of dicts), a text table ``OUT/moment.txt``
+and, for the ``--plot`` times, a top-down figure ``OUT/moment.png`` (red: the check's boxes; dashed black: the
+truth; blue: the ego and its path; dots: the returns coloured by height) and ``OUT/lamp_<t>.png``: the image the
+lamp check read, x4, its window outlined, the red peak's pixels (R - max(G, B) >= red_margin) marked magenta
+and the green peak's (G - R >= green_margin) cyan. ``paper_repro.route_diagnosis`` says where a route went wrong from its record; this
 says what the controller was looking at there (idvs view draws the same beliefs as a video, without the returns).
 """
 
@@ -21,6 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from idvs.configio import ConfigError
+from idvs.control.config import LampCheckConfig
+from idvs.control.lamp_check import window_px
 from idvs.control.planner import world_to_ego
 
 NEAR = (25.0, 12.0)  # [m] |x|, |y| of the returns kept per record, ego frame
@@ -84,7 +88,9 @@ def _snapshot(world, agent, readings) -> dict:
     near = (np.abs(pts[:, 0]) < NEAR[0]) & (np.abs(pts[:, 1]) < NEAR[1]) & (pts[:, 2] > 0.3) & (pts[:, 2] < 2.5)
     veh = gt.vehicles
     peds = gt.pedestrians
+    lamp_img = getattr(agent, "last_lamp_image", None)
     return {"t": float(world.t), "ego": ego, "rule": d.rule.name, "d_safe": float(d.d_safe),
+            "lamp": d.lamp, "lamp_image": None if lamp_img is None else np.array(lamp_img, np.uint8), "lamp_cfg": agent.cfg.lamp_check,
             "boxes": np.concatenate([col.centers[0], col.heading[:, None], col.length[:, None], col.width[:, None]], 1),
             "path": np.asarray(col.path.xy), "returns": pts[near].astype(np.float32),
             "lidar_check": str(d.lidar_check), "path_source": d.path_source, "overtake": d.overtake,
@@ -159,6 +165,32 @@ def plot(records: list[dict], times: list[float], out: Path) -> Path:
     return out
 
 
+def lamp_png(rec: dict, cfg: LampCheckConfig, out: Path, scale: int = 4) -> Path | None:
+    """The record's lamp image x `scale` (module docstring: window, red / green peak pixels); None without one."""
+    from PIL import Image
+
+    img = rec.get("lamp_image")
+    if img is None:
+        return None
+    w = img.astype(np.int16)
+    r0, r1, c0, c1 = window_px(cfg, img.shape[0])
+    red = np.zeros(img.shape[:2], bool)
+    green = np.zeros(img.shape[:2], bool)
+    win = w[r0:r1, c0:c1]
+    red[r0:r1, c0:c1] = win[..., 0] - np.maximum(win[..., 1], win[..., 2]) >= cfg.red_margin
+    green[r0:r1, c0:c1] = win[..., 1] - win[..., 0] >= cfg.green_margin
+    big = np.repeat(np.repeat(img, scale, 0), scale, 1).copy()
+    for mask, colour in ((red, (255, 0, 255)), (green, (0, 255, 255))):
+        m = np.repeat(np.repeat(mask, scale, 0), scale, 1)
+        edge = m & ~(np.roll(m, 1, 0) & np.roll(m, -1, 0) & np.roll(m, 1, 1) & np.roll(m, -1, 1))
+        big[edge] = colour
+    R0, R1, C0, C1 = r0 * scale, r1 * scale - 1, c0 * scale, c1 * scale - 1
+    big[[R0, R1], C0:C1 + 1] = (255, 255, 0)
+    big[R0:R1 + 1, [C0, C1]] = (255, 255, 0)
+    Image.fromarray(big).save(out)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--suite", required=True)
@@ -183,6 +215,9 @@ def main(argv: list[str] | None = None) -> int:
         times = [float(t) for t in args.plot.split(",")] if args.plot else \
             [recs[0]["t"], recs[len(recs) // 2]["t"], recs[-1]["t"]]
         plot(recs, times, args.out / "moment.png")
+        for t in times:
+            r = min(recs, key=lambda rec: abs(rec["t"] - t))
+            lamp_png(r, r["lamp_cfg"], args.out / f"lamp_{r['t']:.2f}.png")
     print(f"{len(recs)} records -> {args.out}")
     return 0
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from idvs.configio import ConfigError
-from paper_repro.moment import main, plot, record_moment, table
+from paper_repro.moment import lamp_png, main, plot, record_moment, table
 
 
 def test_a_short_replay_records_what_the_check_saw(tmp_path):
@@ -20,6 +20,13 @@ def test_a_short_replay_records_what_the_check_saw(tmp_path):
         assert r["rule"] and np.isfinite(r["ego"]).all()
     assert table(recs).count("\nt ") + 1 == len(recs)
     assert plot(recs, [recs[0]["t"]], tmp_path / "m.png").stat().st_size > 1000
+    # the image the lamp check read (learned.yaml: the focus camera's 96 px render) and its reading, drawn x4
+    r = recs[-1]
+    assert r["lamp_image"].shape == (96, 96, 3) and r["lamp_image"].dtype == np.uint8 and r["lamp"] is not None
+    png = lamp_png(r, r["lamp_cfg"], tmp_path / "lamp.png")
+    from PIL import Image
+
+    assert Image.open(png).size == (384, 384)
 
 
 def test_bad_requests_are_one_line_errors():

@@ -373,6 +373,15 @@ class LampCheckConfig:
     # night 0.34-0.80.
     dusk_exposure_min: float | None = None  # [s x gain]
     dusk_exposure_max: float = 0.03         # [s x gain]
+    # A lamp seen from the side is not one facing the ego (ours; 0 = off, the default): a lamp is a 0.26 m square
+    # face on a 0.04 m deep box that emits from every face (idvs.sensors.render.signal_boxes), so another street's
+    # head seen edge-on shows its lit lamp as a sliver up to 6.5x taller than wide, the ego's own head a square.
+    # With side_on_px > 0 a connected blob of red (R - max(G, B) >= red_margin) or green (G - R >= green_margin)
+    # pixels whose bounding box is at least side_on_px taller than wide counts in neither peak. Measured (session
+    # 27, town_short route 3, junction 9, paper_repro.moment): standing 7.2 m before the line at a green, the cross
+    # street's head 3 x 1 px lit red beside the ego's own green lamp 1 x 1 px -- the red vetoed the green for the
+    # whole green, and the forced crossover came at the yellow.
+    side_on_px: int = 0
 
     def __post_init__(self) -> None:
         w = self.window
@@ -387,6 +396,7 @@ class LampCheckConfig:
                 "lamp_check: need 0 < green_margin, red_lit_margin <= 255 and |red_margin|, |lead_margin| <= 255")
         require(self.dusk_exposure_min is None or 0 < self.dusk_exposure_min < self.dusk_exposure_max,
                 "lamp_check: need 0 < dusk_exposure_min < dusk_exposure_max (or dusk_exposure_min null)")
+        require(self.side_on_px >= 0, f"lamp_check: side_on_px must be >= 0, got {self.side_on_px}")
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,10 @@ a lit green lamp and no lit red / yellow one, for a run of steps. It never start
     green_lit = green >= green_margin  and  red <= red_margin  and  green >= red + lead_margin
     red_lit   = red >= red_lit_margin          (with traffic.lamp_red_first, a release needs one first)
 
+With ``LampCheckConfig.side_on_px`` (session 27) a blob of either colour at least that many pixels taller than
+wide counts in neither peak: another street's head seen edge-on (its lamp a 0.26 m square face on a 0.04 m deep box
+that emits from every face), not the ego's own, which faces it.
+
 At dusk (session 25) a lit lamp clips to white -- the camera exposes for the dim scene -- while the head's unlit
 lenses keep their colour: a green lamp is a saturated white pixel BELOW an unlit yellow lens below an unlit red one
 (the head stacks red / yellow / green top down, ``idvs.sensors.render.LAMP_DZ_M``). With
@@ -92,14 +96,34 @@ def read_lamp(focus: np.ndarray, cfg: LampCheckConfig, exposure: float | None = 
                          f"{img.shape[:2]}")
     r0, r1, c0, c1 = window_px(cfg, img.shape[0])
     w = img[r0:r1, c0:c1].astype(np.int16)
-    red = int((w[..., 0] - np.maximum(w[..., 1], w[..., 2])).max())
-    green = int((w[..., 1] - w[..., 0]).max())
+    red_px = w[..., 0] - np.maximum(w[..., 1], w[..., 2])
+    green_px = w[..., 1] - w[..., 0]
+    if cfg.side_on_px:
+        red_px = drop_side_on(red_px, cfg.red_margin, cfg.side_on_px)
+        green_px = drop_side_on(green_px, cfg.green_margin, cfg.side_on_px)
+    red, green = int(red_px.max()), int(green_px.max())
     sat = w.min(axis=-1) >= cfg.white_level
     banded = cfg.dusk_exposure_min is not None and exposure is not None  # the band picks the read
     dusk = banded and cfg.dusk_exposure_min <= exposure < cfg.dusk_exposure_max
     white = (dusk or (cfg.white_lamp and not banded)) and white_green(w, sat, cfg)
     colour = not dusk and green_lit(red, green, cfg) and not (cfg.white_veto and sat.any())
     return LampReading(red, green, colour or white, red >= cfg.red_lit_margin, white, bool(sat.any()), dusk)
+
+
+def drop_side_on(px: np.ndarray, level: int, side_on_px: int) -> np.ndarray:
+    """(h, w) colour-opponent levels -> the same with every 8-connected blob of pixels >= `level` whose bounding
+    box is at least `side_on_px` taller than wide set to the floor -255 (a lamp seen from the side:
+    LampCheckConfig.side_on_px)."""
+    from scipy import ndimage
+
+    lab, n = ndimage.label(px >= level, structure=np.ones((3, 3), bool))
+    if n == 0:
+        return px
+    out = px.copy()
+    for i, sl in enumerate(ndimage.find_objects(lab), start=1):
+        if (sl[0].stop - sl[0].start) - (sl[1].stop - sl[1].start) >= side_on_px:
+            out[sl][lab[sl] == i] = -255
+    return out
 
 
 def _above(mask: np.ndarray, lo: int, hi: int) -> np.ndarray:

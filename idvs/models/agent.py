@@ -150,6 +150,7 @@ class InterFuserAgent(AutonomousAgent):
         self.route_line: RouteLine | None = None  # set with the plan when lateral.route_keeping is on
         self.latency: dict[str, list[float]] = {}
         self.last: LearnedStep | None = None
+        self.last_lamp_image: np.ndarray | None = None  # the image the lamp check read last step (run_step)
 
     def check_model(self, mc: Any, ckpt: Path) -> None:
         """Refuse a checkpoint of another family (ConfigError)."""
@@ -206,6 +207,7 @@ class InterFuserAgent(AutonomousAgent):
             self.route_line.offset(ego.x, ego.y, yaw, perception.waypoints[INTENT_WAYPOINT])
         lidar = input_data["lidar"][1] if self.cfg.lidar_check.enabled else None
         focus = self.lamp_image(input_data, ob) if self.cfg.lamp_check.enabled else None
+        self.last_lamp_image = focus  # what the lamp check read this step (paper_repro.moment draws it)
         exposure = self.lamp_exposure(input_data) if self.cfg.lamp_check.enabled else None
         control, debug = self.controller.step(perception, ego, ob.target_ego, ob.command, route, lidar, focus,
                                               exposure)

@@ -44,6 +44,28 @@ def test_the_colour_peaks_by_hand():
     assert dim.green == 85 and not dim.green_lit
 
 
+def test_a_lamp_seen_from_the_side_counts_in_neither_peak():
+    """side_on_px: a blob >= side_on_px taller than wide (another street's head seen edge-on, a 0.26 m face on a
+    0.04 m deep lamp) is dropped from its peak; square blobs -- the ego's own head, facing it -- still count. Town
+    short route 3's case: a 3 x 1 lit red beside a 1 x 1 lit green (session 27)."""
+    img = np.full((96, 96, 3), 90, np.uint8)
+    img[36, 59] = GREEN  # the ego's own green lamp, face-on
+    img[12:15, 77] = RED  # the cross street's red lamp, edge-on: 3 x 1
+    off, on = LampCheckConfig(source="camera"), LampCheckConfig(source="camera", side_on_px=2)
+    assert not read_lamp(img, off).green_lit  # vetoed by the sliver
+    r = read_lamp(img, on)
+    assert r.green_lit and r.green == 250 - 26 and r.red == 0 and not r.red_lit
+    sq = img.copy()
+    sq[12:14, 77:79] = RED  # a face-on red 2 x 2: a lit red of a head facing the ego, it still vetoes
+    assert not read_lamp(sq, on).green_lit and read_lamp(sq, on).red_lit
+    side_green = np.full((96, 96, 3), 90, np.uint8)
+    side_green[20:24, 60] = GREEN  # another head's green seen from the side, 4 x 1: no release
+    assert read_lamp(side_green, off).green_lit and not read_lamp(side_green, on).green_lit
+    assert read_lamp(side_green, replace(on, side_on_px=4)).green_lit  # 4 - 1 = 3 < 4
+    with pytest.raises(ConfigError, match="side_on_px"):
+        LampCheckConfig(side_on_px=-1)
+
+
 def test_the_camera_render_reads_the_window_scaled_to_its_side():
     """source: camera -- the window is in 64 px view pixels: (8, 32, 32, 64) on a 96 px render is rows 12-48,
     columns 48-96 (window_px), so a lamp at the same place of the scene is read in both."""
