@@ -11,8 +11,9 @@ read. Writes ``moment.npz``-style records to ``OUT/moment.npy`` (a list of dicts
 and, for the ``--plot`` times, a top-down figure ``OUT/moment.png`` (red: the check's boxes; dashed black: the
 truth; blue: the ego and its path; dots: the returns coloured by height) and ``OUT/lamp_<t>.png``: the image the
 lamp check read, x4, its window outlined, the red peak's pixels (R - max(G, B) >= red_margin) marked magenta
-and the green peak's (G - R >= green_margin) cyan. ``paper_repro.route_diagnosis`` says where a route went wrong from its record; this
-says what the controller was looking at there (idvs view draws the same beliefs as a video, without the returns).
+and the green peak's (G - R >= green_margin) cyan. ``paper_repro.route_diagnosis`` says where a route went wrong
+from its record; this says what the controller was looking at there (idvs view draws the same beliefs as a video,
+without the returns).
 """
 
 from __future__ import annotations
@@ -90,7 +91,8 @@ def _snapshot(world, agent, readings) -> dict:
     peds = gt.pedestrians
     lamp_img = getattr(agent, "last_lamp_image", None)
     return {"t": float(world.t), "ego": ego, "rule": d.rule.name, "d_safe": float(d.d_safe),
-            "lamp": d.lamp, "lamp_image": None if lamp_img is None else np.array(lamp_img, np.uint8), "lamp_cfg": agent.cfg.lamp_check,
+            "lamp": d.lamp, "lamp_image": None if lamp_img is None else np.array(lamp_img, np.uint8),
+            "lamp_cfg": agent.cfg.lamp_check,
             "boxes": np.concatenate([col.centers[0], col.heading[:, None], col.length[:, None], col.width[:, None]], 1),
             "path": np.asarray(col.path.xy), "returns": pts[near].astype(np.float32),
             "lidar_check": str(d.lidar_check), "path_source": d.path_source, "overtake": d.overtake,
