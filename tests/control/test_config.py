@@ -102,6 +102,8 @@ def test_learned_agents_config_overrides_only_what_it_says():
     assert s26 == learned
     side = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_side_on.yaml")
     assert side == replace(learned, lamp_check=replace(learned.lamp_check, side_on_px=2))
+    s27 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_s27.yaml")
+    assert s27 == replace(side, traffic=replace(learned.traffic, lamp_red_hold=True))
     s24 = load_controller_config(LEARNED_CONFIG_PATH.parent / "learned_session24.yaml")
     assert s24 == replace(
         learned, traffic=replace(learned.traffic, lamp_abort_steps=0, lamp_crossover_speed=None),
