@@ -1,7 +1,7 @@
 """What a learned agent's collision check saw at a moment of a route: replay it and record the boxes, the LiDAR.
 
     python -m paper_repro.moment --suite town_long --route 4 --from 455 --to 480 --out runs/moment_r4 \
-        [--agent interfuser_dvs] [--agent-config A.yaml] [--every 5] [--plot 468.5,471.5,476]
+        [--seeds 7001,7002] [--agent interfuser_dvs] [--agent-config A.yaml] [--every 5] [--plot 468.5,471.5,476]
 
 Drives the route as ``idvs eval`` does (the same world config, agent config, sensor seed) up to ``--to`` s of
 sim time and, every ``--every`` steps from ``--from`` on, records (ego frame): the boxes the collision check swept
@@ -32,8 +32,10 @@ NEAR = (25.0, 12.0)  # [m] |x|, |y| of the returns kept per record, ego frame
 
 
 def record_moment(suite: str, route: int | str, t_from: float, t_to: float, agent_name: str = "interfuser_dvs",
-                  agent_config: str | None = None, every: int = 5, progress: bool = True) -> list[dict]:
-    """The records of ``t_from`` .. ``t_to`` (module docstring)."""
+                  agent_config: str | None = None, every: int = 5, progress: bool = True,
+                  seeds: list[int] | None = None) -> list[dict]:
+    """The records of ``t_from`` .. ``t_to`` (module docstring); ``seeds``: the suite on those seeds, as
+    ``idvs eval --seeds`` drives it (one route per seed)."""
     from tqdm import tqdm
 
     from idvs.eval.infractions import RouteMonitor, load_criteria
@@ -46,7 +48,7 @@ def record_moment(suite: str, route: int | str, t_from: float, t_to: float, agen
         raise ConfigError(f"moment: need 0 <= --from ({t_from}) <= --to ({t_to})")
     if every < 1:
         raise ConfigError(f"moment: --every must be >= 1, got {every}")
-    cfg, _, specs = load_routes(suite, None, None)
+    cfg, _, specs = load_routes(suite, seeds, None)
     ids = [s.route_id for s in specs]
     if isinstance(route, str) and not route.isdigit():
         if route not in ids:
@@ -199,6 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--route", required=True, help="route id or index within the suite")
     ap.add_argument("--from", dest="t_from", type=float, required=True, help="[s] sim time of the first record")
     ap.add_argument("--to", dest="t_to", type=float, required=True, help="[s] sim time to stop at")
+    ap.add_argument("--seeds", default=None, help="comma-separated seeds, as `idvs eval --seeds`")
     ap.add_argument("--agent", default="interfuser_dvs")
     ap.add_argument("--agent-config", default=None)
     ap.add_argument("--every", type=int, default=5, help="record every k-th step")
@@ -206,8 +209,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=True, type=Path)
     args = ap.parse_args(argv)
     try:
+        seeds = [int(x) for x in args.seeds.split(",")] if args.seeds else None
         recs = record_moment(args.suite, args.route, args.t_from, args.t_to, args.agent, args.agent_config,
-                             args.every)
+                             args.every, seeds=seeds)
     except ConfigError as exc:
         raise SystemExit(f"error: {exc}") from None
     args.out.mkdir(parents=True, exist_ok=True)
