@@ -7,11 +7,11 @@ Drives the route as ``idvs eval`` does (the same world config, agent config, sen
 sim time and, every ``--every`` steps from ``--from`` on, records (ego frame): the boxes the collision check swept
 (the tracks after the LiDAR check, horizon 0), the LiDAR's obstacle returns within 25 x 12 m (z 0.3-2.5 m), the
 true vehicles and pedestrians, the planned path, the rule and d_safe, the lamp check's reading and the image it
-read. Writes ``moment.npz``-style records to ``OUT/moment.npy`` (a list of dicts), a text table ``OUT/moment.txt``
-and, for the ``--plot`` times, a top-down figure ``OUT/moment.png`` (red: the check's boxes; dashed black: the
-truth; blue: the ego and its path; dots: the returns coloured by height) and ``OUT/lamp_<t>.png``: the image the
-lamp check read, x4, its window outlined, the red peak's pixels (R - max(G, B) >= red_margin) marked magenta
-and the green peak's (G - R >= green_margin) cyan. ``paper_repro.route_diagnosis`` says where a route went wrong
+read, the route's lane centre. Writes ``moment.npz``-style records to ``OUT/moment.npy`` (a list of dicts), a text
+table ``OUT/moment.txt`` and, for the ``--plot`` times, a top-down figure ``OUT/moment.png`` (red: the check's
+boxes; dashed black: the truth; blue: the ego and its path; green dots: the route's lane centre; dots: the returns
+coloured by height) and ``OUT/lamp_<t>.png``: the image the lamp check read, x4, its window outlined, the red
+peak's pixels (R - max(G, B) >= red_margin) marked magenta and the green peak's (G - R >= green_margin) cyan. ``paper_repro.route_diagnosis`` says where a route went wrong
 from its record; this says what the controller was looking at there (idvs view draws the same beliefs as a video,
 without the returns).
 """
@@ -97,6 +97,8 @@ def _snapshot(world, agent, readings) -> dict:
             "lamp_cfg": agent.cfg.lamp_check,
             "boxes": np.concatenate([col.centers[0], col.heading[:, None], col.length[:, None], col.width[:, None]], 1),
             "path": np.asarray(col.path.xy), "returns": pts[near].astype(np.float32),
+            # the route's lane-centre polyline (the truth the Leaderboard scores against), ego frame, within 30 m
+            "route": _route_near(world.route.points, ego),
             "lidar_check": str(d.lidar_check), "path_source": d.path_source, "overtake": d.overtake,
             # the tracker's tracks, ego frame: x, y, speed, length (the overtake reads their speed)
             "tracks": _tracks(d.tracks, ego),
@@ -104,6 +106,11 @@ def _snapshot(world, agent, readings) -> dict:
             "vehicles": np.concatenate([world_to_ego(veh[:, 1:3], *ego[:3]), (veh[:, 3:4] - ego[2]), veh[:, 4:6],
                                         veh[:, 6:7]], 1) if len(veh) else np.zeros((0, 6)),
             "pedestrians": world_to_ego(peds[:, 1:3], *ego[:3]) if len(peds) else np.zeros((0, 2))}
+
+
+def _route_near(points: np.ndarray, ego: np.ndarray, radius: float = 30.0) -> np.ndarray:
+    near = np.hypot(points[:, 0] - ego[0], points[:, 1] - ego[1]) < radius
+    return world_to_ego(points[near], *ego[:3]) if near.any() else np.zeros((0, 2))
 
 
 def _tracks(tracks, ego: np.ndarray) -> np.ndarray:
@@ -158,6 +165,8 @@ def plot(records: list[dict], times: list[float], out: Path) -> Path:
             ax.plot(r["pedestrians"][:, 0], r["pedestrians"][:, 1], "kx")
         rect(ax, 0.0, 0.0, 0.0, 4.8, 2.0, color="b")
         ax.plot(r["path"][:60, 0], r["path"][:60, 1], "b-", lw=0.8)
+        if len(r.get("route", ())):
+            ax.plot(r["route"][:, 0], r["route"][:, 1], "g.", ms=1.5)
         ax.set_xlim(-12, 22)
         ax.set_ylim(-12, 12)
         ax.set_aspect("equal")
