@@ -11,9 +11,9 @@ read, the route's lane centre. Writes ``moment.npz``-style records to ``OUT/mome
 table ``OUT/moment.txt`` and, for the ``--plot`` times, a top-down figure ``OUT/moment.png`` (red: the check's
 boxes; dashed black: the truth; blue: the ego and its path; green dots: the route's lane centre; dots: the returns
 coloured by height) and ``OUT/lamp_<t>.png``: the image the lamp check read, x4, its window outlined, the red
-peak's pixels (R - max(G, B) >= red_margin) marked magenta and the green peak's (G - R >= green_margin) cyan. ``paper_repro.route_diagnosis`` says where a route went wrong
-from its record; this says what the controller was looking at there (idvs view draws the same beliefs as a video,
-without the returns).
+peak's pixels (R - max(G, B) >= red_margin) marked magenta and the green peak's (G - R >= green_margin) cyan.
+``paper_repro.route_diagnosis`` says where a route went wrong from its record; this says what the controller was
+looking at there (idvs view draws the same beliefs as a video, without the returns).
 """
 
 from __future__ import annotations
