@@ -7,7 +7,7 @@ Drives the route as ``idvs eval`` does (the same world config, agent config, sen
 sim time and, every ``--every`` steps from ``--from`` on, records (ego frame): the boxes the collision check swept
 (the tracks after the LiDAR check, horizon 0), the LiDAR's obstacle returns within 25 x 12 m (z 0.3-2.5 m), the
 true vehicles and pedestrians, the planned path, the rule and d_safe, the lamp check's reading and the image it
-read, the route's lane centre. Writes ``moment.npz``-style records to ``OUT/moment.npy`` (a list of dicts), a text
+read, the route's lane centre and the route law's weight. Writes ``moment.npz``-style records to ``OUT/moment.npy`` (a list of dicts), a text
 table ``OUT/moment.txt`` and, for the ``--plot`` times, a top-down figure ``OUT/moment.png`` (red: the check's
 boxes; dashed black: the truth; blue: the ego and its path; green dots: the route's lane centre; dots: the returns
 coloured by height) and ``OUT/lamp_<t>.png``: the image the lamp check read, x4, its window outlined, the red
@@ -100,6 +100,7 @@ def _snapshot(world, agent, readings) -> dict:
             # the route's lane-centre polyline (the truth the Leaderboard scores against), ego frame, within 30 m
             "route": _route_near(world.route.points, ego),
             "lidar_check": str(d.lidar_check), "path_source": d.path_source, "overtake": d.overtake,
+            "route_weight": float(d.route_weight),
             # the tracker's tracks, ego frame: x, y, speed, length (the overtake reads their speed)
             "tracks": _tracks(d.tracks, ego),
             # the truth, ego frame: x, y, heading, length, width, speed
@@ -126,6 +127,7 @@ def table(records: list[dict], radius: tuple[float, float] = (20.0, 8.0)) -> str
     for r in records:
         lines.append(f"t {r['t']:.2f}  ego ({r['ego'][0]:.1f}, {r['ego'][1]:.1f}) yaw {r['ego'][2]:.2f} v "
                      f"{r['ego'][3]:.1f}  {r['rule']}  d_safe {r['d_safe']:.1f}  overtake {r['overtake'] or '-'}  "
+                     f"route weight {r.get('route_weight', float('nan')):.2f}  "
                      f"{r['lidar_check']}")
         for b in r["boxes"]:
             if abs(b[0]) < radius[0] and abs(b[1]) < radius[1]:
