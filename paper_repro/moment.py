@@ -3,17 +3,17 @@
     python -m paper_repro.moment --suite town_long --route 4 --from 455 --to 480 --out runs/moment_r4 \
         [--seeds 7001,7002] [--agent interfuser_dvs] [--agent-config A.yaml] [--every 5] [--plot 468.5,471.5,476]
 
-Drives the route as ``idvs eval`` does (the same world config, agent config, sensor seed) up to ``--to`` s of
-sim time and, every ``--every`` steps from ``--from`` on, records (ego frame): the boxes the collision check swept
-(the tracks after the LiDAR check, horizon 0), the LiDAR's obstacle returns within 25 x 12 m (z 0.3-2.5 m), the
-true vehicles and pedestrians, the planned path, the rule and d_safe, the lamp check's reading and the image it
-read, the route's lane centre and the route law's weight. Writes ``moment.npz``-style records to ``OUT/moment.npy`` (a list of dicts), a text
-table ``OUT/moment.txt`` and, for the ``--plot`` times, a top-down figure ``OUT/moment.png`` (red: the check's
-boxes; dashed black: the truth; blue: the ego and its path; green dots: the route's lane centre; dots: the returns
-coloured by height) and ``OUT/lamp_<t>.png``: the image the lamp check read, x4, its window outlined, the red
-peak's pixels (R - max(G, B) >= red_margin) marked magenta and the green peak's (G - R >= green_margin) cyan.
-``paper_repro.route_diagnosis`` says where a route went wrong from its record; this says what the controller was
-looking at there (idvs view draws the same beliefs as a video, without the returns).
+Drives the route as ``idvs eval`` does (the same world config, agent config, sensor seed) up to ``--to`` s of sim
+time and, every ``--every`` steps from ``--from`` on, records (ego frame): the boxes the collision check swept (the
+tracks after the LiDAR check, horizon 0), the LiDAR's obstacle returns within 25 x 12 m (z 0.3-2.5 m), the true
+vehicles and pedestrians, the planned path, the rule and d_safe, the lamp check's reading and the image it read, the
+route's lane centre and the route law's weight. Writes ``moment.npz``-style records to ``OUT/moment.npy`` (a list of
+dicts), a text table ``OUT/moment.txt`` and, for the ``--plot`` times, a top-down figure ``OUT/moment.png`` (red:
+the check's boxes; dashed black: the truth; blue: the ego and its path; green dots: the route's lane centre; dots:
+the returns coloured by height) and ``OUT/lamp_<t>.png``: the image the lamp check read, x4, its window outlined,
+the red peak's pixels (R - max(G, B) >= red_margin) marked magenta and the green peak's (G - R >= green_margin)
+cyan. ``paper_repro.route_diagnosis`` says where a route went wrong from its record; this says what the controller
+was looking at there (idvs view draws the same beliefs as a video, without the returns).
 """
 
 from __future__ import annotations
