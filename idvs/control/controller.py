@@ -105,15 +105,24 @@ def route_keeping_weight(lat: LateralConfig, route: RouteOffset | None, waypoint
     waypoint 2.5 s ahead leaves the reference by more than ``route_intent_m`` (``route.probe_cross_track`` when
     measured, else that waypoint against the tangent line at the ego): an overtake the model means; else the
     larger of the cross-track and heading-error ramps."""
-    if route is None or not route.usable or abs(route.cross_track) > lat.route_max_m:
-        return 0.0
+    return route_keeping_gate(lat, route, waypoints, obstacle_ahead)[0]
+
+
+def route_keeping_gate(lat: LateralConfig, route: RouteOffset | None, waypoints: np.ndarray,
+                       obstacle_ahead: bool = True) -> tuple[float, str]:
+    """``route_keeping_weight`` and what set it: "no_reference" (none, or not usable there), "cap" (beyond
+    ``route_max_m``), "intent" (the overtake the model means), "ramp" (the cross-track / heading ramps)."""
+    if route is None or not route.usable:
+        return 0.0, "no_reference"
+    if abs(route.cross_track) > lat.route_max_m:
+        return 0.0, "cap"
     off = route.probe_cross_track
     if off is None:
         off = float(_off_reference(route, waypoints[min(INTENT_WAYPOINT, len(waypoints) - 1)][None])[0])
     if obstacle_ahead and abs(off) > lat.route_intent_m:
-        return 0.0
+        return 0.0, "intent"
     return max(_ramp(abs(route.cross_track), lat.route_deadband_m, lat.route_full_m),
-               _ramp(abs(route.heading_error), lat.route_deadband_rad, lat.route_full_rad))
+               _ramp(abs(route.heading_error), lat.route_deadband_rad, lat.route_full_rad)), "ramp"
 
 
 def waypoint_speed(waypoints: np.ndarray, dt: float) -> float:
@@ -192,6 +201,8 @@ class ControllerDebug:
     path_source: str = "waypoints"  # the path checked and steered: "waypoints" or "plan" (lateral.plan_path)
     unexplained: int = 0  # standing obstacles from LiDAR returns no box explains (lidar_check.unexplained_range_m)
     lamp: LampReading | None = None  # the focus view's lamp colours (lamp_check; None: not run)
+    route_gate: str = "off"  # what set route_weight (route_keeping_gate; "off": no route keeping or an overtake,
+    #                          "plan_path": the plan's path steered, full weight)
 
     @property
     def occupancy(self) -> np.ndarray:
@@ -298,8 +309,8 @@ class HybridController:
                 far = np.flatnonzero(np.hypot(wp[:, 0], wp[:, 1]) >= lat.aim_min_distance)
                 ax, ay = wp[far[-1]].tolist() if len(far) else (1.0, 0.0)
         theta = math.atan2(ay, ax)  # heading_error
-        route_w = route_keeping_weight(lat, route, wp, lane_obstacle_ahead(lat, route, tracks, ego)) \
-            if lat.route_keeping and overtake is None else 0.0
+        route_w, route_gate = route_keeping_gate(lat, route, wp, lane_obstacle_ahead(lat, route, tracks, ego)) \
+            if lat.route_keeping and overtake is None else (0.0, "off")
 
         # Safety: collision check (App. B) along the waypoints -- or the plan's path where it is clear and theirs
         # is not (lateral.plan_path) -- and traffic rules (§3.7).
@@ -310,7 +321,7 @@ class HybridController:
             col_plan = collision_check(checked, ego.x, ego.y, ego.yaw, speed,
                                        plan_waypoints(route, cfg.collision.path_length), cfg.collision)
             if not col_plan.emergency and col_plan.d_safe >= col.d_safe + lat.plan_path_gain_m:
-                col, path_source, route_w = col_plan, "plan", 1.0
+                col, path_source, route_w, route_gate = col_plan, "plan", 1.0, "plan_path"
         if route_w > 0.0:
             theta = (1.0 - route_w) * theta + route_w * stanley_heading(route, speed, lat, math.hypot(ax, ay))
         e_steer = steer_error(theta) if speed >= cfg.lateral.min_speed else 0.0
@@ -388,6 +399,7 @@ class HybridController:
             pid_brake=bool(pid_brake),
             collision=col,
             path_source=path_source,
+            route_gate=route_gate,
             unexplained=len(unexplained),
             lamp=lamp,
         )

@@ -10,7 +10,13 @@ import pytest
 
 from idvs.configio import ConfigError
 from idvs.control.config import ControllerConfig, LateralConfig, controller_config_from_dict
-from idvs.control.controller import HybridController, lane_obstacle_ahead, route_keeping_weight, stanley_heading
+from idvs.control.controller import (
+    HybridController,
+    lane_obstacle_ahead,
+    route_keeping_gate,
+    route_keeping_weight,
+    stanley_heading,
+)
 from idvs.control.perception import Perception, objects_to_density
 from idvs.control.planner import Command, RouteLine, RouteOffset, node_curvatures
 from idvs.control.tracker import TrackSet
@@ -173,6 +179,12 @@ def test_weight_and_stanley_by_hand():
     on_bend = RouteOffset(0.55, 0.0, True, probe_cross_track=0.3)
     assert route_keeping_weight(lat, on_bend, overtake) == pytest.approx(0.5)
     assert route_keeping_weight(lat, replace(on_bend, probe_cross_track=-2.5), wp) == 0.0
+    # what set the weight (route_keeping_gate; ControllerDebug.route_gate, paper_repro.moment)
+    assert route_keeping_gate(lat, None, wp)[1] == "no_reference"
+    assert route_keeping_gate(lat, RouteOffset(1.0, 0.0, False, "plan bends"), wp)[1] == "no_reference"
+    assert route_keeping_gate(capped, RouteOffset(-11.0, 0.3, True), wp) == (0.0, "cap")
+    assert route_keeping_gate(lat, half, overtake) == (0.0, "intent")
+    assert route_keeping_gate(lat, half, wp) == (pytest.approx(0.5), "ramp")
     # theta = -psi - atan(k e / (v + v_soft)) = -0.1 - atan(1.0 / 5.0)
     assert stanley_heading(RouteOffset(1.0, 0.1, True), 4.0, lat) == pytest.approx(-0.1 - math.atan(0.2))
 
