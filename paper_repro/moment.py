@@ -25,7 +25,7 @@ import numpy as np
 
 from idvs.configio import ConfigError
 from idvs.control.config import LampCheckConfig
-from idvs.control.lamp_check import window_px
+from idvs.control.lamp_check import opponent_channels, window_px
 from idvs.control.planner import world_to_ego
 
 NEAR = (25.0, 12.0)  # [m] |x|, |y| of the returns kept per record, ego frame
@@ -187,13 +187,12 @@ def lamp_png(rec: dict, cfg: LampCheckConfig, out: Path, scale: int = 4) -> Path
     img = rec.get("lamp_image")
     if img is None:
         return None
-    w = img.astype(np.int16)
     r0, r1, c0, c1 = window_px(cfg, img.shape[0])
     red = np.zeros(img.shape[:2], bool)
     green = np.zeros(img.shape[:2], bool)
-    win = w[r0:r1, c0:c1]
-    red[r0:r1, c0:c1] = win[..., 0] - np.maximum(win[..., 1], win[..., 2]) >= cfg.red_margin
-    green[r0:r1, c0:c1] = win[..., 1] - win[..., 0] >= cfg.green_margin
+    red_px, green_px = opponent_channels(img[r0:r1, c0:c1].astype(np.int16))
+    red[r0:r1, c0:c1] = red_px >= cfg.red_margin
+    green[r0:r1, c0:c1] = green_px >= cfg.green_margin
     big = np.repeat(np.repeat(img, scale, 0), scale, 1).copy()
     for mask, colour in ((red, (255, 0, 255)), (green, (0, 255, 255))):
         m = np.repeat(np.repeat(mask, scale, 0), scale, 1)

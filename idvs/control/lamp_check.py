@@ -96,8 +96,7 @@ def read_lamp(focus: np.ndarray, cfg: LampCheckConfig, exposure: float | None = 
                          f"{img.shape[:2]}")
     r0, r1, c0, c1 = window_px(cfg, img.shape[0])
     w = img[r0:r1, c0:c1].astype(np.int16)
-    red_px = w[..., 0] - np.maximum(w[..., 1], w[..., 2])
-    green_px = w[..., 1] - w[..., 0]
+    red_px, green_px = opponent_channels(w)
     if cfg.side_on_px:
         red_px = drop_side_on(red_px, cfg.red_margin, cfg.side_on_px)
         green_px = drop_side_on(green_px, cfg.green_margin, cfg.side_on_px)
@@ -108,6 +107,12 @@ def read_lamp(focus: np.ndarray, cfg: LampCheckConfig, exposure: float | None = 
     white = (dusk or (cfg.white_lamp and not banded)) and white_green(w, sat, cfg)
     colour = not dusk and green_lit(red, green, cfg) and not (cfg.white_veto and sat.any())
     return LampReading(red, green, colour or white, red >= cfg.red_lit_margin, white, bool(sat.any()), dusk)
+
+
+def opponent_channels(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(h, w, 3) int RGB -> the per-pixel red R - max(G, B) and green G - R levels (the module docstring's peaks
+    are their maxima over the window)."""
+    return w[..., 0] - np.maximum(w[..., 1], w[..., 2]), w[..., 1] - w[..., 0]
 
 
 def drop_side_on(px: np.ndarray, level: int, side_on_px: int) -> np.ndarray:
