@@ -101,6 +101,7 @@ def _snapshot(world, agent, readings) -> dict:
             "route": _route_near(world.route.points, ego),
             "lidar_check": str(d.lidar_check), "path_source": d.path_source, "overtake": d.overtake,
             "route_weight": float(d.route_weight), "route_gate": d.route_gate,
+            "junction_ahead_m": float(d.junction_ahead_m),
             # the tracker's tracks, ego frame: x, y, speed, length (the overtake reads their speed)
             "tracks": _tracks(d.tracks, ego),
             # the truth, ego frame: x, y, heading, length, width, speed
@@ -127,7 +128,8 @@ def table(records: list[dict], radius: tuple[float, float] = (20.0, 8.0)) -> str
     for r in records:
         lines.append(f"t {r['t']:.2f}  ego ({r['ego'][0]:.1f}, {r['ego'][1]:.1f}) yaw {r['ego'][2]:.2f} v "
                      f"{r['ego'][3]:.1f}  {r['rule']}  d_safe {r['d_safe']:.1f}  overtake {r['overtake'] or '-'}  "
-                     f"route weight {r.get('route_weight', float('nan')):.2f} ({r.get('route_gate', '?')})  "
+                     f"route weight {r.get('route_weight', float('nan')):.2f} ({r.get('route_gate', '?')}, junction "
+                     f"{r.get('junction_ahead_m', float('nan')):.1f} m)  "
                      f"{r['lidar_check']}")
         for b in r["boxes"]:
             if abs(b[0]) < radius[0] and abs(b[1]) < radius[1]:

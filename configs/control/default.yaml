@@ -40,6 +40,7 @@ lateral:
   route_overtake_range_m: 30.0
   route_overtake_lane_m: 1.5
   route_overtake_speed: 1.0
+  route_intent_junction_m: 0.0  # [m] no overtake intent this close before a junction node (0: off; LateralConfig)
   route_max_m: .inf            # [m] no route keeping this far off the plan (.inf: no cap)
 longitudinal:
   waypoint_dt: 0.5            # [s] between predicted waypoints (2 Hz labels, TransFuser/InterFuser)

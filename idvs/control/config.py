@@ -129,6 +129,13 @@ class LateralConfig:
     route_overtake_range_m: float = 30.0  # [m] a standing track this far ahead in the lane allows an overtake
     route_overtake_lane_m: float = 1.5    # [m] ... within this of the reference
     route_overtake_speed: float = 1.0     # [m/s] ... moving slower than this
+    # [m] ... and no junction node of the plan this close ahead (RouteOffset.junction_ahead_m; 0 inside a junction):
+    # nearer, waypoints leaving the reference are a bend the model missed, not an overtake -- no overtake starts
+    # at a junction entry (overtake.junction_clear_m says the same for the perception overtake). 0 = the gate
+    # applies everywhere (the default). Seed 7001 (session 27, ControllerDebug.route_gate): the route's lane bent
+    # left 6 m over 25 m into a roundabout's entry where cars queued; the learned waypoints stayed straight, the
+    # intent gate read that as an overtake and dropped the route law 0.9-1.5 m off the lane, and the ego hit the kerb
+    route_intent_junction_m: float = 0.0
     # [m] beyond this |cross-track| the plan is no lane-keeping reference: the ego is off its lane (a junction
     # turn the waypoints missed) and a full-weight pull back sweeps across kerbs and pavements (inf: no cap)
     route_max_m: float = math.inf
@@ -152,10 +159,10 @@ class LateralConfig:
         require(self.route_gain > 0 and self.route_soft_speed > 0 and self.route_intent_m > 0
                 and self.route_bend_max > 0 and self.route_lane_change_m >= 0 and self.route_overtake_range_m > 0
                 and self.route_overtake_lane_m > 0 and self.route_overtake_speed > 0
-                and self.route_max_m > self.route_full_m
+                and self.route_intent_junction_m >= 0 and self.route_max_m > self.route_full_m
                 and (self.route_lane_change_after_m is None or self.route_lane_change_after_m >= 0),
                 "lateral: route gain, soft speed, intent, bend and overtake settings must be > 0, lane-change "
-                "distances >= 0, route_max_m > route_full_m")
+                "distances and route_intent_junction_m >= 0, route_max_m > route_full_m")
 
 
 @dataclass(frozen=True)

@@ -103,8 +103,9 @@ def route_keeping_weight(lat: LateralConfig, route: RouteOffset | None, waypoint
     """Weight in [0, 1] of the route law (``LateralConfig``): 0 without a usable reference, beyond
     ``route_max_m`` off it, or while an obstacle stands in the lane ahead (``lane_obstacle_ahead``) and the
     waypoint 2.5 s ahead leaves the reference by more than ``route_intent_m`` (``route.probe_cross_track`` when
-    measured, else that waypoint against the tangent line at the ego): an overtake the model means; else the
-    larger of the cross-track and heading-error ramps."""
+    measured, else that waypoint against the tangent line at the ego): an overtake the model means -- unless a
+    junction node of the plan is nearer than ``route_intent_junction_m``; else the larger of the cross-track and
+    heading-error ramps."""
     return route_keeping_gate(lat, route, waypoints, obstacle_ahead)[0]
 
 
@@ -119,7 +120,7 @@ def route_keeping_gate(lat: LateralConfig, route: RouteOffset | None, waypoints:
     off = route.probe_cross_track
     if off is None:
         off = float(_off_reference(route, waypoints[min(INTENT_WAYPOINT, len(waypoints) - 1)][None])[0])
-    if obstacle_ahead and abs(off) > lat.route_intent_m:
+    if obstacle_ahead and abs(off) > lat.route_intent_m and route.junction_ahead_m >= lat.route_intent_junction_m:
         return 0.0, "intent"
     return max(_ramp(abs(route.cross_track), lat.route_deadband_m, lat.route_full_m),
                _ramp(abs(route.heading_error), lat.route_deadband_rad, lat.route_full_rad)), "ramp"
@@ -203,6 +204,7 @@ class ControllerDebug:
     lamp: LampReading | None = None  # the focus view's lamp colours (lamp_check; None: not run)
     route_gate: str = "off"  # what set route_weight (route_keeping_gate; "off": no route keeping or an overtake,
     #                          "plan_path": the plan's path steered, full weight)
+    junction_ahead_m: float = math.inf  # [m] the plan's next junction node (RouteOffset; inf: none, no route)
 
     @property
     def occupancy(self) -> np.ndarray:
@@ -400,6 +402,7 @@ class HybridController:
             collision=col,
             path_source=path_source,
             route_gate=route_gate,
+            junction_ahead_m=math.inf if route is None else float(route.junction_ahead_m),
             unexplained=len(unexplained),
             lamp=lamp,
         )

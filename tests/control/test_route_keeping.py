@@ -185,6 +185,13 @@ def test_weight_and_stanley_by_hand():
     assert route_keeping_gate(capped, RouteOffset(-11.0, 0.3, True), wp) == (0.0, "cap")
     assert route_keeping_gate(lat, half, overtake) == (0.0, "intent")
     assert route_keeping_gate(lat, half, wp) == (pytest.approx(0.5), "ramp")
+    # no overtake the model means this close before a junction node: the waypoints missed a bend (seed 7001)
+    near_junction = replace(lat, route_intent_junction_m=30.0)
+    assert route_keeping_gate(near_junction, replace(half, junction_ahead_m=29.0), overtake) == (
+        pytest.approx(0.5), "ramp")
+    assert route_keeping_gate(near_junction, replace(half, junction_ahead_m=0.0), overtake)[1] == "ramp"  # inside
+    assert route_keeping_gate(near_junction, replace(half, junction_ahead_m=31.0), overtake) == (0.0, "intent")
+    assert route_keeping_gate(near_junction, half, overtake) == (0.0, "intent")  # no junction ahead (inf)
     # theta = -psi - atan(k e / (v + v_soft)) = -0.1 - atan(1.0 / 5.0)
     assert stanley_heading(RouteOffset(1.0, 0.1, True), 4.0, lat) == pytest.approx(-0.1 - math.atan(0.2))
 
