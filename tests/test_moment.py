@@ -22,6 +22,7 @@ def test_a_short_replay_records_what_the_check_saw(tmp_path):
         assert r["route"].shape[1] == 2 and np.hypot(*r["route"].T).min() < 2.0
         assert 0.0 <= r["route_weight"] <= 1.0
         assert r["route_gate"] in ("off", "no_reference", "cap", "intent", "ramp", "plan_path")
+        assert r["junction_ahead_m"] >= 0.0  # the plan's next junction node (inf: none)
     assert table(recs).count("\nt ") + 1 == len(recs)
     assert plot(recs, [recs[0]["t"]], tmp_path / "m.png").stat().st_size > 1000
     # the image the lamp check read (learned.yaml: the focus camera's 96 px render) and its reading, drawn x4

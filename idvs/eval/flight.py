@@ -20,6 +20,9 @@ Each trace row (``FIELDS``):
 - ``lamp_g``, ``lamp_r``: the focus view's green and red lamp peaks (idvs.control.lamp_check; None: not run);
 - ``lamp_lit``: the check's own verdict, 1 for a lit green (its source and margins, or the dusk white read), else 0
   (records before session 25 lack it).
+- ``route_w``, ``route_gate``: the route law's weight in the steering heading and what set it
+  (ControllerDebug.route_gate: no_reference / cap / intent / ramp / plan_path / off); ``junction_m`` [m]: the plan's
+  next junction node ahead (RouteOffset.junction_ahead_m; None: none) (records before session 28 lack all three).
 
 Agents without a controller debug (test fixtures) give rows of the control and the truth only (None
 elsewhere). Values are rounded to keep a record small (a context is ~40 rows).
@@ -41,7 +44,7 @@ from idvs.sim.types import LINE_A, LINE_B, LightCol
 
 FIELDS = ("t", "speed", "throttle", "brake", "steer", "rule", "path", "overtake", "p_red", "p_junction",
           "p_stop", "red_steps", "crossover_left", "d_safe", "light", "light_m", "cross_clear",
-          "lamp_g", "lamp_r", "lamp_lit")
+          "lamp_g", "lamp_r", "lamp_lit", "route_w", "route_gate", "junction_m")
 _STATE = {RED: "R", YELLOW: "Y", GREEN: "G"}
 
 
@@ -106,7 +109,10 @@ class FlightRecorder:
                None if d is None else _r(d.d_safe, 1), light, light_m,
                None if tr is None else int(tr.crossover_clear_steps),
                *((None, None, None) if d is None or d.lamp is None else
-                 (d.lamp.green, d.lamp.red, int(d.lamp.green_lit)))]
+                 (d.lamp.green, d.lamp.red, int(d.lamp.green_lit))),
+               *((None, None, None) if d is None else
+                 (_r(d.route_weight), d.route_gate,
+                  _r(d.junction_ahead_m, 1)))]
         self.rows.append(row)
 
     def attach(self, monitor) -> None:

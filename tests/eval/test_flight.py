@@ -1,10 +1,13 @@
 """The flight recorder: the trace before an infraction is attached to it and survives the record's JSON."""
 
 import json
+import math
+from types import SimpleNamespace
 
 import numpy as np
 
 from idvs.control.perception import Perception
+from idvs.control.safety import SafetyRule, TrafficDecision
 from idvs.eval.flight import FIELDS, FlightConfig, FlightRecorder, explain, governing_light
 from idvs.eval.infractions import RouteMonitor
 from idvs.eval.records import RouteRecord
@@ -51,6 +54,23 @@ def test_red_light_infraction_carries_the_seconds_before_it(suites, tmp_path):
     (tmp_path / "routes" / "r.json").write_text(json.dumps(back.to_json()))
     (line,) = explain([str(tmp_path)])
     assert line.startswith("r red_light") and "not seen" in line and "light R" in line
+
+
+def test_a_trace_row_carries_the_route_laws_weight_and_gate(suites):
+    """The route law's weight, what set it and the plan's next junction node are in each row (session 28: seed
+    7001's kerb strike needed a replay to learn its gate); no junction ahead (inf) is None, as JSON keeps it."""
+    w = _signal_world(suites, RED)
+    traffic = TrafficDecision(False, SafetyRule.NONE, 0, 0, "armed")
+    dbg = SimpleNamespace(rule=SafetyRule.NONE, path_source="waypoints", overtake="", d_safe=12.0, traffic=traffic,
+                          lamp=None, route_weight=0.333, route_gate="intent", junction_ahead_m=17.26)
+    agent = SimpleNamespace(controller_debug=lambda: dbg, last_perception=Perception.empty)
+    rec = FlightRecorder(FlightConfig(seconds=1.0, every=1))
+    rec.update(agent, w, _cruise(w))
+    dbg.junction_ahead_m = math.inf
+    rec.update(agent, w, _cruise(w))
+    rows = [dict(zip(FIELDS, r, strict=True)) for r in rec.rows]
+    assert (rows[0]["route_w"], rows[0]["route_gate"], rows[0]["junction_m"]) == (0.33, "intent", 17.3)
+    assert rows[1]["junction_m"] is None and rows[1]["rule"] == SafetyRule.NONE.value
 
 
 def test_records_without_context_still_load():
