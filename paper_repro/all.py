@@ -6,7 +6,7 @@ What runs (each part in its own sub-folder, its wall time recorded in ``index.js
 
 | part      | default (measure all)             | --quick                   | --records (no driving)  |
 |-----------|-----------------------------------|---------------------------|-------------------------|
-| table2    | interfuser_dvs + expert, town_long| interfuser_dvs, town_short| committed town_long     |
+| table2    | interfuser_dvs + expert, town_long| interfuser_dvs, town_short| committed town_long (+ interfuser) |
 | table1    | 4 agents, town_long 7001-7003     | committed seed records    | committed seed records  |
 | energy    | profiled on --data, else committed| committed profile         | committed profile       |
 | latency   | (the energy part's profile)       | committed profile         | committed profile       |
@@ -33,7 +33,7 @@ from idvs.configio import ConfigError
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results" / "closed_loop"
 RECORDS = {
-    "table2": ["town_long_interfuser_dvs_tiny.json", "town_long_expert.json"],
+    "table2": ["town_long_interfuser_dvs_tiny.json", "town_long_interfuser_tiny.json", "town_long_expert.json"],
     "table1": ["seeds7001-7003_expert.json", "seeds7001-7003_interfuser_tiny.json",
                "seeds7001-7003_interfuser_dvs_tiny.json", "seeds7001-7003_snn_aft_tiny.json"],
 }
