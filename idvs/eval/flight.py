@@ -110,9 +110,7 @@ class FlightRecorder:
                None if tr is None else int(tr.crossover_clear_steps),
                *((None, None, None) if d is None or d.lamp is None else
                  (d.lamp.green, d.lamp.red, int(d.lamp.green_lit))),
-               *((None, None, None) if d is None else
-                 (_r(d.route_weight), d.route_gate,
-                  _r(d.junction_ahead_m, 1)))]
+               *((None, None, None) if d is None else (_r(d.route_weight), d.route_gate, _r(d.junction_ahead_m, 1)))]
         self.rows.append(row)
 
     def attach(self, monitor) -> None:
