@@ -39,6 +39,9 @@ class SnnAftConfig(ModelConfig):
     time_encoding: Literal["time2vec", "sine"] = "time2vec"  # of each bin's dt to the frame (AFT source encoding)
     time_dim: int = 16  # Time2Vec / sine features before the projection to embed_dim
     aft_layers: int = 1  # fusion (joint attention) layers over slow + fast tokens
+    # "encoder": the AFT's layers start as the --init-from interfuser_dvs run's trained encoder layers (same
+    # shapes: the joint attention begins as the ANN's fusion of the frame tokens; session 29); "scratch": fresh
+    aft_init: Literal["scratch", "encoder"] = "scratch"
     rate_reg_weight: float = 0.0  # firing-rate regulariser: + w * mean over neurons of the firing rate (ours)
 
     def __post_init__(self) -> None:
@@ -53,6 +56,7 @@ class SnnAftConfig(ModelConfig):
                 f"{self.time_encoding!r}")
         require(self.time_dim >= 2 and self.time_dim % 2 == 0, "time_dim: need an even number >= 2")
         require(self.aft_layers >= 1, "aft_layers: need >= 1")
+        require(self.aft_init in ("scratch", "encoder"), f"aft_init: 'scratch' or 'encoder', got {self.aft_init!r}")
         require(self.rate_reg_weight >= 0.0, "rate_reg_weight: must be >= 0")
 
     @property

@@ -201,9 +201,15 @@ class SnnAft(nn.Module):
         from the ANN DVS backbone only with ``snn_init: ann``."""
         if self.cfg.snn_init == "scratch":
             state_dict = {k: v for k, v in state_dict.items() if not k.startswith("dvs_backbone.")}
+        if self.cfg.aft_init == "encoder" and not any(k.startswith("aft.layers.") for k in state_dict):
+            enc = {"aft.layers." + k.removeprefix("encoder.layers."): v for k, v in state_dict.items()
+                   if k.startswith("encoder.layers.")}
+            state_dict = {k: v for k, v in state_dict.items() if not k.startswith("encoder.layers.")} | enc
         report = init_from_checkpoint(self, state_dict, transfer_dvs=False)
         n_snn = sum(k.startswith("dvs_backbone.") for k in report.loaded)
-        self.init_log.append(f"init_from: {report.summary()}; SEW-ResNet tensors from the ANN DVS backbone: {n_snn}")
+        n_aft = sum(k.startswith("aft.layers.") for k in report.loaded)
+        self.init_log.append(f"init_from: {report.summary()}; SEW-ResNet tensors from the ANN DVS backbone: {n_snn}; "
+                             f"AFT layer tensors: {n_aft}")
         return report
 
 

@@ -1,6 +1,6 @@
 """One markdown row per evaluation run (results.json): the Table 2 block with the std over its routes.
 
-    python -m paper_repro.rows RUN_DIR [RUN_DIR ...] [--md OUT.md]
+    python -m paper_repro.rows RUN [RUN ...] [--md OUT.md]      (RUN: an eval --out directory or a results JSON)
 
 DS / RC / IS are means over the run's routes +- their sample std (for a ``--seeds`` run of one route per
 seed: over seeds); infractions per km as the Leaderboard computes them; scenario C's visible -> brake median
@@ -22,8 +22,10 @@ def _pm(mean: float, std: float | None, fmt: str = ".2f") -> str:
     return f"{mean:{fmt}}" + ("" if std is None else f" +- {std:{fmt}}")
 
 
-def row(run_dir: str | Path) -> str:
-    d = json.loads((Path(run_dir) / "results.json").read_text())
+def row(run: str | Path) -> str:
+    """`run`: an ``idvs eval --out`` directory, or its results JSON (a committed record of docs/results/)."""
+    path = Path(run)
+    d = json.loads((path / "results.json" if path.is_dir() else path).read_text())
     m, s = d["meta"], d["suite"]
     k = s["per_km"]
     ends = [f["status"] for f in s["failed"]]

@@ -29,3 +29,4 @@ def test_a_row_carries_the_suite_means_stds_rates_and_reaction(tmp_path: Path):
     assert cells[10] == "2.00"  # sum over routes of n / completed km (the scorer's): 1 / 0.5 km
     assert cells[11] == "1/0/0" and cells[12] == "0.30 (2/2 braked)" and cells[13] == "25.0"
     assert HEADER.count("|") == HEADER_RULE.count("|")
+    assert row(tmp_path / "results.json") == line  # a committed record (the results JSON alone) reads the same

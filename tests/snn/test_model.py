@@ -106,6 +106,26 @@ def test_ann_to_snn_transfer():
     scratch = build_model(micro_snn_config(snn_init="scratch"))
     rep2 = scratch.init_from_state(sd)
     assert not any(k.startswith("dvs_backbone.") for k in rep2.loaded)
+    assert not any(k.startswith("aft.layers.") for k in rep.loaded)  # aft_init: scratch (the default)
+
+
+def test_aft_init_from_the_ann_encoder():
+    """aft_init: encoder -- the AFT's fusion layers start as the ANN's trained encoder layers, tensor for tensor."""
+    from idvs.models.interfuser import build_model as build_interfuser
+
+    torch.manual_seed(0)
+    ann = build_interfuser(micro_config())
+    snn = build_model(micro_snn_config(aft_init="encoder"))
+    rep = snn.init_from_state(ann.state_dict())
+    aft = {k.removeprefix("aft.layers."): v for k, v in snn.state_dict().items() if k.startswith("aft.layers.")}
+    enc = {k.removeprefix("encoder.layers."): v for k, v in ann.state_dict().items() if k.startswith("encoder.layers.")}
+    assert aft and aft.keys() == enc.keys()
+    for k, v in aft.items():
+        torch.testing.assert_close(v, enc[k])
+    assert all(f"aft.layers.{k}" in rep.loaded for k in aft)
+    assert "AFT layer tensors: " + str(len(aft)) in snn.init_log[-1]
+    with pytest.raises(ConfigError, match="aft_init"):
+        micro_snn_config(aft_init="ann")
 
 
 def test_config_roundtrip_and_registries():
