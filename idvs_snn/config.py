@@ -40,7 +40,8 @@ class SnnAftConfig(ModelConfig):
     time_dim: int = 16  # Time2Vec / sine features before the projection to embed_dim
     aft_layers: int = 1  # fusion (joint attention) layers over slow + fast tokens
     # "encoder": the AFT's layers start as the --init-from interfuser_dvs run's trained encoder layers (same
-    # shapes: the joint attention begins as the ANN's fusion of the frame tokens; session 29); "scratch": fresh
+    # shapes) and its pose / time projections at zero, so the joint attention begins as the ANN's fusion of the
+    # frame tokens (session 29); "scratch": fresh
     aft_init: Literal["scratch", "encoder"] = "scratch"
     rate_reg_weight: float = 0.0  # firing-rate regulariser: + w * mean over neurons of the firing rate (ours)
 

@@ -206,6 +206,15 @@ class SnnAft(nn.Module):
                    if k.startswith("encoder.layers.")}
             state_dict = {k: v for k, v in state_dict.items() if not k.startswith("encoder.layers.")} | enc
         report = init_from_checkpoint(self, state_dict, transfer_dvs=False)
+        if self.cfg.aft_init == "encoder":
+            # the source encoding's pose and time projections start at zero (unless loaded), so the fusion layers
+            # first see the frame tokens exactly as the ANN encoder did; both still learn (their inputs are not 0)
+            with torch.no_grad():
+                for name in ("pose", "time"):
+                    lin = getattr(self.aft.source, name)
+                    if f"aft.source.{name}.weight" not in report.loaded:
+                        lin.weight.zero_()
+                        lin.bias.zero_()
         n_snn = sum(k.startswith("dvs_backbone.") for k in report.loaded)
         n_aft = sum(k.startswith("aft.layers.") for k in report.loaded)
         self.init_log.append(f"init_from: {report.summary()}; SEW-ResNet tensors from the ANN DVS backbone: {n_snn}; "

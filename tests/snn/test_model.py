@@ -124,6 +124,11 @@ def test_aft_init_from_the_ann_encoder():
         torch.testing.assert_close(v, enc[k])
     assert all(f"aft.layers.{k}" in rep.loaded for k in aft)
     assert "AFT layer tensors: " + str(len(aft)) in snn.init_log[-1]
+    src = snn.aft.source
+    assert not any(p.abs().sum() for p in (src.pose.weight, src.pose.bias, src.time.weight, src.time.bias))
+    fresh = build_model(micro_snn_config())  # aft_init: scratch keeps the random projections
+    fresh.init_from_state(ann.state_dict())
+    assert fresh.aft.source.pose.weight.abs().sum() > 0
     with pytest.raises(ConfigError, match="aft_init"):
         micro_snn_config(aft_init="ann")
 
