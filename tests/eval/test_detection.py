@@ -103,11 +103,12 @@ def test_shipped_checkpoints_held_out_routes_are_the_common_ones(tmp_path: Path)
 
 @pytest.mark.slow
 def test_a_clip_gives_frame_outputs_and_per_bin_outputs_between_frames(suites):
-    """town_short's scenario-C route, interfuser and snn_aft watching the expert drive: she becomes visible
-    after she steps out; interfuser has one output per 50 ms step, snn_aft one more per 25 ms event bin
-    between frames (its cached path), on the same steps."""
+    """town_short's scenario-C route, interfuser_dvs and snn_aft (both on the tiny_focus rig since session 29)
+    watching the expert drive: she becomes visible after she steps out; interfuser_dvs has one output per 50 ms
+    step, snn_aft one more per 25 ms event bin between frames (its cached path), on the same steps."""
     (clip,) = D.suite_clips(suites["town_short"])[:1]
-    r = D.run_clip(clip, {"interfuser": SHIPPED["interfuser"], "snn_aft": SHIPPED["snn_aft"]}, max_steps=200)
+    r = D.run_clip(clip, {"interfuser_dvs": SHIPPED["interfuser_dvs"], "snn_aft": SHIPPED["snn_aft"]},
+                   max_steps=200)
     assert r["t_trigger_s"] is not None and r["t_visible_s"] > r["t_trigger_s"] and r["camera"] == "rgb"
-    n_frame, n_snn = r["models"]["interfuser"]["outputs"], r["models"]["snn_aft"]["outputs"]
+    n_frame, n_snn = r["models"]["interfuser_dvs"]["outputs"], r["models"]["snn_aft"]["outputs"]
     assert n_frame == r["steps"] > 20 and n_snn == 2 * n_frame - 1
