@@ -171,6 +171,16 @@ def cmd_repro(args: argparse.Namespace) -> int:
                  args.out or "runs/repro/ablation", args.max_routes, args.max_steps, not args.quiet,
                  command=" ".join(sys.argv))
         return 0
+    if args.target == "models":
+        from paper_repro.ablation_models import train_models
+
+        _refuse(args, "models", ("quick", "checkpoint", "sources"), "it trains the ablation's models by the recipe "
+                "in --config (default configs/train/ablation_models.yaml)")
+        if not args.data:
+            raise ConfigError("repro models: --data DIR (a dataset collected on the tiny_focus rig) is required")
+        train_models(args.data, args.config, args.out or "runs/repro/models",
+                     [n for n in args.only.split(",") if n] if args.only else None, args.max_steps, not args.quiet)
+        return 0
     if args.target == "scenarios":
         from paper_repro.scenarios import DEFAULT_AGENTS, scenarios
 
@@ -513,7 +523,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("repro", help="the paper's tables from closed-loop runs: table1 (the leaderboard comparison, "
                                       "our agents over seeds), table2 (the detailed results beside the paper's)")
     rp.add_argument("target", choices=["table1", "table2", "energy", "latency", "attention", "delay", "scenarios",
-                                           "ablation", "all"])
+                                           "ablation", "models", "all"])
     rp.add_argument("--agent", type=nonempty, default=None,
                     help="comma-separated agents, one column each (default interfuser_dvs, none with --from)")
     rp.add_argument("--suite", type=nonempty, default=None, help="default town_long (--quick: town_short)")
@@ -530,18 +540,22 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--checkpoint", type=nonempty, default=None,
                     help="table2: weights for the (single) --agent; attention: the model (default interfuser_dvs)")
     rp.add_argument("--max-routes", type=int_at_least(1), default=None, help="only the first K routes")
-    rp.add_argument("--max-steps", type=int_at_least(1), default=None, help="stop each route after N steps (smoke)")
+    rp.add_argument("--max-steps", type=int_at_least(1), default=None,
+                    help="stop each route after N steps (smoke); models: each stage after N optimizer steps")
     rp.add_argument("--profile", type=nonempty, default=None,
                     help="energy / latency: an `idvs profile energy --json` file (default: docs/results/"
                          "energy_tiny.json)")
-    rp.add_argument("--data", type=nonempty, default=None, help="energy / latency: profile the models on this "
-                    "dataset now instead of reading --profile")
+    rp.add_argument("--data", type=nonempty, default=None, help="models: the training data; energy / latency: "
+                    "profile the models on this dataset now instead of reading --profile")
     rp.add_argument("--frames", type=int_at_least(1), default=None,
                     help="energy / latency with --data: frames (default 32); attention: frames (default 512)")
     rp.add_argument("--delays", type=nonempty, default=None, metavar="MS,...",
                     help="delay: action delays in ms and/or 'measured' (default 0,50,100,200)")
     rp.add_argument("--config", type=nonempty, default=None,
-                    help="ablation: its conditions, faults and variants (default configs/eval/ablation.yaml)")
+                    help="ablation: its conditions, faults and variants (default configs/eval/ablation.yaml); "
+                         "models: the training recipe (default configs/train/ablation_models.yaml)")
+    rp.add_argument("--only", type=nonempty, default=None, metavar="STAGE,...",
+                    help="models: train only these stages of the recipe")
     rp.add_argument("--quiet", action="store_true", help="no progress bar")
     rp.set_defaults(fn=cmd_repro)
 

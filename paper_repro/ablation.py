@@ -7,15 +7,17 @@ Rows are conditions: each lighting condition of the config (noon, dusk, night, g
 through a ``lighting_override`` suite; ``tunnel``: the suite's recipe on the same seeds with every route through
 a tunnel) and each sensor fault (``idvs eval --fault``) on the config's ``fault_condition``. Columns are the
 config's variants (default: ``interfuser`` without DVS, ``interfuser_dvs`` with it; ``--agent`` replaces them
-by agents on their shipped checkpoints). Every cell is one closed-loop run in ``OUT/runs/<variant>_<row>``, so a
-rerun of the same command resumes, then only tabulates; a fault on a sensor the agent does not have (a DVS fault
-for ``interfuser``) is no cell, with the reason in the table.
+by agents on their shipped checkpoints), each on its own ``checkpoint`` if it names one and on every row or only
+its ``rows``; ``pairs`` name the difference columns (default: the last variant minus the first).
+configs/eval/ablation_models.yaml is the ablation of models trained by one recipe (``idvs repro models``,
+paper_repro/ablation_models.py): without / with DVS, DVS from RGB vs from scratch, the camera-only pair.
+Every cell is one closed-loop run in ``OUT/runs/<variant>_<row>``, so a rerun of the same command resumes, then
+only tabulates; a fault on a sensor the agent does not have (a DVS fault for ``interfuser``) is no cell, with the
+reason in the table.
 
 Writes ``ablation.md``, ``ablation.csv``, ``ablation.json`` (every cell's DS / RC / IS with their std over the
 routes, its run directory, commit, checkpoint and fault) and ``ablation.png`` (DS per row, one bar per variant),
-and the generated suites under ``OUT/suites/``. Not yet here (their models are not trained): the DVS branch
-initialised from RGB vs from scratch, and the camera-only ``rgb`` / ``rgb_dvs`` pair (``PENDING``); a variant
-with its own checkpoint in the config measures the first once it exists.
+and the generated suites under ``OUT/suites/``; the config's ``pending`` notes end the table.
 """
 
 from __future__ import annotations
@@ -26,14 +28,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from idvs.configio import CONFIG_DIR, ConfigError, from_dict, read_yaml, require
+from idvs.configio import CONFIG_DIR, ConfigError, load, read_yaml, require
 from paper_repro.runs import dict_csv
 
 DEFAULT_CONFIG = CONFIG_DIR / "eval" / "ablation.yaml"
 LIGHTING_CONDITIONS = ("noon", "dusk", "night", "glare")  # idvs.sim.routes.LIGHTING_PRESETS
 TUNNEL = "tunnel"
-PENDING = ("DVS branch initialised from RGB (§3.7) vs from scratch: no from-scratch interfuser_dvs checkpoint yet",
-           "camera-only pair (rgb / rgb_dvs, no LiDAR, same recipe): not trained yet")
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,7 @@ class Variant:
     name: str
     agent: str
     checkpoint: str | None = None
+    rows: list[str] | None = None  # only these rows (condition / fault names); None = every row
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,9 @@ class AblationConfig:
     fault_condition: str = "noon"
     faults: list[str] = field(default_factory=list)  # idvs.sensors.faults.parse_fault strings
     variants: list[Variant] = field(default_factory=list)
+    # difference columns [a, b]: a's DS minus b's per row (None: the last variant minus the first)
+    pairs: list[list[str]] | None = None
+    pending: list[str] = field(default_factory=list)  # what this config does not measure (the table's last line)
 
     def __post_init__(self) -> None:
         known = (*LIGHTING_CONDITIONS, TUNNEL)
@@ -63,6 +67,9 @@ class AblationConfig:
         names = [v.name for v in self.variants]
         require(len(set(names)) == len(names), f"ablation: variant names repeat: {names}")
         require(bool(self.conditions) or bool(self.faults), "ablation: no condition and no fault")
+        for pair in self.pairs or []:
+            require(len(pair) == 2 and all(n in names for n in pair),
+                    f"ablation: pair {pair} must name two of the variants {names}")
 
 
 def load_ablation_config(path: str | Path | None = None) -> AblationConfig:
@@ -70,12 +77,13 @@ def load_ablation_config(path: str | Path | None = None) -> AblationConfig:
     from idvs.sensors.faults import parse_fault
 
     p = Path(path) if path else DEFAULT_CONFIG
-    data = read_yaml(p)
-    if not isinstance(data, dict) or "ablation" not in data:
-        raise ConfigError(f"{p}: missing section 'ablation'")
-    cfg = from_dict(AblationConfig, data["ablation"], where=f"{p}:ablation")
+    cfg = load(AblationConfig, p, "ablation")
     for f in cfg.faults:
         parse_fault(f)
+    known = [r.name for r in rows_of(cfg)]
+    for v in cfg.variants:
+        for r in v.rows or []:
+            require(r in known, f"{p}: variant {v.name!r} lists row {r!r}, not one of {known}")
     return cfg
 
 
@@ -136,12 +144,15 @@ def _cell(variant: Variant, row: Row, run: Path, col) -> dict:
             "commit": col.provenance.get("commit"), "checkpoint": col.provenance.get("checkpoint"), "skipped": None}
 
 
-def markdown(cells: list[dict], suite: str) -> str:
+def markdown(cells: list[dict], suite: str, pairs: Sequence[Sequence[str]] | None = None,
+             pending: Sequence[str] = ()) -> str:
+    """The DS table: one column per variant, one per difference pair (default: the last variant minus the first)."""
     variants = list(dict.fromkeys(c["variant"] for c in cells))
     rows = list(dict.fromkeys(c["row"] for c in cells))
     by = {(c["row"], c["variant"]): c for c in cells}
-    diff = len(variants) >= 2
-    head = ["condition", *variants] + ([f"{variants[-1]} - {variants[0]}"] if diff else [])
+    pairs = [tuple(p) for p in pairs] if pairs is not None else \
+        ([(variants[-1], variants[0])] if len(variants) >= 2 else [])
+    head = ["condition", *variants] + [f"{a} - {b}" for a, b in pairs]
     lines = [f"DS +- std over routes per condition, ours: {suite} (idvs repro ablation)", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
@@ -156,14 +167,16 @@ def markdown(cells: list[dict], suite: str) -> str:
                 out.append(f"n/a ({c['skipped']})")
             else:
                 out.append(f"{c['DS']:.1f}" + (f" +- {c['DS_std']:.1f}" if c["DS_std"] is not None else ""))
-        if diff:
-            a, b = by.get((r, variants[-1])), by.get((r, variants[0]))
+        for va, vb in pairs:
+            a, b = by.get((r, va)), by.get((r, vb))
             ok = a and b and not a["skipped"] and not b["skipped"]
             out.append(f"{a['DS'] - b['DS']:+.1f}" if ok else "-")
         lines.append(f"| {label} | " + " | ".join(out) + " |")
     lines += ["", "RC % / IS per cell: ablation.csv. The tunnel row drives other routes (each through a tunnel) than "
-              "the lighting rows; faults act from onset for the given seconds (idvs.sensors.faults).",
-              "Not yet measured: " + "; ".join(PENDING) + "."]
+              "the lighting rows; faults act from onset for the given seconds (idvs.sensors.faults). '-': a row "
+              "the variant does not drive (its `rows` in the config)."]
+    if pending:
+        lines.append("Not yet measured: " + "; ".join(pending) + ".")
     return "\n".join(lines) + "\n"
 
 
@@ -220,6 +233,8 @@ def ablation(config: str | Path | None = None, agents: Sequence[str] | None = No
     cells: list[dict] = []
     for row in rows_of(cfg):
         for v in variants:
+            if v.rows is not None and row.name not in v.rows:
+                continue
             run = out / "runs" / f"{v.name}_{row.name}"
             faults = (parse_fault(row.fault),) if row.fault else ()
             say(f"{v.name} ({v.agent}) on {suites[row.condition].stem}"
@@ -239,14 +254,16 @@ def ablation(config: str | Path | None = None, agents: Sequence[str] | None = No
     out.mkdir(parents=True, exist_ok=True)
     paths = {"md": out / "ablation.md", "csv": out / "ablation.csv", "json": out / "ablation.json",
              "png": out / "ablation.png"}
-    paths["md"].write_text(markdown(cells, base))
+    pairs = cfg.pairs if not agents else None
+    pending = list(cfg.pending)
+    paths["md"].write_text(markdown(cells, base, pairs, pending))
     paths["csv"].write_text(csv_text(cells))
     from idvs.eval.run_manifest import _git_commit
 
     paths["json"].write_text(json.dumps({
         "suite": base, "seeds": list(seeds) if seeds else None, "config": str(Path(config) if config else
                                                                                DEFAULT_CONFIG),
-        "variants": [vars(v) for v in variants], "cells": cells, "pending": list(PENDING),
+        "variants": [vars(v) for v in variants], "pairs": pairs, "cells": cells, "pending": pending,
         "generated": {"commit": _git_commit(), "command": command, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}},
         indent=1))
     plot(cells, paths["png"], base)
@@ -254,5 +271,5 @@ def ablation(config: str | Path | None = None, agents: Sequence[str] | None = No
     return paths
 
 
-__all__ = ["AblationConfig", "PENDING", "Variant", "ablation", "condition_suite", "load_ablation_config", "rows_of"]
+__all__ = ["AblationConfig", "Variant", "ablation", "condition_suite", "load_ablation_config", "rows_of"]
 

@@ -18,7 +18,8 @@ What runs (each part in its own sub-folder, its wall time recorded in ``index.js
 The committed records are the results JSONs of ``docs/results/closed_loop/`` (each with its manifest: commit,
 configs, seeds, checkpoint sha256), listed in ``RECORDS``; a part whose record is missing is skipped, and
 the page says so. ``scenarios``, ``delay`` and ``ablation`` (town_short per agent and condition) run in the
-default mode only; the ablation's camera-only pair is not trained yet (paper_repro.ablation.PENDING).
+default mode only; the ablation of the models trained by one recipe (camera-only pair, DVS from scratch) is
+``idvs repro ablation --config configs/eval/ablation_models.yaml`` after ``idvs repro models``.
 """
 
 from __future__ import annotations

@@ -57,7 +57,8 @@ def test_default_config_rows_and_refusals(tmp_path):
 def test_repro_ablation_drives_each_cell_and_skips_faults_on_missing_sensors(tmp_path):
     cfg = tmp_path / "abl.yaml"
     cfg.write_text("ablation:\n  suite: town_short\n  conditions: [night]\n  faults: [rgb_black:rgb:0:5]\n"
-                   "  variants:\n    - {name: priv, agent: expert}\n    - {name: rgb, agent: interfuser}\n")
+                   "  variants:\n    - {name: priv, agent: expert}\n    - {name: rgb, agent: interfuser}\n"
+                   "  pending: [the rest]\n")
     out = tmp_path / "o"
     argv = ["repro", "ablation", "--config", str(cfg), "--max-routes", "1", "--max-steps", "30", "--workers", "1",
             "--out", str(out), "--quiet"]
@@ -73,7 +74,7 @@ def test_repro_ablation_drives_each_cell_and_skips_faults_on_missing_sensors(tmp
     assert "rgb_black:rgb:0:5" in json.dumps(man["identity"]["faults"])
     md = (out / "ablation.md").read_text()
     assert "| rgb_black (rgb_black:rgb:0:5, noon) | n/a (no sensor rgb) |" in md and "rgb - priv" in md
-    assert "Not yet measured" in md and (out / "ablation.png").stat().st_size > 5000
+    assert "Not yet measured: the rest." in md and (out / "ablation.png").stat().st_size > 5000
     files = sorted((out / "runs").rglob("routes/*.json"))
     mtimes = [f.stat().st_mtime_ns for f in files]
     assert main(argv) == 0  # a rerun only tabulates
@@ -84,3 +85,30 @@ def test_repro_ablation_refuses_options_it_does_not_take(tmp_path):
     p = subprocess.run([sys.executable, "-m", "idvs.cli", "repro", "ablation", "--checkpoint", "x.safetensors",
                         "--out", str(tmp_path / "o")], capture_output=True, text=True)
     assert p.returncode == 2 and "--checkpoint not for ablation" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_pairs_rows_and_the_models_config(tmp_path):
+    from paper_repro.ablation import markdown
+
+    cfg = load_ablation_config("configs/eval/ablation_models.yaml")
+    assert [v.name for v in cfg.variants] == ["without_dvs", "with_dvs", "dvs_scratch", "rgb", "rgb_dvs"]
+    assert all(v.checkpoint and v.checkpoint.startswith("checkpoints/ablation/") for v in cfg.variants)
+    assert cfg.pairs == [["with_dvs", "without_dvs"], ["with_dvs", "dvs_scratch"], ["rgb_dvs", "rgb"]]
+    p = tmp_path / "a.yaml"
+    for body, msg in [("variants: [{name: a, agent: expert}]\n  pairs: [[a, b]]", "pair"),
+                      ("variants: [{name: a, agent: expert, rows: [fog]}]", "row 'fog'")]:
+        p.write_text(f"ablation:\n  {body}\n")
+        with pytest.raises(ConfigError, match=msg):
+            load_ablation_config(p)
+
+    def cell(row, variant, ds):
+        return {"row": row, "condition": row, "fault": None, "variant": variant, "DS": ds, "DS_std": None,
+                "skipped": None}
+
+    cells = [cell("noon", "a", 50.0), cell("noon", "b", 70.0), cell("noon", "c", 40.0), cell("night", "a", 20.0),
+             cell("night", "b", 65.0)]  # c drives noon only (its rows)
+    md = markdown(cells, "town_short", [["b", "a"], ["b", "c"]], ["x not run"])
+    assert "| condition | a | b | c | b - a | b - c |" in md
+    assert "| noon | 50.0 | 70.0 | 40.0 | +20.0 | +30.0 |" in md and "| night | 20.0 | 65.0 | - | +45.0 | - |" in md
+    assert md.rstrip().endswith("Not yet measured: x not run.")
+    assert "| noon | 50.0 | 70.0 | 40.0 | -10.0 |" in markdown(cells, "town_short")  # default: last minus first

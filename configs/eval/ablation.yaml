@@ -16,3 +16,6 @@ ablation:
   variants:                        # one column each: an agent, optionally on other weights than its shipped ones
     - {name: without_dvs, agent: interfuser}
     - {name: with_dvs, agent: interfuser_dvs}
+  pending:                         # what this config does not measure (the table's last line)
+    - "a fair pair: the shipped interfuser is on the tiny rig (no focus camera, no lamp check), interfuser_dvs on
+      tiny_focus -- configs/eval/ablation_models.yaml compares models trained by one recipe on one rig"

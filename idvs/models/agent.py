@@ -14,6 +14,9 @@ A checkpoint is a weights ``.safetensors`` file (fp32 or fp16) whose metadata ho
 trainer writes it), or a training run directory. Its recorded sensor hash must equal this code's sensors
 (``idvs.sensors.provenance``): a model never drives with sensors it was not trained on.
 
+A model without LiDAR (camera-only, ``configs/model/rgb_*.yaml``) drives without the controller's LiDAR check
+(``lidar_check.enabled`` is switched off at setup), so nothing the agent does depends on the LiDAR.
+
 Each step records wall ms per component (``preprocess``, each backbone, ``tokenizer``, ``encoder``,
 ``decoder``, ``heads``, ``decode``, ``controller``, ``step``); ``latency_summary()`` gives p50 / p95.
 """
@@ -22,7 +25,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -141,6 +144,10 @@ class InterFuserAgent(AutonomousAgent):
         ctl = raw.get("controller")  # a path, or (a frozen config, ``frozen_config``) the resolved mapping itself
         self.cfg = controller_config_from_dict(ctl, source=f"{config}: controller") if isinstance(ctl, dict) \
             else load_controller_config(ctl or LEARNED_CONFIG_PATH)
+        if not mc.lidar and self.cfg.lidar_check.enabled:
+            # a camera-only model (configs/model/rgb_*): its agent reads no LiDAR either, so the controller's LiDAR
+            # check of the boxes is off (frozen_config records the switch); the rig still mounts the LiDAR
+            self.cfg = replace(self.cfg, lidar_check=replace(self.cfg.lidar_check, enabled=False))
         heading = (json.loads(meta.get("model_config") or "{}").get("loss") or {}).get("density_heading", "direction")
         if heading == "axis" and self.cfg.tracker.velocity_source == "detection":
             raise ConfigError(f"{ckpt}: its density map gives box axes, not directions of travel (loss "

@@ -181,3 +181,25 @@ def test_with_lamp_check_the_agent_hands_its_focus_view_to_the_controller(suites
     assert InterFuserAgent.lamp_exposure(agent, read) == read[EXPOSURE_KEY][1][cam] > 0
     assert InterFuserAgent.lamp_exposure(agent, {k: v for k, v in read.items() if k != EXPOSURE_KEY}) is None
     assert InterFuserAgent.lamp_exposure(tiny, {EXPOSURE_KEY: (0, {"rgb": 2e-3})}) == 2e-3
+
+
+@pytest.mark.parametrize("name, cls", [("rgb_tiny_focus_light", InterFuserAgent),
+                                       ("rgb_dvs_tiny_focus_light", InterFuserDVSAgent)])
+def test_a_camera_only_agent_reads_no_lidar(suites, tmp_path, name, cls):
+    """The camera-only pair (issue 15): no LiDAR in the model and none in the controller -- learned.yaml's LiDAR
+    check is switched off at setup (and recorded), and the controls are the same whatever the LiDAR returns."""
+    agent = _agent(cls, _checkpoint(tmp_path, name))
+    assert not agent.model.cfg.lidar and agent.model.cfg.density_bev == 0
+    assert not agent.cfg.lidar_check.enabled and agent.frozen_config()["controller"]["lidar_check"]["enabled"] is False
+    with_lidar = _agent(InterFuserDVSAgent, _checkpoint(tmp_path, "interfuser_dvs_tiny_focus_light"))
+    assert with_lidar.cfg.lidar_check.enabled  # learned.yaml: on for a model with LiDAR
+    world = World(suites["town_short"][0])
+    reads = [SensorSuite.from_rig(agent.rig, world, fault_seed=1).read()]
+    reads.append({**reads[0], "lidar": (reads[0]["lidar"][0], reads[0]["lidar"][1][:0])})  # every point lost
+    controls = []
+    for r in reads:
+        a = _agent(cls, agent.checkpoint_path)
+        a.set_global_plan(global_plan(world.route))
+        controls.append([a.run_step(r, 0.05 * k) for k in range(2)])
+    assert controls[0] == controls[1]
+    assert "lidar_backbone" not in a.latency_summary()
