@@ -204,6 +204,8 @@ def explain(paths: list[str]) -> list[str]:
             sorted(p.glob("*.json")) if p.is_dir() else [p]
     lines = []
     for f in files:
+        if not f.is_file():
+            raise FileNotFoundError(f"{f}: not a run directory, routes/ folder, route JSON or results.json")
         d = json.loads(f.read_text())
         for rec in d.get("routes", [d]) if "routes" in d else [d]:
             for inf in rec.get("infractions", []):
@@ -219,10 +221,25 @@ def explain(paths: list[str]) -> list[str]:
     return lines
 
 
-if __name__ == "__main__":  # python -m idvs.eval.flight RUN_DIR...
+def main(argv: list[str] | None = None) -> int:
+    """``python -m idvs.eval.flight RUN [RUN ...]``: `explain`'s lines; a missing path is one stderr line, rc 2."""
+    import argparse
     import sys
 
-    print("\n".join(explain(sys.argv[1:])))
+    ap = argparse.ArgumentParser(description="one line per infraction of idvs eval route records: type, time and, "
+                                             "for red lights, the flight recorder's verdict")
+    ap.add_argument("paths", nargs="+", help="run directories, routes/ folders, route JSONs or results.json files")
+    args = ap.parse_args(argv)
+    try:
+        print("\n".join(explain(args.paths)))
+    except FileNotFoundError as e:
+        print(f"idvs.eval.flight: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":  # python -m idvs.eval.flight RUN_DIR...
+    raise SystemExit(main())
 
 
 __all__ = ["FIELDS", "FlightConfig", "FlightRecorder", "explain", "governing_light", "red_light_cause", "rows_of"]

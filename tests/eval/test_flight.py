@@ -139,3 +139,16 @@ def test_a_crossover_the_lamp_check_started_is_named_so():
     keys += ("lamp_lit",)
     assert red_light_cause(ctx([r[:6] + (95, 20, 0) for r in rows])) == "forced crossover"
     assert red_light_cause(ctx([r[:6] + (18, 62, 1) for r in rows])) == "lamp release"
+
+
+def test_the_command_line_explains_a_record_and_refuses_a_missing_path(tmp_path, capsys):
+    import json
+
+    from idvs.eval.flight import main
+
+    rec = {"route_id": "r0", "infractions": [{"type": "collision_layout", "t": 3.5}]}
+    (tmp_path / "r0.json").write_text(json.dumps(rec))
+    assert main([str(tmp_path)]) == 0
+    assert capsys.readouterr().out.split() == ["r0", "collision_layout", "t", "3.5", "(no", "context)"]
+    assert main([str(tmp_path / "none.json")]) == 2
+    assert "none.json: not a run directory" in capsys.readouterr().err
