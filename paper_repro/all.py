@@ -34,7 +34,8 @@ from idvs.configio import ConfigError
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results" / "closed_loop"
 RECORDS = {
-    "table2": ["town_long_interfuser_dvs_tiny.json", "town_long_interfuser_tiny.json", "town_long_expert.json"],
+    "table2": ["town_long_interfuser_dvs_tiny.json", "town_long_interfuser_tiny.json", "town_long_snn_aft_tiny.json",
+               "town_long_expert.json"],
     "table1": ["seeds7001-7003_expert.json", "seeds7001-7003_interfuser_tiny.json",
                "seeds7001-7003_interfuser_dvs_tiny.json", "seeds7001-7003_snn_aft_tiny.json"],
 }
