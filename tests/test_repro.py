@@ -175,7 +175,7 @@ def test_repro_all_from_the_committed_records(tmp_path, capsys):
     page = (out / "index.html").read_text()
     assert 'href="table2/table2.md"' in page and 'src="energy/energy.png"' in page and "Driving Score" in page
     t2 = json.loads((out / "table2" / "table2.json").read_text())
-    assert [c["agent"] for c in t2["columns"]] == ["interfuser_dvs", "interfuser", "expert"]
+    assert [c["agent"] for c in t2["columns"]] == ["interfuser_dvs", "interfuser", "snn_aft", "expert"]
     capsys.readouterr()
 
 
