@@ -82,7 +82,7 @@ def train_models(data: str | Path, recipe_path: str | Path | None = None, out_di
                  say=print) -> dict:
     """Train (or resume, or skip) every stage (module doc); returns the ``recipe.json`` record."""
     from idvs.train.export import export_checkpoint
-    from idvs.train.trainer import STATE, train
+    from idvs.train.trainer import STATE, SUMMARY, train
 
     recipe = load_recipe(recipe_path)
     names = [s.name for s in recipe.stages]
@@ -100,8 +100,9 @@ def train_models(data: str | Path, recipe_path: str | Path | None = None, out_di
         status = stage_status(run)
         parent = None if s.init_from is None else out / s.init_from
         if wanted and status != "finished":
-            if parent is not None and stage_status(parent) != "finished":
-                say(f"{s.name}: waits for {s.init_from} ({stage_status(parent)})")
+            parent_status = None if parent is None else stage_status(parent)
+            if parent_status not in (None, "finished"):
+                say(f"{s.name}: waits for {s.init_from} ({parent_status})")
                 entry["status"] = f"waits for {s.init_from}"
                 record["stages"].append(entry)
                 continue
@@ -117,14 +118,14 @@ def train_models(data: str | Path, recipe_path: str | Path | None = None, out_di
             status = stage_status(run)
         entry["status"] = status
         if status in ("finished", "stopped at max_steps"):
-            from idvs.train.trainer import SUMMARY
-
             summary = json.loads((run / SUMMARY).read_text())
             entry.update({k: summary.get(k) for k in ("command", "steps", "epochs", "train_s", "wall_s",
                                                       "samples_per_s")})
             entry["val_loss"] = (summary.get("val") or {}).get("loss")
         if status == "finished":
-            rec = export_checkpoint(run, s.name, out / "export")
+            rec_path = out / "export" / f"{s.name}.json"  # exported by an earlier call unless this one trained it
+            rec = json.loads(rec_path.read_text()) if rec_path.is_file() and "session_wall_s" not in entry \
+                else export_checkpoint(run, s.name, out / "export")
             entry["export"] = {"file": str(out / "export" / rec["file"]), "sha256": rec["sha256"]}
         record["stages"].append(entry)
     out.mkdir(parents=True, exist_ok=True)

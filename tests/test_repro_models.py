@@ -79,6 +79,9 @@ def test_stages_resume_wait_for_their_parent_and_export(focus_data, tmp_path):
     for e in (s1, s2):
         model, _, _ = load_checkpoint(e["export"]["file"])
         assert not model.cfg.lidar and bool(model.cfg.dvs_views) == (e["name"] == "s2")
+    exported = sorted((out / "export").iterdir())
+    mtimes = [f.stat().st_mtime_ns for f in exported]
     again = train_models(focus_data, recipe, out, progress=False, say=lambda *a: None)  # all finished: nothing runs
     assert all("session_wall_s" not in e for e in again["stages"])
+    assert [f.stat().st_mtime_ns for f in exported] == mtimes  # nor is anything exported again
     assert json.loads((out / "recipe.json").read_text())["stages"][1]["export"] == s2["export"]
