@@ -169,7 +169,7 @@ def cmd_repro(args: argparse.Namespace) -> int:
                 "--config (default configs/eval/ablation.yaml); --agent replaces them by shipped agents")
         ablation(args.config, _agent_list(args, []) or None, args.suite, args.seeds, args.workers,
                  args.out or "runs/repro/ablation", args.max_routes, args.max_steps, not args.quiet,
-                 command=" ".join(sys.argv))
+                 command=" ".join(sys.argv), records_only=args.records)
         return 0
     if args.target == "models":
         from paper_repro.ablation_models import train_models
@@ -531,7 +531,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the suite's recipe on these seeds (table1 default 7001,7002,7003)")
     rp.add_argument("--quick", action="store_true", help="town_short instead of town_long (all: table2 only)")
     rp.add_argument("--records", action="store_true",
-                    help="all: every table from the committed records in docs/results (no driving)")
+                    help="all: every table from the committed records in docs/results (no driving); ablation: "
+                         "tabulate the cells finished or recorded in the config's `records` folder, drive none")
     rp.add_argument("--workers", type=int_at_least(1), default=2)
     rp.add_argument("--out", type=nonempty, default=None,
                     help="tables and the runs (default runs/repro/<target>; rerun the same command to resume)")

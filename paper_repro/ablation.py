@@ -2,6 +2,7 @@
 
     idvs repro ablation [--config configs/eval/ablation.yaml] [--agent interfuser,interfuser_dvs] [--suite S]
                         [--seeds ...] [--workers 2] [--out runs/repro/ablation] [--max-routes K] [--max-steps N]
+                        [--records]
 
 Rows are conditions: each lighting condition of the config (noon, dusk, night, glare on the suite's own routes
 through a ``lighting_override`` suite; ``tunnel``: the suite's recipe on the same seeds with every route through
@@ -14,6 +15,14 @@ paper_repro/ablation_models.py): without / with DVS, DVS from RGB vs from scratc
 Every cell is one closed-loop run in ``OUT/runs/<variant>_<row>``, so a rerun of the same command resumes, then
 only tabulates; a fault on a sensor the agent does not have (a DVS fault for ``interfuser``) is no cell, with the
 reason in the table.
+
+The config's ``records`` folder (committed, under docs/results/) keeps every finished cell as
+``<variant>_<row>.json`` + ``.manifest.json`` (paper_repro.runs.record_run): a rerun in a fresh OUT -- on another
+machine, in a later session -- restores each recorded cell into OUT/runs (paper_repro.runs.restore_run; the
+evaluator checks its identity: a record of another checkpoint or config is refused, one line) instead of driving
+it, so the hours of driving can be spread over sessions; ``--records`` drives nothing and tabulates the recorded
+and finished cells, the others "not yet driven". A cell keeps the CPU fingerprint of the machine that drove it in
+its manifest (a drive reproduces only per fingerprint).
 
 Writes ``ablation.md``, ``ablation.csv``, ``ablation.json`` (every cell's DS / RC / IS with their std over the
 routes, its run directory, commit, checkpoint and fault) and ``ablation.png`` (DS per row, one bar per variant),
@@ -31,6 +40,7 @@ from pathlib import Path
 from idvs.configio import CONFIG_DIR, ConfigError, load, read_yaml, require
 from paper_repro.runs import dict_csv
 
+ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_CONFIG = CONFIG_DIR / "eval" / "ablation.yaml"
 LIGHTING_CONDITIONS = ("noon", "dusk", "night", "glare")  # idvs.sim.routes.LIGHTING_PRESETS
 TUNNEL = "tunnel"
@@ -56,6 +66,10 @@ class AblationConfig:
     # difference columns [a, b]: a's DS minus b's per row (None: the last variant minus the first)
     pairs: list[list[str]] | None = None
     pending: list[str] = field(default_factory=list)  # what this config does not measure (the table's last line)
+    # a folder (relative to the repository root) of committed cell records, <variant>_<row>.json + .manifest.json:
+    # a cell recorded there is restored into OUT/runs (and so checked and resumed, not driven again), and every
+    # finished cell is recorded there -- an ablation of many hours can be driven over several sessions / machines
+    records: str | None = None
 
     def __post_init__(self) -> None:
         known = (*LIGHTING_CONDITIONS, TUNNEL)
@@ -144,6 +158,26 @@ def _cell(variant: Variant, row: Row, run: Path, col) -> dict:
             "commit": col.provenance.get("commit"), "checkpoint": col.provenance.get("checkpoint"), "skipped": None}
 
 
+def _recorded_cell(variant: Variant, row: Row, run: Path, faults) -> dict:
+    """A cell without driving (``--records``): the finished run in `run`, or "not yet driven" / "no sensor"."""
+    from paper_repro.runs import column_from_results
+
+    if (run / "results.json").is_file() and not json.loads((run / "results.json").read_text())["meta"].get("pending"):
+        return _cell(variant, row, run, column_from_results(run))
+    why = "not yet driven"
+    if faults:  # a fault on a sensor the agent lacks is no cell at all, driven or not
+        from idvs.control.agent import AgentError
+        from idvs.eval.run_manifest import inspect_agent
+        from idvs.sensors.faults import check_faults
+
+        try:  # (an agent that cannot be set up here, e.g. its checkpoint not yet made, is "not yet driven")
+            check_faults(list(faults), list(inspect_agent(variant.agent, None, variant.checkpoint).sensors))
+        except (ConfigError, AgentError) as e:
+            why = f"no sensor {faults[0].sensor}" if "has no sensor" in str(e) else why
+    return {"row": row.name, "condition": row.condition, "fault": row.fault, "variant": variant.name,
+            "agent": variant.agent, "skipped": why}
+
+
 def markdown(cells: list[dict], suite: str, pairs: Sequence[Sequence[str]] | None = None,
              pending: Sequence[str] = ()) -> str:
     """The DS table: one column per variant, one per difference pair (default: the last variant minus the first)."""
@@ -216,13 +250,23 @@ def plot(cells: list[dict], path: Path, suite: str) -> None:
 def ablation(config: str | Path | None = None, agents: Sequence[str] | None = None, suite: str | None = None,
              seeds: Sequence[int] | None = None, workers: int = 2, out_dir: str | Path = "runs/repro/ablation",
              max_routes: int | None = None, max_steps: int | None = None, progress: bool = True,
-             command: str | None = None, say=print) -> dict[str, Path]:
-    """Drive every (variant, row) cell (module doc); write the table, CSV, JSON and plot; their paths."""
+             command: str | None = None, say=print, records_only: bool = False) -> dict[str, Path]:
+    """Drive every (variant, row) cell (module doc); write the table, CSV, JSON and plot; their paths.
+    `records_only`: drive nothing -- tabulate the cells finished in OUT/runs or recorded in the config's
+    ``records``, the others marked "not yet driven"."""
     from idvs.eval.run import EvalRequest, run_eval
     from idvs.sensors.faults import parse_fault
-    from paper_repro.runs import column_from_results
+    from paper_repro.runs import column_from_results, record_run, restore_run
 
     cfg = load_ablation_config(config)
+    if records_only and agents:
+        raise ConfigError("repro ablation --records: the config's cells as recorded (not --agent)")
+    records = None if not cfg.records else Path(cfg.records) if Path(cfg.records).is_absolute() else ROOT / cfg.records
+    if agents:
+        records = None  # shipped agents in place of the config's variants: not the config's cells
+    # a record carries the limits that are part of a run's identity in its name (a smoke test's --max-steps cell
+    # is never restored into a full run); --max-routes is not (a run of more routes resumes the record's)
+    limits = (f"_seeds{'-'.join(map(str, seeds))}" if seeds else "") + (f"_steps{max_steps}" if max_steps else "")
     variants = [Variant(a, a) for a in agents] if agents else list(cfg.variants)
     if not variants:
         raise ConfigError("repro ablation: no variant (the config's `variants` or --agent)")
@@ -237,6 +281,12 @@ def ablation(config: str | Path | None = None, agents: Sequence[str] | None = No
                 continue
             run = out / "runs" / f"{v.name}_{row.name}"
             faults = (parse_fault(row.fault),) if row.fault else ()
+            rec = records / f"{v.name}_{row.name}{limits}.json" if records is not None else None
+            if rec is not None and rec.is_file() and restore_run(rec, run, str(suites[row.condition])):
+                say(f"{v.name}_{row.name}: restored from the record {rec}")
+            if records_only:
+                cells.append(_recorded_cell(v, row, run, faults))
+                continue
             say(f"{v.name} ({v.agent}) on {suites[row.condition].stem}"
                 f"{' with ' + row.fault if row.fault else ''} -> {run}")
             try:
@@ -251,6 +301,8 @@ def ablation(config: str | Path | None = None, agents: Sequence[str] | None = No
                               "agent": v.agent, "skipped": f"no sensor {faults[0].sensor}"})
                 continue
             cells.append(_cell(v, row, run, column_from_results(outcome.out)))
+            if rec is not None and record_run(run, rec):
+                say(f"  recorded -> {rec}")
     out.mkdir(parents=True, exist_ok=True)
     paths = {"md": out / "ablation.md", "csv": out / "ablation.csv", "json": out / "ablation.json",
              "png": out / "ablation.png"}
@@ -264,6 +316,7 @@ def ablation(config: str | Path | None = None, agents: Sequence[str] | None = No
         "suite": base, "seeds": list(seeds) if seeds else None, "config": str(Path(config) if config else
                                                                                DEFAULT_CONFIG),
         "variants": [vars(v) for v in variants], "pairs": pairs, "cells": cells, "pending": pending,
+        "records": str(records) if records is not None else None, "records_only": records_only,
         "generated": {"commit": _git_commit(), "command": command, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}},
         indent=1))
     plot(cells, paths["png"], base)

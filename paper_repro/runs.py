@@ -90,6 +90,58 @@ def column_from_results(source: str | Path) -> Column:
         source=str(path), provenance=prov)
 
 
+def record_run(run_dir: str | Path, record: str | Path) -> bool:
+    """Record a finished ``idvs eval --out`` directory as ``<record>`` (its results.json) and
+    ``<record stem>.manifest.json`` (its run manifest) -- the form of the records under docs/results, small
+    enough to commit, from which ``restore_run`` rebuilds the directory. Writes only what changed (atomic);
+    True when it wrote. ConfigError (one line) for an unfinished run."""
+    from idvs.fsio import atomic_write_text
+
+    run, rec = Path(run_dir), Path(record)
+    res_path, man_path = run / "results.json", run / "run_manifest.json"
+    if not res_path.is_file() or not man_path.is_file():
+        raise ConfigError(f"{run}: no results.json and run_manifest.json to record")
+    if json.loads(res_path.read_text())["meta"].get("pending"):
+        raise ConfigError(f"{run}: the run is not finished; it is not recorded")
+    wrote = False
+    for src, dst in ((res_path, rec), (man_path, rec.with_suffix(".manifest.json"))):
+        text = src.read_text()
+        if not dst.is_file() or dst.read_text() != text:
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(dst, text)
+            wrote = True
+    return wrote
+
+
+def restore_run(record: str | Path, run_dir: str | Path, suite: str | None = None) -> bool:
+    """Rebuild an ``idvs eval --out`` directory from a record (``record_run``): its run manifest, results.json
+    and one route file per route, so that ``idvs eval`` with that --out checks the record's identity against its
+    own (another checkpoint, config or suite is refused, one line) and resumes: a finished record drives nothing.
+    Only into a directory without a run manifest (an existing run is never overwritten); True when it restored.
+    `suite`: the path of a generated suite file of the same name as the record's in another folder (``idvs repro
+    ablation``'s OUT/suites/) -- the identity's ``suite`` is set to it; its ``suite_routes`` hash still checks
+    that the routes are the recorded ones."""
+    from idvs.eval.results import atomic_write_json, route_path
+
+    rec, run = Path(record), Path(run_dir)
+    man = rec.with_suffix(".manifest.json")
+    if (run / "run_manifest.json").exists():
+        return False
+    if not rec.is_file() or not man.is_file():
+        raise ConfigError(f"{rec}: a record needs its results JSON and {man.name} beside it")
+    d = json.loads(rec.read_text())
+    for r in d.get("routes", []):  # the route files' own content (results.json lists them verbatim)
+        p = route_path(run, r["route_id"], r["seed"])
+        p.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(p, r)
+    m = json.loads(man.read_text())
+    if suite is not None and Path(str(m["identity"].get("suite"))).name == Path(suite).name:
+        m["identity"]["suite"] = suite
+    atomic_write_json(run / "results.json", d)  # as recorded (a resume rebuilds it from routes/)
+    atomic_write_json(run / "run_manifest.json", m)
+    return True
+
+
 def dict_csv(rows: Sequence[dict], keys: Sequence[str] | None = None) -> str:
     """CSV text of `rows` (a header of `keys`, default the first row's; other keys of a row ignored)."""
     buf = io.StringIO()

@@ -112,3 +112,50 @@ def test_pairs_rows_and_the_models_config(tmp_path):
     assert "| noon | 50.0 | 70.0 | 40.0 | +20.0 | +30.0 |" in md and "| night | 20.0 | 65.0 | - | +45.0 | - |" in md
     assert md.rstrip().endswith("Not yet measured: x not run.")
     assert "| noon | 50.0 | 70.0 | 40.0 | -10.0 |" in markdown(cells, "town_short")  # default: last minus first
+
+
+def test_cells_are_recorded_restored_and_tabulated_from_records(tmp_path):
+    """The config's `records` folder carries finished cells across machines: a driven cell is recorded there; a
+    fresh OUT restores it (checked by the evaluator's identity, driven not again), `--records` tabulates without
+    driving (the rest "not yet driven"), and a record of another checkpoint is refused, one line."""
+    rec_dir = tmp_path / "rec"
+    cfg = tmp_path / "abl.yaml"
+    cfg.write_text(f"ablation:\n  suite: town_short\n  conditions: [night, dusk]\n  records: {rec_dir}\n"
+                   "  variants:\n    - {name: priv, agent: expert, rows: [night]}\n"
+                   "    - {name: rgb, agent: interfuser, rows: [dusk]}\n")
+    common = ["--config", str(cfg), "--max-routes", "1", "--max-steps", "20", "--workers", "1", "--quiet"]
+    # --records before anything was driven: no cell, nothing driven, nothing recorded
+    assert main(["repro", "ablation", "--records", *common, "--out", str(tmp_path / "o0")]) == 0
+    d0 = json.loads((tmp_path / "o0" / "ablation.json").read_text())
+    assert [c["skipped"] for c in d0["cells"]] == ["not yet driven", "not yet driven"]
+    assert not (tmp_path / "o0" / "runs").exists() and not rec_dir.exists()
+    # drive: both cells finished and recorded (a record names its --max-steps)
+    assert main(["repro", "ablation", *common, "--out", str(tmp_path / "o1")]) == 0
+    assert sorted(p.name for p in rec_dir.iterdir()) == [
+        "priv_night_steps20.json", "priv_night_steps20.manifest.json",
+        "rgb_dusk_steps20.json", "rgb_dusk_steps20.manifest.json"]
+    d1 = json.loads((tmp_path / "o1" / "ablation.json").read_text())
+    # a fresh OUT on "another machine": restored from the records, checked, not driven (no route log written)
+    (rec_dir / "rgb_dusk_steps20.json").rename(tmp_path / "rgb.json")  # this one was not recorded there
+    (rec_dir / "rgb_dusk_steps20.manifest.json").rename(tmp_path / "rgb.manifest.json")
+    assert main(["repro", "ablation", "--records", *common, "--out", str(tmp_path / "o2")]) == 0
+    d2 = json.loads((tmp_path / "o2" / "ablation.json").read_text())
+    by1, by2 = ({c["variant"]: c for c in d["cells"]} for d in (d1, d2))
+    assert by2["priv"]["DS"] == by1["priv"]["DS"] and by2["priv"]["n_routes"] == 1
+    assert by2["rgb"]["skipped"] == "not yet driven"
+    assert not list((tmp_path / "o2" / "runs" / "priv_night").glob("logs/*"))
+    # driving mode in a fresh OUT: the evaluator accepts the restored cell (same identity) and drives none of it
+    assert main(["repro", "ablation", *common, "--out", str(tmp_path / "o4")]) == 0
+    d4 = json.loads((tmp_path / "o4" / "ablation.json").read_text())
+    assert {c["variant"]: c["DS"] for c in d4["cells"]}["priv"] == by1["priv"]["DS"]
+    assert not list((tmp_path / "o4" / "runs" / "priv_night").glob("logs/*"))  # no route ran (no route log)
+    assert list((tmp_path / "o4" / "runs" / "rgb_dusk").glob("logs/*.log"))  # its record was gone: driven again
+    # a record made with another checkpoint is refused by the evaluator's identity check
+    man = rec_dir / "priv_night_steps20.manifest.json"
+    m = json.loads(man.read_text())
+    m["identity"]["checkpoint"] = "0" * 64
+    man.write_text(json.dumps(m))
+    with pytest.raises(ConfigError, match="checkpoint"):
+        from paper_repro.ablation import ablation
+
+        ablation(cfg, None, None, None, 1, tmp_path / "o3", 1, 20, False, say=lambda *_: None)

@@ -13,6 +13,9 @@ ablation:
     - rgb_frozen:rgb:10:20         # the front camera re-sending its 10 s frame until 30 s
     - dvs_noise:dvs:10:20          # a 20 s burst of 50 Hz / px noise events on the front DVS (NOISE_RATE_HZ)
     - lidar_dropout:lidar:10:20    # every LiDAR point lost for 20 s
+  # each finished cell is recorded here (results + manifest, committed) and restored from here by a rerun, so the
+  # hours of driving can be spread over sessions and machines; `--records` tabulates what is recorded, drives none
+  records: docs/results/ablation
   variants:                        # one column each: an agent, optionally on other weights than its shipped ones
     - {name: without_dvs, agent: interfuser}
     - {name: with_dvs, agent: interfuser_dvs}

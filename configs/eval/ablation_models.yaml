@@ -11,6 +11,9 @@ ablation:
     - rgb_frozen:rgb:10:20
     - dvs_noise:dvs:10:20
     - lidar_dropout:lidar:10:20
+  # each finished cell is recorded here (results + manifest, committed) and restored from here by a rerun, so the
+  # hours of driving can be spread over sessions and machines; `--records` tabulates what is recorded, drives none
+  records: docs/results/ablation_models
   variants:
     - {name: without_dvs, agent: interfuser, checkpoint: checkpoints/ablation/without_dvs.safetensors}
     - {name: with_dvs, agent: interfuser_dvs, checkpoint: checkpoints/ablation/with_dvs.safetensors}

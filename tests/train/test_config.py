@@ -76,3 +76,30 @@ def test_lr_schedule_warmup_then_cosine():
     # the paper's schedule with 100 steps per epoch: warm-up ends at step 500, then cosine to 0 at 5000
     p = WarmupCosine(5e-4, 0.0, 500, 5000)
     assert p.lr_at(499) == pytest.approx(5e-4) and p.lr_at(2750) == pytest.approx(2.5e-4)
+
+
+def test_every_shipped_train_config_loads_and_its_trainable_names_parameters():
+    """A typo in a shipped train YAML (or a `trainable` prefix naming no layer of the model it is written for)
+    fails here rather than after a data collection, when its `idvs train` starts."""
+    from idvs.models.config import load_model_config
+    from idvs.models.registry import build_model
+    from idvs.train.config import TRAIN_CONFIG_DIR
+    from idvs.train.trainer import freeze_except
+
+    # the light-head stages and the models they are run on (their YAML headers)
+    models = {"tiny_focus_light_head": "interfuser_dvs_tiny_focus_light",
+              "tiny_focus_light_only": "interfuser_dvs_tiny_focus_light",
+              "tiny_snn_light_head": "snn_aft_tiny_focus_light"}
+    # ablation_models.yaml is `idvs repro models`' recipe (stages naming these configs), not a train config
+    names = sorted(p.stem for p in TRAIN_CONFIG_DIR.glob("*.yaml") if p.stem != "ablation_models")
+    assert set(models) <= set(names)
+    for name in names:
+        cfg = load_train_config(name)
+        if cfg.trainable:
+            assert name in models, f"{name}: a trainable list without a model to check it on"
+            model = build_model(load_model_config(models[name]).model)
+            total = sum(1 for _ in model.parameters())
+            frozen = freeze_except(model, cfg.trainable)
+            assert 0 < frozen < total
+            assert all(p.requires_grad == any(n.startswith(q) for q in cfg.trainable)
+                       for n, p in model.named_parameters())
