@@ -122,7 +122,7 @@ def _agent_list(args: argparse.Namespace, default) -> list[str]:
     return [] if args.sources else list(default)
 
 
-_REPRO_FLAG = {"quick": "--quick", "checkpoint": "--checkpoint", "sources": "--from"}
+_REPRO_FLAG = {"quick": "--quick", "checkpoint": "--checkpoint", "sources": "--from", "records_dir": "--records-dir"}
 
 
 def _refuse(args: argparse.Namespace, target: str, names: tuple[str, ...], why: str) -> None:
@@ -141,7 +141,8 @@ def cmd_repro(args: argparse.Namespace) -> int:
         agents = _agent_list(args, ["interfuser_dvs"])
         table2(agents, args.suite, args.seeds, args.quick, args.workers, args.out or "runs/repro/table2",
                args.sources, args.checkpoint,
-               args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))
+               args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv),
+               records_dir=args.records_dir)
         return 0
     if args.target == "table1":
         from paper_repro.table1 import DEFAULT_AGENTS, DEFAULT_SEEDS, table1
@@ -150,7 +151,8 @@ def cmd_repro(args: argparse.Namespace) -> int:
                 "checkpoint on --seeds)")
         agents = _agent_list(args, DEFAULT_AGENTS)
         table1(agents, args.suite, args.seeds or DEFAULT_SEEDS, args.workers, args.out or "runs/repro/table1",
-               args.sources, args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))
+               args.sources, args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv),
+               records_dir=args.records_dir)
         return 0
     if args.target == "delay":
         from paper_repro.delay import DEFAULT_AGENTS, DEFAULT_SUITE, delay_sweep
@@ -160,7 +162,7 @@ def cmd_repro(args: argparse.Namespace) -> int:
         agents = _agent_list(args, DEFAULT_AGENTS)
         delay_sweep(agents, args.delays, args.suite or DEFAULT_SUITE, args.seeds, args.workers,
                     args.out or "runs/repro/delay", args.max_routes, args.max_steps, not args.quiet,
-                    command=" ".join(sys.argv))
+                    command=" ".join(sys.argv), records_dir=args.records_dir)
         return 0
     if args.target == "ablation":
         from paper_repro.ablation import ablation
@@ -169,13 +171,13 @@ def cmd_repro(args: argparse.Namespace) -> int:
                 "--config (default configs/eval/ablation.yaml); --agent replaces them by shipped agents")
         ablation(args.config, _agent_list(args, []) or None, args.suite, args.seeds, args.workers,
                  args.out or "runs/repro/ablation", args.max_routes, args.max_steps, not args.quiet,
-                 command=" ".join(sys.argv), records_only=args.records)
+                 command=" ".join(sys.argv), records_only=args.records, records_dir=args.records_dir)
         return 0
     if args.target == "models":
         from paper_repro.ablation_models import train_models
 
-        _refuse(args, "models", ("quick", "checkpoint", "sources"), "it trains the ablation's models by the recipe "
-                "in --config (default configs/train/ablation_models.yaml)")
+        _refuse(args, "models", ("quick", "checkpoint", "sources", "records_dir"), "it trains the ablation's "
+                "models by the recipe in --config (default configs/train/ablation_models.yaml)")
         if not args.data:
             raise ConfigError("repro models: --data DIR (a dataset collected on the tiny_focus rig) is required")
         train_models(args.data, args.config, args.out or "runs/repro/models",
@@ -188,15 +190,17 @@ def cmd_repro(args: argparse.Namespace) -> int:
                 "suite town_short")
         agents = _agent_list(args, DEFAULT_AGENTS)
         scenarios(agents, args.suite, args.seeds, args.workers, args.out or "runs/repro/scenarios", args.sources,
-                  args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv))
+                  args.max_routes, args.max_steps, not args.quiet, command=" ".join(sys.argv),
+                  records_dir=args.records_dir)
         return 0
     if args.target == "all":
         from paper_repro.all import run_all
 
         index = run_all(args.out or "runs/repro/all", args.quick, args.records, args.data, args.workers,
-                        not args.quiet)
+                        not args.quiet, records_dir=args.records_dir)
         print(f"wrote {index}")
         return 0
+    _refuse(args, args.target, ("records_dir",), "it drives nothing")
     if args.target == "attention":
         from paper_repro.attention import measure, write
 
@@ -533,6 +537,11 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--records", action="store_true",
                     help="all: every table from the committed records in docs/results (no driving); ablation: "
                          "tabulate the cells finished or recorded in the config's `records` folder, drive none")
+    rp.add_argument("--records-dir", type=nonempty, default=None, metavar="DIR",
+                    help="table1 / table2 / delay / scenarios / ablation / all: a folder of run records (commit it): "
+                         "each run recorded there is restored, not driven again (a stale one is dropped and "
+                         "driven afresh), each finished run recorded there -- hours of driving over several "
+                         "sessions or machines (all: one sub-folder per part; ablation: default its config's)")
     rp.add_argument("--workers", type=int_at_least(1), default=2)
     rp.add_argument("--out", type=nonempty, default=None,
                     help="tables and the runs (default runs/repro/<target>; rerun the same command to resume)")

@@ -18,10 +18,11 @@ reason in the table.
 
 The config's ``records`` folder (committed, under docs/results/) keeps every finished cell as
 ``<variant>_<row>.json`` + ``.manifest.json`` (paper_repro.runs.record_run): a rerun in a fresh OUT -- on another
-machine, in a later session -- restores each recorded cell into OUT/runs (paper_repro.runs.restore_run; the
-evaluator checks its identity: a record of another checkpoint or config is refused, one line) instead of driving
-it, so the hours of driving can be spread over sessions; ``--records`` drives nothing and tabulates the recorded
-and finished cells, the others "not yet driven". A cell keeps the CPU fingerprint of the machine that drove it in
+machine, in a later session -- restores each recorded cell into OUT/runs (paper_repro.runs.eval_recorded; the
+evaluator checks its identity: a record of another checkpoint or config is stale, dropped with a line saying so,
+and the cell driven afresh) instead of driving it, so the hours of driving can be spread over sessions;
+``--records`` drives nothing and tabulates the recorded and finished cells, the others "not yet driven";
+``--records-dir DIR`` replaces the config's folder. A cell keeps the CPU fingerprint of the machine that drove it in
 its manifest (a drive reproduces only per fingerprint).
 
 Writes ``ablation.md``, ``ablation.csv``, ``ablation.json`` (every cell's DS / RC / IS with their std over the
@@ -250,18 +251,21 @@ def plot(cells: list[dict], path: Path, suite: str) -> None:
 def ablation(config: str | Path | None = None, agents: Sequence[str] | None = None, suite: str | None = None,
              seeds: Sequence[int] | None = None, workers: int = 2, out_dir: str | Path = "runs/repro/ablation",
              max_routes: int | None = None, max_steps: int | None = None, progress: bool = True,
-             command: str | None = None, say=print, records_only: bool = False) -> dict[str, Path]:
+             command: str | None = None, say=print, records_only: bool = False,
+             records_dir: str | Path | None = None) -> dict[str, Path]:
     """Drive every (variant, row) cell (module doc); write the table, CSV, JSON and plot; their paths.
     `records_only`: drive nothing -- tabulate the cells finished in OUT/runs or recorded in the config's
-    ``records``, the others marked "not yet driven"."""
-    from idvs.eval.run import EvalRequest, run_eval
+    ``records``, the others marked "not yet driven"; `records_dir` replaces the config's ``records``."""
+    from idvs.eval.run import EvalRequest
     from idvs.sensors.faults import parse_fault
-    from paper_repro.runs import column_from_results, record_run, restore_run
+    from paper_repro.runs import column_from_results, eval_recorded, restore_run
 
     cfg = load_ablation_config(config)
     if records_only and agents:
         raise ConfigError("repro ablation --records: the config's cells as recorded (not --agent)")
-    records = None if not cfg.records else Path(cfg.records) if Path(cfg.records).is_absolute() else ROOT / cfg.records
+    folder = records_dir if records_dir is not None else cfg.records
+    records = None if not folder else Path(folder) if Path(folder).is_absolute() or records_dir is not None \
+        else ROOT / folder  # the config's folder is the repository's; --records-dir as given
     if agents:
         records = None  # shipped agents in place of the config's variants: not the config's cells
     # a record carries the limits that are part of a run's identity in its name (a smoke test's --max-steps cell
@@ -282,17 +286,19 @@ def ablation(config: str | Path | None = None, agents: Sequence[str] | None = No
             run = out / "runs" / f"{v.name}_{row.name}"
             faults = (parse_fault(row.fault),) if row.fault else ()
             rec = records / f"{v.name}_{row.name}{limits}.json" if records is not None else None
-            if rec is not None and rec.is_file() and restore_run(rec, run, str(suites[row.condition])):
-                say(f"{v.name}_{row.name}: restored from the record {rec}")
             if records_only:
+                if rec is not None and rec.is_file() and restore_run(rec, run, str(suites[row.condition])):
+                    say(f"{v.name}_{row.name}: restored from the record {rec}")
                 cells.append(_recorded_cell(v, row, run, faults))
                 continue
             say(f"{v.name} ({v.agent}) on {suites[row.condition].stem}"
                 f"{' with ' + row.fault if row.fault else ''} -> {run}")
             try:
-                outcome = run_eval(EvalRequest(v.agent, str(suites[row.condition]), tuple(seeds) if seeds else None,
-                                               workers, str(run), checkpoint=v.checkpoint, max_routes=max_routes,
-                                               max_steps=max_steps, faults=faults, progress=progress), say=say)
+                outcome = eval_recorded(EvalRequest(v.agent, str(suites[row.condition]),
+                                                    tuple(seeds) if seeds else None, workers, str(run),
+                                                    checkpoint=v.checkpoint, max_routes=max_routes,
+                                                    max_steps=max_steps, faults=faults, progress=progress),
+                                        rec, say, str(suites[row.condition]))
             except ConfigError as e:
                 if not row.fault or "has no sensor" not in str(e):
                     raise
@@ -301,8 +307,6 @@ def ablation(config: str | Path | None = None, agents: Sequence[str] | None = No
                               "agent": v.agent, "skipped": f"no sensor {faults[0].sensor}"})
                 continue
             cells.append(_cell(v, row, run, column_from_results(outcome.out)))
-            if rec is not None and record_run(run, rec):
-                say(f"  recorded -> {rec}")
     out.mkdir(parents=True, exist_ok=True)
     paths = {"md": out / "ablation.md", "csv": out / "ablation.csv", "json": out / "ablation.json",
              "png": out / "ablation.png"}

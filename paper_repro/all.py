@@ -1,6 +1,6 @@
 """Every table and figure into one folder with an index.html: ``idvs repro all``.
 
-    idvs repro all [--records | --quick] [--data DIR] [--workers 2] [--out runs/repro/all]
+    idvs repro all [--records | --quick] [--data DIR] [--workers 2] [--out runs/repro/all] [--records-dir DIR]
 
 What runs (each part in its own sub-folder, its wall time recorded in ``index.json`` and the page):
 
@@ -20,6 +20,10 @@ configs, seeds, checkpoint sha256), listed in ``RECORDS``; a part whose record i
 the page says so. ``scenarios``, ``delay`` and ``ablation`` (town_short per agent and condition) run in the
 default mode only; the ablation of the models trained by one recipe (camera-only pair, DVS from scratch) is
 ``idvs repro ablation --config configs/eval/ablation_models.yaml`` after ``idvs repro models``.
+
+``--records-dir DIR`` (the modes that drive): every run of every part is restored from ``DIR/<part>/`` when
+recorded there and recorded there when finished (paper_repro.runs.eval_recorded) -- commit DIR, and the next
+session (on another machine) drives only what is missing.
 """
 
 from __future__ import annotations
@@ -49,14 +53,22 @@ def _records(part: str) -> tuple[list[Path], list[str]]:
 
 def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records: bool = False,
             data: str | Path | None = None, workers: int = 2, progress: bool = True,
-            say: Callable[[str], Any] = print) -> Path:
-    """Run every part (module doc) into `out_dir`; the index.html path."""
+            say: Callable[[str], Any] = print, records_dir: str | Path | None = None) -> Path:
+    """Run every part (module doc) into `out_dir`; the index.html path. `records_dir`: each driving part keeps
+    its runs' records in its own sub-folder of it (paper_repro.runs.eval_recorded), so the default mode's hours
+    can be spread over sessions and machines."""
     from paper_repro import attention, energy
     from paper_repro.table1 import table1
     from paper_repro.table2 import table2
 
     if quick and records:
         raise ConfigError("repro all: --quick (drive town_short) or --records (no driving), not both")
+    if records and records_dir is not None:
+        raise ConfigError("repro all: --records reads the committed records of docs/results; --records-dir is "
+                          "for the modes that drive")
+
+    def rec(name: str) -> Path | None:
+        return None if records_dir is None else Path(records_dir) / name
     if data is not None and not Path(data).is_dir():
         raise ConfigError(f"--data {data}: not a directory (a collected dataset)")
     out = Path(out_dir)
@@ -90,15 +102,18 @@ def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records
         from_records("table2", table2, "town_long records")
     elif quick:
         part("table2", lambda: table2(["interfuser_dvs"], quick=True, workers=workers, out_dir=out / "table2",
-                                      progress=progress, say=say), "interfuser_dvs drove town_short")
+                                      progress=progress, say=say, records_dir=rec("table2")),
+             "interfuser_dvs drove town_short")
     else:
         part("table2", lambda: table2(["interfuser_dvs", "expert"], workers=workers, out_dir=out / "table2",
-                                      progress=progress, say=say), "interfuser_dvs and expert drove town_long")
+                                      progress=progress, say=say, records_dir=rec("table2")),
+             "interfuser_dvs and expert drove town_long")
     # Table 1
     if records or quick:
         from_records("table1", table1, "seed records")
     else:
-        part("table1", lambda: table1(workers=workers, out_dir=out / "table1", progress=progress, say=say),
+        part("table1", lambda: table1(workers=workers, out_dir=out / "table1", progress=progress, say=say,
+                                      records_dir=rec("table1")),
              "4 agents drove town_long seeds 7001-7003")
     # Energy and latency: one profile for both
     prof = energy.load_profile(None, data if (data is not None and mode == "full") else None)
@@ -115,13 +130,16 @@ def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records
         from paper_repro.delay import delay_sweep
         from paper_repro.scenarios import scenarios
 
-        part("scenarios", lambda: scenarios(workers=workers, out_dir=out / "scenarios", progress=progress, say=say),
+        part("scenarios", lambda: scenarios(workers=workers, out_dir=out / "scenarios", progress=progress, say=say,
+                                            records_dir=rec("scenarios")),
              "4 agents drove town_short with figure strips")
-        part("delay", lambda: delay_sweep(workers=workers, out_dir=out / "delay", progress=progress, say=say),
+        part("delay", lambda: delay_sweep(workers=workers, out_dir=out / "delay", progress=progress, say=say,
+                                          records_dir=rec("delay")),
              "4 agents x 0/50/100/200 ms drove town_short")
         from paper_repro.ablation import ablation
 
-        part("ablation", lambda: ablation(workers=workers, out_dir=out / "ablation", progress=progress, say=say),
+        part("ablation", lambda: ablation(workers=workers, out_dir=out / "ablation", progress=progress, say=say,
+                                          records_dir=rec("ablation")),
              "with / without DVS per lighting condition and sensor fault drove town_short")
     else:
         for name in ("scenarios", "delay", "ablation"):

@@ -116,7 +116,7 @@ def delay_sweep(agents: Sequence[str] = DEFAULT_AGENTS, delays: Sequence[str] | 
                 suite: str = DEFAULT_SUITE, seeds: Sequence[int] | None = None, workers: int = 2,
                 out_dir: str | Path = "runs/repro/delay", max_routes: int | None = None,
                 max_steps: int | None = None, progress: bool = True, command: str | None = None,
-                say=print) -> dict[str, Path]:
+                say=print, records_dir: str | Path | None = None) -> dict[str, Path]:
     """Drive every (agent, delay) cell (module doc); write the table, CSV, JSON and plot; their paths."""
     from idvs.eval.delay import delay_steps, measured_delay_ms
 
@@ -142,7 +142,7 @@ def delay_sweep(agents: Sequence[str] = DEFAULT_AGENTS, delays: Sequence[str] | 
             else:
                 ms = float(t)
             (col,) = drive_columns([agent], suite, seeds, workers, out, None, max_routes, max_steps, progress,
-                                   say, action_delay_ms=ms)
+                                   say, action_delay_ms=ms, records=records_dir)
             rows.append(_cell_row(agent, ms, t, col))
     out.mkdir(parents=True, exist_ok=True)
     paths = {"md": out / "delay.md", "csv": out / "delay.csv", "json": out / "delay.json", "png": out / "delay.png"}

@@ -142,6 +142,35 @@ def restore_run(record: str | Path, run_dir: str | Path, suite: str | None = Non
     return True
 
 
+def eval_recorded(req: Any, record: str | Path | None, say: Callable[[str], Any] = print,
+                  suite: str | None = None) -> Any:
+    """``run_eval(req)`` with a committed record: restore `record` into ``req.out`` first (``restore_run``; `suite`
+    as there), so a recorded run is checked and tabulated, not driven again; record the finished run there after.
+    A record the evaluator refuses as another run's (another checkpoint, agent config, world ...: it is stale) is
+    dropped with a line saying why, the run driven afresh and recorded in its place. `record` None: plain
+    ``run_eval``. Returns the EvalOutcome."""
+    import shutil
+
+    from idvs.eval.run import run_eval
+
+    run = Path(req.out)
+    rec = Path(record) if record is not None else None
+    restored = rec is not None and rec.is_file() and restore_run(rec, run, suite)
+    if restored:
+        say(f"{run.name}: restored from the record {rec}")
+    try:
+        outcome = run_eval(req, say=say)
+    except ConfigError as e:
+        if not restored or "made with a different" not in str(e):
+            raise
+        say(f"{run.name}: the record {rec} is another run's, dropped and driven afresh ({str(e).split(';')[0]})")
+        shutil.rmtree(run)
+        outcome = run_eval(req, say=say)
+    if rec is not None and record_run(run, rec):
+        say(f"{run.name}: recorded -> {rec}")
+    return outcome
+
+
 def dict_csv(rows: Sequence[dict], keys: Sequence[str] | None = None) -> str:
     """CSV text of `rows` (a header of `keys`, default the first row's; other keys of a row ignored)."""
     buf = io.StringIO()
@@ -165,11 +194,15 @@ def run_dir_for(out_dir: str | Path, agent: str, suite: str, seeds: Sequence[int
 def drive_columns(agents: Sequence[str], suite: str, seeds: Sequence[int] | None, workers: int = 1,
                   out_dir: str | Path = "runs/repro", checkpoint: str | None = None, max_routes: int | None = None,
                   max_steps: int | None = None, progress: bool = True, say: Callable[[str], Any] = print,
-                  action_delay_ms: float = 0.0, scenes: bool = False) -> list[Column]:
+                  action_delay_ms: float = 0.0, scenes: bool = False,
+                  records: str | Path | None = None) -> list[Column]:
     """Drive each agent on `suite` (on `seeds`) closed loop, each run resumable in ``run_dir_for``; a column
     each. ``checkpoint`` is for a single agent only; ``action_delay_ms`` as ``idvs eval --action-delay-ms``;
-    ``scenes``: figure strips of the scenarios into the run's scenes/ (idvs.eval.casestudy)."""
-    from idvs.eval.run import EvalRequest, run_eval
+    ``scenes``: figure strips of the scenarios into the run's scenes/ (idvs.eval.casestudy; a run restored from a
+    record has none); ``records``: a folder of committed records, ``<run name>.json`` + ``.manifest.json``, each
+    run restored from there and recorded there (``eval_recorded``; not with ``checkpoint``: the name does not
+    carry it)."""
+    from idvs.eval.run import EvalRequest
 
     if checkpoint is not None and len(agents) != 1:
         raise ConfigError("--checkpoint needs exactly one --agent")
@@ -178,9 +211,10 @@ def drive_columns(agents: Sequence[str], suite: str, seeds: Sequence[int] | None
         run = run_dir_for(out_dir, agent, suite, seeds, max_steps, action_delay_ms)
         say(f"{agent} on {suite}{' seeds ' + ','.join(map(str, seeds)) if seeds else ''}"
             f"{f' delay {action_delay_ms:g} ms' if action_delay_ms else ''} -> {run}")
-        outcome = run_eval(EvalRequest(agent, suite, tuple(seeds) if seeds else None, workers, str(run),
-                                       checkpoint=checkpoint, max_routes=max_routes, max_steps=max_steps,
-                                       progress=progress, action_delay_ms=action_delay_ms, scenes=scenes),
-                           say=say)
+        req = EvalRequest(agent, suite, tuple(seeds) if seeds else None, workers, str(run), checkpoint=checkpoint,
+                          max_routes=max_routes, max_steps=max_steps, progress=progress,
+                          action_delay_ms=action_delay_ms, scenes=scenes)
+        rec = Path(records) / f"{run.name}.json" if records is not None and checkpoint is None else None
+        outcome = eval_recorded(req, rec, say)
         cols.append(column_from_results(outcome.out))
     return cols

@@ -156,14 +156,15 @@ def plot_timelines(rows: list[dict], out: Path) -> list[Path]:
 def scenarios(agents: Sequence[str] = DEFAULT_AGENTS, suite: str | None = None, seeds: Sequence[int] | None = None,
               workers: int = 2, out_dir: str | Path = "runs/repro/scenarios", sources: Sequence[str | Path] = (),
               max_routes: int | None = None, max_steps: int | None = None, progress: bool = True,
-              command: str | None = None, say=print) -> dict[str, Path]:
-    """Drive `agents` (strips on) and read `sources`; write the case-study tables and plots (module doc)."""
+              command: str | None = None, say=print, records_dir: str | Path | None = None) -> dict[str, Path]:
+    """Drive `agents` (strips on) and read `sources`; write the case-study tables and plots (module doc).
+    `records_dir`: committed run records restored and written (a restored run has no figure strips)."""
     out = Path(out_dir)
     results = [resolve_results(s) for s in sources]  # a bad --from fails before anything drives
     if not agents and not results:
         raise ConfigError("repro scenarios: no --agent and no --from")
     cols = drive_columns(agents, suite or DEFAULT_SUITE, seeds, workers, out, None, max_routes, max_steps, progress,
-                         say, scenes=True) if agents else []
+                         say, scenes=True, records=records_dir) if agents else []
     results += [Path(c.source) for c in cols]
     rows = [r for p in results for r in collect(p)]
     if not rows:

@@ -119,11 +119,13 @@ def write_table1(columns: Sequence[Column], out_dir: str | Path, command: str | 
 def table1(agents: Sequence[str] = DEFAULT_AGENTS, suite: str | None = None,
            seeds: Sequence[int] | None = DEFAULT_SEEDS, workers: int = 1, out_dir: str | Path = "runs/repro/table1",
            sources: Sequence[str | Path] = (), max_routes: int | None = None, max_steps: int | None = None,
-           progress: bool = True, command: str | None = None, say=print) -> dict[str, Path]:
-    """Read `sources`, drive `agents` on the suite's `seeds`; write the tables (their paths)."""
+           progress: bool = True, command: str | None = None, say=print,
+           records_dir: str | Path | None = None) -> dict[str, Path]:
+    """Read `sources`, drive `agents` on the suite's `seeds`; write the tables (their paths). `records_dir`:
+    committed run records restored and written (paper_repro.runs.drive_columns)."""
     columns = [column_from_results(s) for s in sources]  # a bad --from fails before anything drives
     columns += drive_columns(agents, suite or DEFAULT_SUITE, seeds, workers, out_dir, None, max_routes, max_steps,
-                             progress, say)
+                             progress, say, records=records_dir)
     paths = write_table1(columns, out_dir, command)
     say(paths["md"].read_text())
     return paths

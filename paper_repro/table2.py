@@ -110,7 +110,7 @@ def table2(agents: Sequence[str] = (DEFAULT_AGENT,), suite: str | None = None, s
            quick: bool = False, workers: int = 1, out_dir: str | Path = "runs/repro/table2",
            sources: Sequence[str | Path] = (), checkpoint: str | None = None, max_routes: int | None = None,
            max_steps: int | None = None, progress: bool = True, command: str | None = None,
-           say=print) -> dict[str, Path]:
+           say=print, records_dir: str | Path | None = None) -> dict[str, Path]:
     """Drive each of `agents` on the suite (``--quick``: town_short) and / or read `sources`; write the tables.
 
     ``checkpoint`` applies to a single agent only (which weights it loads); with several agents each loads
@@ -120,7 +120,7 @@ def table2(agents: Sequence[str] = (DEFAULT_AGENT,), suite: str | None = None, s
     suite = QUICK_SUITE if quick else (suite or DEFAULT_SUITE)
     columns = [column_from_results(s) for s in sources]  # a bad --from fails before anything drives
     columns += drive_columns(agents, suite, seeds, workers, out_dir, checkpoint, max_routes, max_steps, progress,
-                             say)
+                             say, records=records_dir)
     paths = write_table2(columns, out_dir, command=command)
     say(paths["md"].read_text())
     return paths

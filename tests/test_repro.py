@@ -183,3 +183,48 @@ def test_repro_all_quick_and_records_do_not_combine(tmp_path):
     p = subprocess.run([sys.executable, "-m", "idvs.cli", "repro", "all", "--quick", "--records", "--out",
                         str(tmp_path / "x")], capture_output=True, text=True)
     assert p.returncode == 2 and "not both" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+def test_records_dir_carries_runs_to_a_fresh_out_and_is_refused_where_nothing_drives(tmp_path, capsys):
+    """`--records-dir`: a finished run is recorded there (results + manifest); a fresh --out restores it and drives
+    nothing; a --checkpoint run is never recorded (the record's name does not carry it); the parts that drive
+    nothing refuse the flag in one line."""
+    rec = tmp_path / "rec"
+    argv = ["repro", "table2", "--agent", "expert", "--quick", "--max-routes", "1", "--max-steps", "20",
+            "--workers", "1", "--quiet", "--records-dir", str(rec)]
+    assert main([*argv, "--out", str(tmp_path / "a")]) == 0
+    assert sorted(p.name for p in rec.iterdir()) == ["expert_town_short_steps20.json",
+                                                      "expert_town_short_steps20.manifest.json"]
+    assert main([*argv, "--out", str(tmp_path / "b")]) == 0
+    run_b = tmp_path / "b" / "runs" / "expert_town_short_steps20"
+    assert not list(run_b.glob("logs/*"))  # restored: no route ran
+    cols = [json.loads((tmp_path / d / "table2.json").read_text())["columns"][0] for d in ("a", "b")]
+    assert cols[0]["DS"] == cols[1]["DS"] and cols[0]["n_routes"] == cols[1]["n_routes"] == 1
+    for args, msg in [(["repro", "energy", "--records-dir", str(rec)], "--records-dir not for energy"),
+                      (["repro", "models", "--data", str(tmp_path), "--records-dir", str(rec)],
+                       "--records-dir not for models"),
+                      (["repro", "all", "--records", "--records-dir", str(rec)], "--records-dir is for the modes")]:
+        p = subprocess.run([sys.executable, "-m", "idvs.cli", *args, "--out", str(tmp_path / "x")],
+                           capture_output=True, text=True)
+        assert p.returncode == 2 and msg in p.stderr and "Traceback" not in p.stderr, p.stderr
+    capsys.readouterr()
+
+
+def test_record_run_refuses_an_unfinished_run_and_restore_never_overwrites(tmp_path):
+    from idvs.configio import ConfigError
+    from paper_repro.runs import record_run, restore_run
+
+    run = tmp_path / "run"
+    run.mkdir()
+    with pytest.raises(ConfigError, match="no results.json"):
+        record_run(run, tmp_path / "r.json")
+    (run / "results.json").write_text(json.dumps({"meta": {"pending": [["r", 1]]}, "routes": [], "suite": {}}))
+    (run / "run_manifest.json").write_text(json.dumps({"identity": {"suite": "s"}}))
+    with pytest.raises(ConfigError, match="not finished"):
+        record_run(run, tmp_path / "r.json")
+    (run / "results.json").write_text(json.dumps({"meta": {"pending": []}, "routes": [], "suite": {}}))
+    assert record_run(run, tmp_path / "r.json") and not record_run(run, tmp_path / "r.json")  # unchanged: no write
+    assert (tmp_path / "r.manifest.json").is_file()
+    assert not restore_run(tmp_path / "r.json", run)  # a run is there: untouched
+    with pytest.raises(ConfigError, match="needs its results JSON"):
+        restore_run(tmp_path / "missing.json", tmp_path / "fresh")

@@ -117,7 +117,7 @@ def test_pairs_rows_and_the_models_config(tmp_path):
 def test_cells_are_recorded_restored_and_tabulated_from_records(tmp_path):
     """The config's `records` folder carries finished cells across machines: a driven cell is recorded there; a
     fresh OUT restores it (checked by the evaluator's identity, driven not again), `--records` tabulates without
-    driving (the rest "not yet driven"), and a record of another checkpoint is refused, one line."""
+    driving (the rest "not yet driven"), and a stale record (another run's identity) is driven afresh."""
     rec_dir = tmp_path / "rec"
     cfg = tmp_path / "abl.yaml"
     cfg.write_text(f"ablation:\n  suite: town_short\n  conditions: [night, dusk]\n  records: {rec_dir}\n"
@@ -150,12 +150,15 @@ def test_cells_are_recorded_restored_and_tabulated_from_records(tmp_path):
     assert {c["variant"]: c["DS"] for c in d4["cells"]}["priv"] == by1["priv"]["DS"]
     assert not list((tmp_path / "o4" / "runs" / "priv_night").glob("logs/*"))  # no route ran (no route log)
     assert list((tmp_path / "o4" / "runs" / "rgb_dusk").glob("logs/*.log"))  # its record was gone: driven again
-    # a record made with another checkpoint is refused by the evaluator's identity check
+    # a record of another run (here: another agent config hash) is stale: dropped, driven afresh, recorded anew
     man = rec_dir / "priv_night_steps20.manifest.json"
     m = json.loads(man.read_text())
-    m["identity"]["checkpoint"] = "0" * 64
+    real, m["identity"]["agent_config"] = m["identity"]["agent_config"], "0" * 16
     man.write_text(json.dumps(m))
-    with pytest.raises(ConfigError, match="checkpoint"):
-        from paper_repro.ablation import ablation
+    from paper_repro.ablation import ablation
 
-        ablation(cfg, None, None, None, 1, tmp_path / "o3", 1, 20, False, say=lambda *_: None)
+    said: list[str] = []
+    ablation(cfg, None, None, None, 1, tmp_path / "o3", 1, 20, False, say=said.append)
+    assert any("is another run's, dropped and driven afresh" in line and "agent config" in line for line in said)
+    assert list((tmp_path / "o3" / "runs" / "priv_night").glob("logs/*.log"))  # driven
+    assert json.loads(man.read_text())["identity"]["agent_config"] == real  # re-recorded
