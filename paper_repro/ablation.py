@@ -161,9 +161,9 @@ def _cell(variant: Variant, row: Row, run: Path, col) -> dict:
 
 def _recorded_cell(variant: Variant, row: Row, run: Path, faults) -> dict:
     """A cell without driving (``--records``): the finished run in `run`, or "not yet driven" / "no sensor"."""
-    from paper_repro.runs import column_from_results
+    from paper_repro.runs import column_from_results, finished_run
 
-    if (run / "results.json").is_file() and not json.loads((run / "results.json").read_text())["meta"].get("pending"):
+    if finished_run(run):
         return _cell(variant, row, run, column_from_results(run))
     why = "not yet driven"
     if faults:  # a fault on a sensor the agent lacks is no cell at all, driven or not
@@ -263,11 +263,10 @@ def ablation(config: str | Path | None = None, agents: Sequence[str] | None = No
     cfg = load_ablation_config(config)
     if records_only and agents:
         raise ConfigError("repro ablation --records: the config's cells as recorded (not --agent)")
-    folder = records_dir if records_dir is not None else cfg.records
-    records = None if not folder else Path(folder) if Path(folder).is_absolute() or records_dir is not None \
-        else ROOT / folder  # the config's folder is the repository's; --records-dir as given
-    if agents:
-        records = None  # shipped agents in place of the config's variants: not the config's cells
+    # --records-dir as given; the config's folder is the repository's (an absolute one stays as it is); none for
+    # shipped agents in place of the config's variants (not the config's cells)
+    records = None if agents else Path(records_dir) if records_dir is not None else \
+        ROOT / cfg.records if cfg.records else None
     # a record carries the limits that are part of a run's identity in its name (a smoke test's --max-steps cell
     # is never restored into a full run); --max-routes is not (a run of more routes resumes the record's)
     limits = (f"_seeds{'-'.join(map(str, seeds))}" if seeds else "") + (f"_steps{max_steps}" if max_steps else "")

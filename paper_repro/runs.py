@@ -90,6 +90,12 @@ def column_from_results(source: str | Path) -> Column:
         source=str(path), provenance=prov)
 
 
+def finished_run(run_dir: str | Path) -> bool:
+    """Whether `run_dir` holds a finished ``idvs eval`` run (a results.json with no route pending)."""
+    p = Path(run_dir) / "results.json"
+    return p.is_file() and not json.loads(p.read_text())["meta"].get("pending")
+
+
 def record_run(run_dir: str | Path, record: str | Path) -> bool:
     """Record a finished ``idvs eval --out`` directory as ``<record>`` (its results.json) and
     ``<record stem>.manifest.json`` (its run manifest) -- the form of the records under docs/results, small
@@ -101,7 +107,7 @@ def record_run(run_dir: str | Path, record: str | Path) -> bool:
     res_path, man_path = run / "results.json", run / "run_manifest.json"
     if not res_path.is_file() or not man_path.is_file():
         raise ConfigError(f"{run}: no results.json and run_manifest.json to record")
-    if json.loads(res_path.read_text())["meta"].get("pending"):
+    if not finished_run(run):
         raise ConfigError(f"{run}: the run is not finished; it is not recorded")
     wrote = False
     for src, dst in ((res_path, rec), (man_path, rec.with_suffix(".manifest.json"))):
@@ -152,6 +158,7 @@ def eval_recorded(req: Any, record: str | Path | None, say: Callable[[str], Any]
     import shutil
 
     from idvs.eval.run import run_eval
+    from idvs.eval.run_manifest import RunIdentityError
 
     run = Path(req.out)
     rec = Path(record) if record is not None else None
@@ -160,8 +167,8 @@ def eval_recorded(req: Any, record: str | Path | None, say: Callable[[str], Any]
         say(f"{run.name}: restored from the record {rec}")
     try:
         outcome = run_eval(req, say=say)
-    except ConfigError as e:
-        if not restored or "made with a different" not in str(e):
+    except RunIdentityError as e:
+        if not restored:
             raise
         say(f"{run.name}: the record {rec} is another run's, dropped and driven afresh ({str(e).split(';')[0]})")
         shutil.rmtree(run)

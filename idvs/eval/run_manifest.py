@@ -309,11 +309,16 @@ def collect_run(agent: AgentInfo, world: Any, recipe: str, specs: Sequence[Any],
     return _manifest("collect", identity, configs)
 
 
+class RunIdentityError(ConfigError):
+    """An existing run directory was made by another run (``check_identity``): one line naming the field."""
+
+
 def check_identity(old: dict | None, new: dict, where: Path | str, fresh: str) -> None:
-    """ConfigError (one line, ``mismatch_message``) unless the recorded run identity `old` equals `new`."""
+    """RunIdentityError (a ConfigError, one line: ``mismatch_message``) unless the recorded run identity `old`
+    equals `new`."""
     diff = first_difference(old if isinstance(old, dict) else {}, new)
     if diff is not None:
-        raise ConfigError(mismatch_message(where, *diff, fresh))
+        raise RunIdentityError(mismatch_message(where, *diff, fresh))
 
 
 def first_difference(old: dict, new: dict) -> tuple[str, Any, Any] | None:
