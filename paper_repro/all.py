@@ -13,13 +13,15 @@ What runs (each part in its own sub-folder, its wall time recorded in ``index.js
 | attention | on --data (skipped without)       | on --data                 | on --data               |
 | scenarios | 4 agents, town_short, strips      | skipped                   | skipped                 |
 | delay     | 4 agents x 0/50/100/200 ms        | skipped                   | skipped                 |
-| ablation  | 2 variants x 9 conditions         | skipped                   | skipped                 |
+| ablation  | the 5 models x 9 rows (38 cells)  | committed cell records    | committed cell records  |
 
 The committed records are the results JSONs of ``docs/results/closed_loop/`` (each with its manifest: commit,
 configs, seeds, checkpoint sha256), listed in ``RECORDS``; a part whose record is missing is skipped, and
-the page says so. ``scenarios``, ``delay`` and ``ablation`` (town_short per agent and condition) run in the
-default mode only; the ablation of the models trained by one recipe (camera-only pair, DVS from scratch) is
-``idvs repro ablation --config configs/eval/ablation_models.yaml`` after ``idvs repro models``.
+the page says so. ``scenarios`` and ``delay`` (town_short per agent) run in the default mode only. The ablation is
+that of the models trained by one recipe (``ABLATION_CONFIG``, configs/eval/ablation_models.yaml: with / without
+DVS, DVS from RGB vs from scratch, the camera-only pair; checkpoints/ablation/): the default mode drives its cells
+(each recorded in docs/results/ablation_models/ as it finishes, restored from there by a rerun); the other modes
+tabulate the cells recorded there and mark the rest "not yet driven" (``idvs repro ablation --records``).
 
 ``--records-dir DIR`` (the modes that drive): every run of every part is restored from ``DIR/<part>/`` when
 recorded there and recorded there when finished (paper_repro.runs.eval_recorded) -- commit DIR, and the next
@@ -37,6 +39,8 @@ from typing import Any
 from idvs.configio import ConfigError
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results" / "closed_loop"
+# the ablation of the models trained by one recipe (a fair pair); configs/eval/ablation.yaml is the shipped pair's
+ABLATION_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "eval" / "ablation_models.yaml"
 RECORDS = {
     "table2": ["town_long_interfuser_dvs_tiny.json", "town_long_interfuser_tiny.json", "town_long_snn_aft_tiny.json",
                "town_long_expert.json"],
@@ -136,14 +140,18 @@ def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records
         part("delay", lambda: delay_sweep(workers=workers, out_dir=out / "delay", progress=progress, say=say,
                                           records_dir=rec("delay")),
              "4 agents x 0/50/100/200 ms drove town_short")
-        from paper_repro.ablation import ablation
-
-        part("ablation", lambda: ablation(workers=workers, out_dir=out / "ablation", progress=progress, say=say,
-                                          records_dir=rec("ablation")),
-             "with / without DVS per lighting condition and sensor fault drove town_short")
     else:
-        for name in ("scenarios", "delay", "ablation"):
+        for name in ("scenarios", "delay"):
             skipped(name, f"drives town_short per agent (hours); not in --{mode}: run `idvs repro {name}`")
+    from paper_repro.ablation import ablation
+
+    if mode == "full":
+        part("ablation", lambda: ablation(ABLATION_CONFIG, workers=workers, out_dir=out / "ablation",
+                                          progress=progress, say=say, records_dir=rec("ablation")),
+             "the ablation's models drove town_short per lighting condition and sensor fault")
+    else:
+        part("ablation", lambda: ablation(ABLATION_CONFIG, out_dir=out / "ablation", say=say, records_only=True),
+             "the ablation's recorded cells (docs/results/ablation_models; the rest not yet driven)")
     return write_index(out, parts, mode, time.perf_counter() - t_all)
 
 

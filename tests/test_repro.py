@@ -7,6 +7,7 @@ import csv
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -172,6 +173,22 @@ def test_repro_all_from_the_committed_records(tmp_path, capsys):
     assert parts["attention"]["how"] == "skipped" and "--data" in parts["attention"]["why"]
     for name in ("scenarios", "delay"):  # they drive: the default mode only
         assert parts[name]["how"] == "skipped" and f"idvs repro {name}" in parts[name]["why"]
+    # the ablation of the models by one recipe, from its committed cell records: every cell of its config is in the
+    # table, a recorded one with its DS, the others "not yet driven" (or no cell: a fault on a sensor it lacks)
+    from paper_repro.ablation import load_ablation_config, rows_of
+    from paper_repro.all import ABLATION_CONFIG
+
+    cfg = load_ablation_config(ABLATION_CONFIG)
+    abl = json.loads((out / "ablation" / "ablation.json").read_text())
+    assert parts["ablation"]["how"] != "skipped" and abl["records_only"] and abl["config"] == str(ABLATION_CONFIG)
+    want = {(v.name, r.name) for r in rows_of(cfg) for v in cfg.variants if v.rows is None or r.name in v.rows}
+    assert {(c["variant"], c["row"]) for c in abl["cells"]} == want
+    recorded = Path(abl["records"])
+    for c in abl["cells"]:
+        if (recorded / f"{c['variant']}_{c['row']}.json").is_file():
+            assert c["skipped"] is None and 0.0 <= c["DS"] <= 100.0, c
+        else:
+            assert c["skipped"] == "not yet driven" or c["skipped"].startswith("no sensor"), c
     page = (out / "index.html").read_text()
     assert 'href="table2/table2.md"' in page and 'src="energy/energy.png"' in page and "Driving Score" in page
     t2 = json.loads((out / "table2" / "table2.json").read_text())
