@@ -159,14 +159,34 @@ def _cell(variant: Variant, row: Row, run: Path, col) -> dict:
             "commit": col.provenance.get("commit"), "checkpoint": col.provenance.get("checkpoint"), "skipped": None}
 
 
+def stale_checkpoint(variant: Variant, run: Path) -> str | None:
+    """Why the finished run in `run` is not the variant's today: the checkpoint in its manifest's identity is not
+    the sha256 of the variant's file now (a record made before the file was replaced). None when it is, or when it
+    cannot be told (no checkpoint named, no manifest, the file not here). Driving checks the whole identity
+    (``eval_recorded``); ``--records`` drives nothing, so it checks this much."""
+    from idvs.eval.run_manifest import file_sha256
+
+    man = run / "run_manifest.json"
+    if not variant.checkpoint or not man.is_file():
+        return None
+    path = Path(variant.checkpoint) if Path(variant.checkpoint).is_file() else ROOT / variant.checkpoint
+    if not path.is_file():
+        return None
+    have, want = json.loads(man.read_text()).get("identity", {}).get("checkpoint"), file_sha256(path)
+    return None if have == want else f"stale record: checkpoint {str(have)[:12]}, {variant.checkpoint} is {want[:12]}"
+
+
 def _recorded_cell(variant: Variant, row: Row, run: Path, faults) -> dict:
-    """A cell without driving (``--records``): the finished run in `run`, or "not yet driven" / "no sensor"."""
+    """A cell without driving (``--records``): the finished run in `run`, or "not yet driven" / "no sensor" /
+    "stale record" (``stale_checkpoint``)."""
     from paper_repro.runs import column_from_results, finished_run
 
-    if finished_run(run):
-        return _cell(variant, row, run, column_from_results(run))
     why = "not yet driven"
-    if faults:  # a fault on a sensor the agent lacks is no cell at all, driven or not
+    if finished_run(run):
+        why = stale_checkpoint(variant, run)
+        if why is None:
+            return _cell(variant, row, run, column_from_results(run))
+    elif faults:  # a fault on a sensor the agent lacks is no cell at all, driven or not
         from idvs.control.agent import AgentError
         from idvs.eval.run_manifest import inspect_agent
         from idvs.sensors.faults import check_faults

@@ -162,3 +162,28 @@ def test_cells_are_recorded_restored_and_tabulated_from_records(tmp_path):
     assert any("is another run's, dropped and driven afresh" in line and "agent config" in line for line in said)
     assert list((tmp_path / "o3" / "runs" / "priv_night").glob("logs/*.log"))  # driven
     assert json.loads(man.read_text())["identity"]["agent_config"] == real  # re-recorded
+
+
+def test_records_mode_marks_a_record_of_a_replaced_checkpoint_stale(tmp_path):
+    """`--records` drives nothing, so the evaluator's identity check never runs there: a recorded cell whose
+    manifest names another checkpoint than the variant's file today is "stale record", not tabulated; the file it
+    was driven with tabulates (a committed record of the ablation's models, docs/results/ablation_models)."""
+    from paper_repro.ablation import ROOT, Row, Variant, _recorded_cell, stale_checkpoint
+    from paper_repro.runs import restore_run
+
+    rec = ROOT / "docs" / "results" / "ablation_models" / "without_dvs_noon.json"
+    run = tmp_path / "run"
+    assert restore_run(rec, run)
+    row = Row("noon", "noon")
+    same = Variant("without_dvs", "interfuser", "checkpoints/ablation/without_dvs.safetensors")
+    assert stale_checkpoint(same, run) is None
+    cell = _recorded_cell(same, row, run, ())
+    routes = json.loads(rec.read_text())["routes"]
+    assert cell["skipped"] is None and cell["DS"] == pytest.approx(sum(r["DS"] for r in routes) / len(routes))
+    other = tmp_path / "other.safetensors"
+    other.write_bytes(b"not the recorded file")
+    cell = _recorded_cell(Variant("without_dvs", "interfuser", str(other)), row, run, ())
+    assert cell["skipped"].startswith("stale record: checkpoint 46b989e972fb") and "DS" not in cell
+    # no checkpoint named (the agent's shipped file) or no such file here: nothing to tell it by
+    assert stale_checkpoint(Variant("x", "interfuser"), run) is None
+    assert stale_checkpoint(Variant("x", "interfuser", str(tmp_path / "missing.safetensors")), run) is None
