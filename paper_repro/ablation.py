@@ -21,7 +21,9 @@ The config's ``records`` folder (committed, under docs/results/) keeps every fin
 machine, in a later session -- restores each recorded cell into OUT/runs (paper_repro.runs.eval_recorded; the
 evaluator checks its identity: a record of another checkpoint or config is stale, dropped with a line saying so,
 and the cell driven afresh) instead of driving it, so the hours of driving can be spread over sessions;
-``--records`` drives nothing and tabulates the recorded and finished cells, the others "not yet driven";
+``--records`` drives nothing and tabulates the recorded and finished cells whose whole identity is the one the
+cell would drive with today (``stale_record``: the evaluator's own check; the others "stale record", naming the
+field), the cells not yet finished "not yet driven";
 ``--records-dir DIR`` replaces the config's folder. A cell keeps the CPU fingerprint of the machine that drove it in
 its manifest (a drive reproduces only per fingerprint).
 
@@ -159,42 +161,50 @@ def _cell(variant: Variant, row: Row, run: Path, col) -> dict:
             "commit": col.provenance.get("commit"), "checkpoint": col.provenance.get("checkpoint"), "skipped": None}
 
 
-def stale_checkpoint(variant: Variant, run: Path) -> str | None:
-    """Why the finished run in `run` is not the variant's today: the checkpoint in its manifest's identity is not
-    the sha256 of the variant's file now (a record made before the file was replaced). None when it is, or when it
-    cannot be told (no checkpoint named, no manifest, the file not here). Driving checks the whole identity
-    (``eval_recorded``); ``--records`` drives nothing, so it checks this much."""
-    from idvs.eval.run_manifest import file_sha256
+def stale_record(req, run: Path) -> str | None:
+    """Why the finished run in `run` is not the one `req` (an EvalRequest) would drive today: "stale record: ..."
+    naming the first identity field of its manifest that differs from ``request_manifest(req)``'s -- the same check
+    the evaluator makes before it resumes a run (another checkpoint, agent config, world, sensors, routes, faults
+    ...). None when they agree; a request that cannot be resolved here is unverifiable, so stale too. Driving checks
+    this in ``eval_recorded``; ``--records`` drives nothing, so it checks here."""
+    from idvs.control.agent import AgentError
+    from idvs.eval.run import request_manifest
+    from idvs.eval.run_manifest import FIELD_LABELS, first_difference
 
     man = run / "run_manifest.json"
-    if not variant.checkpoint or not man.is_file():
+    if not man.is_file():
+        return "stale record: no run manifest"
+    try:
+        want = request_manifest(req)["identity"]
+    except (ConfigError, AgentError) as e:
+        return f"stale record: its identity cannot be checked here ({str(e).splitlines()[0][:120]})"
+    diff = first_difference(json.loads(man.read_text()).get("identity", {}), want)
+    if diff is None:
         return None
-    path = Path(variant.checkpoint) if Path(variant.checkpoint).is_file() else ROOT / variant.checkpoint
-    if not path.is_file():
-        return None
-    have, want = json.loads(man.read_text()).get("identity", {}).get("checkpoint"), file_sha256(path)
-    return None if have == want else f"stale record: checkpoint {str(have)[:12]}, {variant.checkpoint} is {want[:12]}"
+    field, have, now = diff
+    show = (lambda v: str(v)[:12]) if field == "checkpoint" else (lambda v: str(v)[:40])
+    return f"stale record: {FIELD_LABELS.get(field, field)} {show(have)} there, {show(now)} now"
 
 
-def _recorded_cell(variant: Variant, row: Row, run: Path, faults) -> dict:
-    """A cell without driving (``--records``): the finished run in `run`, or "not yet driven" / "no sensor" /
-    "stale record" (``stale_checkpoint``)."""
+def _recorded_cell(variant: Variant, row: Row, run: Path, req) -> dict:
+    """A cell without driving (``--records``): the finished run in `run` if its identity is `req`'s today, or
+    "not yet driven" / "no sensor" / "stale record" (``stale_record``)."""
     from paper_repro.runs import column_from_results, finished_run
 
     why = "not yet driven"
     if finished_run(run):
-        why = stale_checkpoint(variant, run)
+        why = stale_record(req, run)
         if why is None:
             return _cell(variant, row, run, column_from_results(run))
-    elif faults:  # a fault on a sensor the agent lacks is no cell at all, driven or not
+    elif req.faults:  # a fault on a sensor the agent lacks is no cell at all, driven or not
         from idvs.control.agent import AgentError
         from idvs.eval.run_manifest import inspect_agent
         from idvs.sensors.faults import check_faults
 
         try:  # (an agent that cannot be set up here, e.g. its checkpoint not yet made, is "not yet driven")
-            check_faults(list(faults), list(inspect_agent(variant.agent, None, variant.checkpoint).sensors))
+            check_faults(list(req.faults), list(inspect_agent(variant.agent, None, variant.checkpoint).sensors))
         except (ConfigError, AgentError) as e:
-            why = f"no sensor {faults[0].sensor}" if "has no sensor" in str(e) else why
+            why = f"no sensor {req.faults[0].sensor}" if "has no sensor" in str(e) else why
     return {"row": row.name, "condition": row.condition, "fault": row.fault, "variant": variant.name,
             "agent": variant.agent, "skipped": why}
 
@@ -305,19 +315,18 @@ def ablation(config: str | Path | None = None, agents: Sequence[str] | None = No
             run = out / "runs" / f"{v.name}_{row.name}"
             faults = (parse_fault(row.fault),) if row.fault else ()
             rec = records / f"{v.name}_{row.name}{limits}.json" if records is not None else None
+            req = EvalRequest(v.agent, str(suites[row.condition]), tuple(seeds) if seeds else None, workers,
+                              str(run), checkpoint=v.checkpoint, max_routes=max_routes, max_steps=max_steps,
+                              faults=faults, progress=progress)
             if records_only:
                 if rec is not None and rec.is_file() and restore_run(rec, run, str(suites[row.condition])):
                     say(f"{v.name}_{row.name}: restored from the record {rec}")
-                cells.append(_recorded_cell(v, row, run, faults))
+                cells.append(_recorded_cell(v, row, run, req))
                 continue
             say(f"{v.name} ({v.agent}) on {suites[row.condition].stem}"
                 f"{' with ' + row.fault if row.fault else ''} -> {run}")
             try:
-                outcome = eval_recorded(EvalRequest(v.agent, str(suites[row.condition]),
-                                                    tuple(seeds) if seeds else None, workers, str(run),
-                                                    checkpoint=v.checkpoint, max_routes=max_routes,
-                                                    max_steps=max_steps, faults=faults, progress=progress),
-                                        rec, say, str(suites[row.condition]))
+                outcome = eval_recorded(req, rec, say, str(suites[row.condition]))
             except ConfigError as e:
                 if not row.fault or "has no sensor" not in str(e):
                     raise

@@ -164,26 +164,44 @@ def test_cells_are_recorded_restored_and_tabulated_from_records(tmp_path):
     assert json.loads(man.read_text())["identity"]["agent_config"] == real  # re-recorded
 
 
-def test_records_mode_marks_a_record_of_a_replaced_checkpoint_stale(tmp_path):
-    """`--records` drives nothing, so the evaluator's identity check never runs there: a recorded cell whose
-    manifest names another checkpoint than the variant's file today is "stale record", not tabulated; the file it
-    was driven with tabulates (a committed record of the ablation's models, docs/results/ablation_models)."""
-    from paper_repro.ablation import ROOT, Row, Variant, _recorded_cell, stale_checkpoint
+def test_records_mode_tabulates_a_record_only_with_todays_whole_identity(tmp_path):
+    """`--records` drives nothing, so the evaluator's identity check never runs there: a recorded cell is tabulated
+    only when its manifest's identity is the one the cell's request would drive with today (the same check), else
+    "stale record" naming the field -- another checkpoint file, another agent config, a fault; a committed record of
+    the ablation's models (docs/results/ablation_models) as it was driven tabulates."""
+    from idvs.eval.run import EvalRequest
+    from idvs.sensors.faults import parse_fault
+    from paper_repro.ablation import ROOT, Row, Variant, _recorded_cell, condition_suite, stale_record
     from paper_repro.runs import restore_run
 
     rec = ROOT / "docs" / "results" / "ablation_models" / "without_dvs_noon.json"
+    suite = str(condition_suite("town_short", "noon", tmp_path / "suites"))
     run = tmp_path / "run"
-    assert restore_run(rec, run)
+    assert restore_run(rec, run, suite)
     row = Row("noon", "noon")
-    same = Variant("without_dvs", "interfuser", "checkpoints/ablation/without_dvs.safetensors")
-    assert stale_checkpoint(same, run) is None
-    cell = _recorded_cell(same, row, run, ())
+    same = Variant("without_dvs", "interfuser", str(ROOT / "checkpoints" / "ablation" / "without_dvs.safetensors"))
+
+    def req(variant=same, **kw):
+        return EvalRequest(variant.agent, suite, None, 1, str(run), checkpoint=variant.checkpoint, **kw)
+
+    assert stale_record(req(), run) is None
+    cell = _recorded_cell(same, row, run, req())
     routes = json.loads(rec.read_text())["routes"]
     assert cell["skipped"] is None and cell["DS"] == pytest.approx(sum(r["DS"] for r in routes) / len(routes))
-    other = tmp_path / "other.safetensors"
+    other = tmp_path / "other.safetensors"  # a replaced file (not a checkpoint at all: it cannot even be set up)
     other.write_bytes(b"not the recorded file")
-    cell = _recorded_cell(Variant("without_dvs", "interfuser", str(other)), row, run, ())
-    assert cell["skipped"].startswith("stale record: checkpoint 46b989e972fb") and "DS" not in cell
-    # no checkpoint named (the agent's shipped file) or no such file here: nothing to tell it by
-    assert stale_checkpoint(Variant("x", "interfuser"), run) is None
-    assert stale_checkpoint(Variant("x", "interfuser", str(tmp_path / "missing.safetensors")), run) is None
+    cell = _recorded_cell(Variant("without_dvs", "interfuser", str(other)), row, run, req(Variant("x", "interfuser",
+                                                                                                  str(other))))
+    assert cell["skipped"].startswith("stale record") and "DS" not in cell
+    assert stale_record(req(same), run) is None
+    # the file the shipped interfuser is (another training than the record's): the checkpoint field named
+    shipped = Variant("x", "interfuser", str(ROOT / "checkpoints" / "interfuser_tiny.safetensors"))
+    assert stale_record(req(shipped), run).startswith("stale record: agent checkpoint (sha256) 46b989e972fb there, "
+                                                      "824450cbff2b now")
+    # another controller (an --agent-config), a fault: another run, not tabulated
+    a = tmp_path / "A.yaml"
+    a.write_text("controller: configs/control/learned_dusk.yaml\n")
+    assert stale_record(req(agent_config=str(a)), run).startswith("stale record: agent config")
+    assert stale_record(req(faults=(parse_fault("rgb_black:rgb:10:20"),)), run).startswith("stale record: --fault")
+    (run / "run_manifest.json").unlink()
+    assert stale_record(req(), run) == "stale record: no run manifest"

@@ -74,15 +74,18 @@ def default_out(req: EvalRequest) -> str:
     return f"runs/eval/{req.agent.replace(':', '_')}_{tag}"
 
 
-def run_eval(req: EvalRequest, say: Callable[[str], Any] = print) -> EvalOutcome:
-    """Validate `req`, open or resume its run directory, run the routes; the run's SuiteScore and records."""
-    from idvs.configio import to_dict
-    from idvs.eval.evaluator import evaluate, load_evaluator_config
+def request_manifest(req: EvalRequest) -> dict:
+    """The run manifest ``run_eval(req)`` would open its run directory with, computed the same way -- nothing
+    written, nothing driven (``idvs repro ... --records`` checks a committed run's whole identity against it)."""
+    return _prepare(req)[-1]
+
+
+def _prepare(req: EvalRequest):
+    """`req` validated and resolved: (seeds, agent, world, specs to run, criteria, scoring, evaluator config,
+    manifest); every bad input a ConfigError before anything is written."""
+    from idvs.eval.evaluator import load_evaluator_config
     from idvs.eval.infractions import load_criteria
-    from idvs.eval.preflight import check_out_path
-    from idvs.eval.results import load_route_records
-    from idvs.eval.route_runner import RouteJob, run_route
-    from idvs.eval.run_manifest import eval_manifest, freeze_agent_config, freeze_world_config, inspect_agent, open_run
+    from idvs.eval.run_manifest import eval_manifest, inspect_agent
     from idvs.eval.scoring import load_scoring_config
     from idvs.sensors.faults import check_faults
 
@@ -97,12 +100,25 @@ def run_eval(req: EvalRequest, say: Callable[[str], Any] = print) -> EvalOutcome
         raise ConfigError("--address is for --backend ray")
     agent = inspect_agent(req.agent, req.agent_config, req.checkpoint)  # before anything is written
     check_faults(list(req.faults), list(agent.sensors), f"agent '{req.agent}'")
-    out = check_out_path(req.out or default_out(req))
     world, _, all_specs = load_routes(req.suite, seeds, req.world_config)
     criteria, scoring, eval_cfg = load_criteria(), load_scoring_config(), load_evaluator_config()
     specs = all_specs[: req.max_routes] if req.max_routes else all_specs
     manifest = eval_manifest(agent, world, req.suite, all_specs, seeds, req.max_steps, req.faults, criteria,
                              scoring, req.action_delay_ms)
+    return seeds, agent, world, specs, criteria, scoring, eval_cfg, manifest
+
+
+def run_eval(req: EvalRequest, say: Callable[[str], Any] = print) -> EvalOutcome:
+    """Validate `req`, open or resume its run directory, run the routes; the run's SuiteScore and records."""
+    from idvs.configio import to_dict
+    from idvs.eval.evaluator import evaluate
+    from idvs.eval.preflight import check_out_path
+    from idvs.eval.results import load_route_records
+    from idvs.eval.route_runner import RouteJob, run_route
+    from idvs.eval.run_manifest import freeze_agent_config, freeze_world_config, open_run
+
+    seeds, agent, world, specs, criteria, scoring, eval_cfg, manifest = _prepare(req)
+    out = check_out_path(req.out or default_out(req))
     for note in open_run(out, manifest):  # refuses an --out made by another agent / config / limit
         say(note)
     # the configs resolved above, written once: every route's worker reads these, never the files they came from
