@@ -153,8 +153,9 @@ def eval_recorded(req: Any, record: str | Path | None, say: Callable[[str], Any]
     """``run_eval(req)`` with a committed record: restore `record` into ``req.out`` first (``restore_run``; `suite`
     as there), so a recorded run is checked and tabulated, not driven again; record the finished run there after.
     A record the evaluator refuses as another run's (another checkpoint, agent config, world ...: it is stale) is
-    dropped with a line saying why, the run driven afresh and recorded in its place. `record` None: plain
-    ``run_eval``. Returns the EvalOutcome."""
+    dropped with a line saying why, the run driven afresh and recorded in its place. A record restored finished is
+    left as it is (the resume drives nothing; it would only add this session to the manifest's ``runs`` and touch
+    ``updated``). `record` None: plain ``run_eval``. Returns the EvalOutcome."""
     import shutil
 
     from idvs.eval.run import run_eval
@@ -165,6 +166,7 @@ def eval_recorded(req: Any, record: str | Path | None, say: Callable[[str], Any]
     restored = rec is not None and rec.is_file() and restore_run(rec, run, suite)
     if restored:
         say(f"{run.name}: restored from the record {rec}")
+    complete = restored and finished_run(run)  # nothing left to drive: nothing new to record
     try:
         outcome = run_eval(req, say=say)
     except RunIdentityError as e:
@@ -172,8 +174,9 @@ def eval_recorded(req: Any, record: str | Path | None, say: Callable[[str], Any]
             raise
         say(f"{run.name}: the record {rec} is another run's, dropped and driven afresh ({str(e).split(';')[0]})")
         shutil.rmtree(run)
+        complete = False
         outcome = run_eval(req, say=say)
-    if rec is not None and record_run(run, rec):
+    if rec is not None and not complete and record_run(run, rec):
         say(f"{run.name}: recorded -> {rec}")
     return outcome
 

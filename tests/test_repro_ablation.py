@@ -144,8 +144,11 @@ def test_cells_are_recorded_restored_and_tabulated_from_records(tmp_path):
     assert by2["priv"]["DS"] == by1["priv"]["DS"] and by2["priv"]["n_routes"] == 1
     assert by2["rgb"]["skipped"] == "not yet driven"
     assert not list((tmp_path / "o2" / "runs" / "priv_night").glob("logs/*"))
-    # driving mode in a fresh OUT: the evaluator accepts the restored cell (same identity) and drives none of it
+    # driving mode in a fresh OUT: the evaluator accepts the restored cell (same identity) and drives none of it;
+    # its record stays byte for byte as it was (no resuming session added to the manifest, no new `updated`)
+    before = {p.name: p.read_bytes() for p in rec_dir.glob("priv_night*")}
     assert main(["repro", "ablation", *common, "--out", str(tmp_path / "o4")]) == 0
+    assert {p.name: p.read_bytes() for p in rec_dir.glob("priv_night*")} == before
     d4 = json.loads((tmp_path / "o4" / "ablation.json").read_text())
     assert {c["variant"]: c["DS"] for c in d4["cells"]}["priv"] == by1["priv"]["DS"]
     assert not list((tmp_path / "o4" / "runs" / "priv_night").glob("logs/*"))  # no route ran (no route log)
