@@ -153,9 +153,10 @@ def eval_recorded(req: Any, record: str | Path | None, say: Callable[[str], Any]
     """``run_eval(req)`` with a committed record: restore `record` into ``req.out`` first (``restore_run``; `suite`
     as there), so a recorded run is checked and tabulated, not driven again; record the finished run there after.
     A record the evaluator refuses as another run's (another checkpoint, agent config, world ...: it is stale) is
-    dropped with a line saying why, the run driven afresh and recorded in its place. A record restored finished is
-    left as it is (the resume drives nothing; it would only add this session to the manifest's ``runs`` and touch
-    ``updated``). `record` None: plain ``run_eval``. Returns the EvalOutcome."""
+    dropped with a line saying why, the run driven afresh and recorded in its place. A finished run (restored
+    finished, or finished before in ``req.out`` with the record's routes) leaves the record as it is: the resume
+    drives nothing, and a rewrite would only add this session to the manifest's ``runs`` and touch ``updated``.
+    `record` None: plain ``run_eval``. Returns the EvalOutcome."""
     import shutil
 
     from idvs.eval.run import run_eval
@@ -166,7 +167,9 @@ def eval_recorded(req: Any, record: str | Path | None, say: Callable[[str], Any]
     restored = rec is not None and rec.is_file() and restore_run(rec, run, suite)
     if restored:
         say(f"{run.name}: restored from the record {rec}")
-    complete = restored and finished_run(run)  # nothing left to drive: nothing new to record
+    # a finished run (restored, or this OUT's own from before) resumes with nothing to drive: its record is left as
+    # it is when it holds the same routes (a rewrite would only add this session to the manifest and touch a stamp)
+    complete = finished_run(run)
     try:
         outcome = run_eval(req, say=say)
     except RunIdentityError as e:
@@ -176,9 +179,19 @@ def eval_recorded(req: Any, record: str | Path | None, say: Callable[[str], Any]
         shutil.rmtree(run)
         complete = False
         outcome = run_eval(req, say=say)
+    if rec is not None and complete and not restored and not _same_routes(run, rec):
+        complete = False  # this OUT's own finished run is not what the record holds: record it
     if rec is not None and not complete and record_run(run, rec):
         say(f"{run.name}: recorded -> {rec}")
     return outcome
+
+
+def _same_routes(run_dir: Path, record: Path) -> bool:
+    """Whether the record holds the run's per-route results (results.json's, its stamps aside)."""
+    if not record.is_file():
+        return False
+    return json.loads(record.read_text()).get("routes") == json.loads((run_dir / "results.json").read_text()).get(
+        "routes")
 
 
 def dict_csv(rows: Sequence[dict], keys: Sequence[str] | None = None) -> str:

@@ -135,6 +135,10 @@ def test_cells_are_recorded_restored_and_tabulated_from_records(tmp_path):
         "priv_night_steps20.json", "priv_night_steps20.manifest.json",
         "rgb_dusk_steps20.json", "rgb_dusk_steps20.manifest.json"]
     d1 = json.loads((tmp_path / "o1" / "ablation.json").read_text())
+    # a rerun into the same OUT resumes its own finished runs, drives nothing, and leaves every record byte for byte
+    before = {p.name: p.read_bytes() for p in rec_dir.iterdir()}
+    assert main(["repro", "ablation", *common, "--out", str(tmp_path / "o1")]) == 0
+    assert {p.name: p.read_bytes() for p in rec_dir.iterdir()} == before
     # a fresh OUT on "another machine": restored from the records, checked, not driven (no route log written)
     (rec_dir / "rgb_dusk_steps20.json").rename(tmp_path / "rgb.json")  # this one was not recorded there
     (rec_dir / "rgb_dusk_steps20.manifest.json").rename(tmp_path / "rgb.manifest.json")
