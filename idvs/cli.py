@@ -135,6 +135,8 @@ def _refuse(args: argparse.Namespace, target: str, names: tuple[str, ...], why: 
 def cmd_repro(args: argparse.Namespace) -> int:
     """`idvs repro table1|table2|energy|latency|attention|all`: the paper's tables from closed-loop runs and
     profiles of the shipped checkpoints (paper_repro/)."""
+    if args.zero_from and args.target != "delay":
+        raise ConfigError(f"repro {args.target}: --zero-from is for delay only")
     if args.target == "table2":
         from paper_repro.table2 import table2
 
@@ -162,7 +164,7 @@ def cmd_repro(args: argparse.Namespace) -> int:
         agents = _agent_list(args, DEFAULT_AGENTS)
         delay_sweep(agents, args.delays, args.suite or DEFAULT_SUITE, args.seeds, args.workers,
                     args.out or "runs/repro/delay", args.max_routes, args.max_steps, not args.quiet,
-                    command=" ".join(sys.argv), records_dir=args.records_dir)
+                    command=" ".join(sys.argv), records_dir=args.records_dir, zero_from=args.zero_from)
         return 0
     if args.target == "ablation":
         from paper_repro.ablation import ablation
@@ -561,6 +563,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="energy / latency with --data: frames (default 32); attention: frames (default 512)")
     rp.add_argument("--delays", type=nonempty, default=None, metavar="MS,...",
                     help="delay: action delays in ms and/or 'measured' (default 0,50,100,200)")
+    rp.add_argument("--zero-from", type=nonempty, default=None, metavar="DIR",
+                    help="delay: each agent's finished 0 ms run is copied from DIR (e.g. runs/repro/scenarios/runs: "
+                         "the same plain run) instead of driven again; the evaluator checks it is the same run")
     rp.add_argument("--config", type=nonempty, default=None,
                     help="ablation: its conditions, faults and variants (default configs/eval/ablation.yaml); "
                          "models: the training recipe (default configs/train/ablation_models.yaml)")

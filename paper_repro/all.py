@@ -17,7 +17,8 @@ What runs (each part in its own sub-folder, its wall time recorded in ``index.js
 
 The committed records are the results JSONs of ``docs/results/closed_loop/`` (each with its manifest: commit,
 configs, seeds, checkpoint sha256), listed in ``RECORDS``; a part whose record is missing is skipped, and
-the page says so. ``scenarios`` and ``delay`` (town_short per agent) run in the default mode only. The ablation is
+the page says so. ``scenarios`` and ``delay`` (town_short per agent) run in the default mode only;
+delay's 0 ms cells are the scenarios part's finished runs (``--zero-from``), not driven twice. The ablation is
 that of the models trained by one recipe (``ABLATION_CONFIG``, configs/eval/ablation_models.yaml: with / without
 DVS, DVS from RGB vs from scratch, the camera-only pair; checkpoints/ablation/): the default mode drives its cells
 (each recorded in docs/results/ablation_models/ as it finishes, restored from there by a rerun); the other modes
@@ -138,8 +139,8 @@ def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records
                                             records_dir=rec("scenarios")),
              "4 agents drove town_short with figure strips")
         part("delay", lambda: delay_sweep(workers=workers, out_dir=out / "delay", progress=progress, say=say,
-                                          records_dir=rec("delay")),
-             "4 agents x 0/50/100/200 ms drove town_short")
+                                          records_dir=rec("delay"), zero_from=out / "scenarios" / "runs"),
+             "4 agents x 0/50/100/200 ms on town_short (a 0 ms run copied from the scenarios part when it finished)")
     else:
         for name in ("scenarios", "delay"):
             skipped(name, f"drives town_short per agent (hours); not in --{mode}: run `idvs repro {name}`")

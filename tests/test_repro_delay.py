@@ -51,6 +51,41 @@ def test_repro_delay_drives_each_cell_and_reads_measured_from_the_zero_run(tmp_p
     assert [f.stat().st_mtime_ns for f in files] == mtimes
 
 
+def test_repro_delay_zero_cell_copied_from_another_commands_run(tmp_path):
+    """--zero-from: the 0 ms cell is a plain run (as `repro scenarios` drives): a finished one of the same name is
+    copied in and only checked, not driven again; one of another identity is dropped and the cell driven."""
+    src = tmp_path / "scen"
+    common = ["--agent", "expert", "--suite", "town_short", "--max-routes", "1", "--max-steps", "40", "--workers",
+              "1", "--quiet"]
+    assert main(["repro", "scenarios", *common, "--out", str(src)]) == 0
+    name = "expert_town_short_steps40"
+    assert (src / "runs" / name / "scenes").is_dir()
+    out = tmp_path / "d"
+    assert main(["repro", "delay", *common, "--delays", "0", "--zero-from", str(src / "runs"), "--out", str(out)]) == 0
+    run = out / "runs" / name
+    assert not (run / "scenes").exists()  # copied without its strips; no route driven: routes and logs as copied
+    for sub in ("routes", "logs"):
+        assert {p.name: p.read_bytes() for p in (run / sub).iterdir()} == {
+            p.name: p.read_bytes() for p in (src / "runs" / name / sub).iterdir()}
+    ds = json.loads((out / "delay.json").read_text())["cells"][0]["DS"]
+    assert ds == json.loads((src / "runs" / name / "results.json").read_text())["suite"]["DS"]
+    # a source run of another identity (here another agent-config hash) is refused by the evaluator: driven afresh
+    man = src / "runs" / name / "run_manifest.json"
+    m = json.loads(man.read_text())
+    m["identity"]["agent_config"] = "0" * 16
+    man.write_text(json.dumps(m))
+    said: list[str] = []
+    from paper_repro.delay import delay_sweep
+
+    delay_sweep(["expert"], "0", "town_short", None, 1, tmp_path / "d2", 1, 40, False, say=said.append,
+                zero_from=src / "runs")
+    assert any("is another run's, dropped and driven afresh" in line for line in said)
+    assert list((tmp_path / "d2" / "runs" / name / "logs").glob("*.log"))  # driven
+    p = subprocess.run([sys.executable, "-m", "idvs.cli", "repro", "table2", "--zero-from", str(src), "--out",
+                        str(tmp_path / "t")], capture_output=True, text=True)
+    assert p.returncode != 0 and "--zero-from is for delay only" in p.stderr and "Traceback" not in p.stderr
+
+
 def test_repro_delay_measured_needs_zero(tmp_path):
     p = subprocess.run([sys.executable, "-m", "idvs.cli", "repro", "delay", "--agent", "expert", "--delays",
                         "50,measured", "--out", str(tmp_path)], capture_output=True, text=True)
