@@ -90,6 +90,61 @@ def column_from_results(source: str | Path) -> Column:
         source=str(path), provenance=prov)
 
 
+def default_drive_difference(col: Column) -> str | None:
+    """Whether a recorded column is what today's default drive of it would be: None when the run's whole identity
+    (its manifest's) is that of ``idvs eval --agent A --suite S [--seeds ...]`` with today's shipped checkpoint and
+    configs -- the same check the evaluator makes before it resumes a run; else one line naming the first field
+    that differs, and for the agent config the keys whose values differ (a key added since the run reads "absent
+    there": an option the code of that run did not have). No manifest: "no run manifest"."""
+    from idvs.control.agent import AgentError
+    from idvs.eval.run import EvalRequest, request_manifest
+    from idvs.eval.run_manifest import FIELD_LABELS, first_difference
+    from idvs.sensors.faults import parse_fault
+
+    man_path = col.provenance.get("manifest")
+    if not man_path or not Path(man_path).is_file():
+        return "no run manifest"
+    man = json.loads(Path(man_path).read_text())
+    ident = man.get("identity", {})
+    try:
+        req = EvalRequest(str(ident.get("agent")), str(ident.get("suite")),
+                          None if ident.get("seeds") is None else tuple(ident["seeds"]),
+                          max_steps=ident.get("max_steps"),
+                          faults=tuple(parse_fault(f) for f in ident.get("faults") or ()),
+                          action_delay_ms=float(ident.get("action_delay_ms") or 0.0))
+        now = request_manifest(req)
+    except (ConfigError, AgentError) as e:
+        return f"today's default drive cannot be resolved here ({str(e).splitlines()[0][:120]})"
+    diff = first_difference(ident, now["identity"])
+    if diff is None:
+        return None
+    key, have, want = diff
+    line = f"{FIELD_LABELS.get(key, key)} {str(have)[:16]} there, {str(want)[:16]} today"
+    if key == "agent_config":
+        a, b = _flat(man.get("configs", {}).get("agent", {})), _flat(now["configs"]["agent"])
+        keys = [k for k in sorted(set(a) | set(b)) if a.get(k, "absent") != b.get(k, "absent")]
+        shown = ", ".join(f"{k} {a.get(k, 'absent')} -> {b.get(k, 'absent')}" for k in keys[:6])
+        line += f" ({len(keys)} keys: {shown}{', ...' if len(keys) > 6 else ''})"
+    return line
+
+
+def default_drive_note(col: Column) -> str:
+    """The tables' note on ``default_drive_difference``: "today's default drive" or "not today's default drive:
+    ..." (a record made before an option was added stays the record of that run; rerun it to get today's)."""
+    why = default_drive_difference(col)
+    return "today's default drive" if why is None else f"not today's default drive: {why}"
+
+
+def _flat(d: Any, prefix: str = "") -> dict:
+    """{"a.b": leaf} of a nested dict."""
+    if not isinstance(d, dict):
+        return {prefix: d}
+    out: dict = {}
+    for k, v in d.items():
+        out.update(_flat(v, f"{prefix}.{k}" if prefix else str(k)))
+    return out
+
+
 def finished_run(run_dir: str | Path) -> bool:
     """Whether `run_dir` holds a finished ``idvs eval`` run (a results.json with no route pending)."""
     p = Path(run_dir) / "results.json"

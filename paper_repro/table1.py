@@ -23,7 +23,7 @@ from pathlib import Path
 
 from idvs.configio import ConfigError
 from idvs.eval.scoring import read_leaderboard_yaml
-from paper_repro.runs import Column, column_from_results, drive_columns
+from paper_repro.runs import Column, column_from_results, default_drive_note, drive_columns
 
 DEFAULT_AGENTS = ("expert", "interfuser", "interfuser_dvs", "snn_aft")
 DEFAULT_SUITE = "town_long"
@@ -75,7 +75,7 @@ def markdown(columns: Sequence[Column], paper_label: str, paper: Sequence[PaperR
              "simulator and route set than ours.",
              "- ours: mean ± sample std over the run's routes, each route its own seed of the suite's recipe."]
     notes += [f"- {c.agent}: checkpoint {str(c.provenance.get('checkpoint') or 'none')[:12]}, commit "
-              f"{c.provenance.get('commit', 'unknown')}, source {c.source}" for c in columns]
+              f"{c.provenance.get('commit', 'unknown')}, source {c.source}; {default_drive_note(c)}" for c in columns]
     return "\n".join(lines) + "\n\n" + "\n".join(notes) + "\n"
 
 

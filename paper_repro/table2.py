@@ -27,7 +27,7 @@ from pathlib import Path
 
 from idvs.configio import ConfigError
 from idvs.eval.table import TABLE2_INFRACTION_ROWS, Table2Reference, load_paper_table2
-from paper_repro.runs import Column, column_from_results, drive_columns
+from paper_repro.runs import Column, column_from_results, default_drive_note, drive_columns
 
 QUICK_SUITE = "town_short"  # --quick: the short suite (Table 2 of the README's main job)
 DEFAULT_SUITE = "town_long"  # the paper's Town05 Long analogue
@@ -56,7 +56,7 @@ def markdown(columns: Sequence[Column], paper: Table2Reference) -> str:
     lines += ["| " + " | ".join([lab, *(c[i] for c in cols)]) + " |" for i, lab in enumerate(ROW_LABELS)]
     notes = [f"- {c.label}: {c.n_routes} routes (seeds {', '.join(map(str, c.seeds))}); ± is the sample std over "
              f"them; checkpoint {str(c.provenance.get('checkpoint') or 'none')[:12]}, commit "
-             f"{c.provenance.get('commit', 'unknown')}; source {c.source}" for c in columns]
+             f"{c.provenance.get('commit', 'unknown')}; source {c.source}; {default_drive_note(c)}" for c in columns]
     notes.append(f"- {paper.label}: the paper's Table 2 (InterFuserDVS on CARLA's Town05 Long), reference only: "
                  "another simulator and route set than ours")
     return "\n".join(lines) + "\n\n" + "\n".join(notes) + "\n"

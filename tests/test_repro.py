@@ -48,7 +48,30 @@ def test_table2_drives_tabulates_and_resumes(tmp_path, capsys):
     again = json.loads((tmp_path / "again" / "table2.json").read_text())["columns"]
     assert [{k: v for k, v in c.items() if k != "source"} for c in again] == \
         [{k: v for k, v in c.items() if k != "source"} for c in doc["columns"]]
+    assert "today's default drive" in md and "not today's" not in md  # driven now: today's identity
     capsys.readouterr()
+
+
+def test_a_record_of_an_older_config_is_not_called_todays_default_drive(tmp_path):
+    """A recorded column is "today's default drive" only when its whole identity is what `idvs eval` would drive
+    with today's configs; a run made before an option existed names the key (absent there) and both hashes."""
+    from paper_repro.runs import default_drive_difference, default_drive_note
+
+    out = tmp_path / "t2"
+    assert main(["repro", "table2", "--agent", "expert", "--quick", "--max-routes", "1", "--max-steps", "10",
+                 "--workers", "1", "--out", str(out), "--quiet"]) == 0
+    run = out / "runs" / "expert_town_short_steps10"
+    assert default_drive_difference(column_from_results(run)) is None
+    man = run / "run_manifest.json"
+    m = json.loads(man.read_text())
+    del m["configs"]["agent"]["traffic"]["green_after_steps"]  # as a run from before that option was made
+    m["identity"]["agent_config"] = "0123456789abcdef"
+    man.write_text(json.dumps(m))
+    note = default_drive_note(column_from_results(run))
+    assert note.startswith("not today's default drive: agent config") and "0123456789abcdef there" in note
+    assert "(1 keys: traffic.green_after_steps absent -> " in note
+    assert main(["repro", "table2", "--from", str(run), "--out", str(tmp_path / "r")]) == 0
+    assert "traffic.green_after_steps absent" in (tmp_path / "r" / "table2.md").read_text()
 
 
 def test_table2_reads_a_committed_record():
