@@ -194,9 +194,12 @@ def red_light_cause(context: dict, stop_decel: float = 4.0,
 
 def explain(paths: list[str]) -> list[str]:
     """One line per infraction of the route records under `paths` (run dirs, routes/ dirs, route JSONs or a
-    results.json): type, time, and for red lights the verdict and the trace's last row."""
+    results.json): type, time, and for red lights the verdict and the trace's last row; then one line per
+    stand-off (a stop of >= 30 s, with the object that stood on the planned path)."""
     import json
     from pathlib import Path
+
+    from idvs.eval.stops import stand_off_text
 
     files: list[Path] = []
     for p in map(Path, paths):
@@ -218,6 +221,8 @@ def explain(paths: list[str]) -> list[str]:
                              + (f"v {last.get('speed')} rule {last.get('rule')} light {last.get('light')} "
                                 f"{last.get('light_m')} m, max P(red) {pmax} over {len(rows)} rows" if rows else
                                 "(no context)"))
+            for so in rec.get("stand_offs", []):  # idvs.eval.stops (records since session 36)
+                lines.append(f"{rec['route_id']} {'stand_off':22s} t {so['t_s']:7.1f}  {stand_off_text(so)}")
     return lines
 
 
@@ -227,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     import sys
 
     ap = argparse.ArgumentParser(description="one line per infraction of idvs eval route records: type, time and, "
-                                             "for red lights, the flight recorder's verdict")
+                                             "for red lights, the flight recorder's verdict; one per stand-off")
     ap.add_argument("paths", nargs="+", help="run directories, routes/ folders, route JSONs or results.json files")
     args = ap.parse_args(argv)
     try:

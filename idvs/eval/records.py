@@ -74,6 +74,10 @@ class RouteRecord:
     # the traffic rules' crossover events -- lamp releases, other crossovers, lamp aborts -- with the true light
     # state at each (idvs.eval.crossings); empty for agents without a HybridController debug and in older records
     crossovers: list[dict] = field(default_factory=list)
+    # every stop of >= 30 s: start, duration, causes and the ground-truth object standing first on the planned
+    # path at its start and end (idvs.eval.stops ``stand_offs``); empty without a HybridController debug and in
+    # records made before session 36
+    stand_offs: list[dict] = field(default_factory=list)
 
     def to_json(self) -> dict:
         return asdict(self)

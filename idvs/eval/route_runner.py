@@ -18,7 +18,7 @@ from idvs.eval.flight import FlightRecorder
 from idvs.eval.infractions import RouteMonitor, load_criteria
 from idvs.eval.reaction import HazardWatch, load_reaction_config, reference_cameras
 from idvs.eval.records import RouteRecord
-from idvs.eval.stops import StopLedger
+from idvs.eval.stops import StopLedger, stand_off_text
 from idvs.sensors.faults import FaultSpec
 from idvs.sensors.rig import RigConfig, SensorSuite
 from idvs.sim.config import load_world_config
@@ -144,19 +144,21 @@ def run_route(job: RouteJob, log_path: Path) -> RouteRecord:
     except Exception as exc:
         hz = hazards.summary()
         rec = _record(job, world, monitor, "Started", wall0, _latency(agent), stops.summary(), hz, cases.summary(hz),
-                      crossings.events)
+                      crossings.events, stops.stand_offs())
         raise RouteCrash(f"{type(exc).__name__}: {exc}", partial=rec) from exc
     finally:
         agent.destroy()
     hz = hazards.summary()
     rec = _record(job, world, monitor, status or monitor.end_reason, wall0, _latency(agent), stops.summary(), hz,
-                  cases.summary(hz), crossings.events)
+                  cases.summary(hz), crossings.events, stops.stand_offs())
     cases.write_strips(job.route_id)
     with open(log_path, "a") as f:
         f.write(f"{job.route_id} seed {job.seed}: {rec.status}, {world.steps} steps, "
                 f"{rec.sim_steps / max(rec.wall_s, 1e-9):.1f} steps/s, completed {rec.completed_m:.1f}/"
                 f"{rec.length_m:.1f} m, infractions {[i.type for i in rec.infractions]}"
-                + (f", stopped {rec.stopped_s} s" if rec.stopped_s else "") + "\n")
+                + (f", stopped {rec.stopped_s} s" if rec.stopped_s else "")
+                + (f", stand-offs: {'; '.join(map(stand_off_text, rec.stand_offs))}" if rec.stand_offs else "")
+                + "\n")
     return rec
 
 
@@ -169,7 +171,7 @@ def _latency(agent: AutonomousAgent) -> dict:
 def _record(job: RouteJob, world: World, monitor: RouteMonitor, status: str, wall0: float,
             latency: dict | None = None, stopped: dict | None = None,
             scenario_c: list[dict] | None = None, scenarios: list[dict] | None = None,
-            crossovers: list[dict] | None = None) -> RouteRecord:
+            crossovers: list[dict] | None = None, stand_offs: list[dict] | None = None) -> RouteRecord:
     return RouteRecord(
         route_id=job.route_id, seed=job.seed, length_m=round(world.route.length, 3),
         completed_m=round(monitor.completed_m, 3), driven_km=round(world.ego.odometer / 1000.0, 5),
@@ -177,7 +179,8 @@ def _record(job: RouteJob, world: World, monitor: RouteMonitor, status: str, wal
         infractions=list(monitor.infractions), reached_end=monitor.reached_end, status=status,
         wall_s=round(time.perf_counter() - wall0, 3), sim_steps=world.steps, sim_s=round(world.t, 3),
         agent=job.agent, suite=job.suite, faults=list(job.faults), latency_ms=latency or {},
-        stopped_s=stopped or {}, scenario_c=scenario_c or [], scenarios=scenarios or [], crossovers=crossovers or [])
+        stopped_s=stopped or {}, scenario_c=scenario_c or [], scenarios=scenarios or [], crossovers=crossovers or [],
+        stand_offs=stand_offs or [])
 
 
 __all__ = ["RouteJob", "run_route", "global_plan", "RoadOption"]

@@ -54,6 +54,14 @@ def test_red_light_infraction_carries_the_seconds_before_it(suites, tmp_path):
     (tmp_path / "routes" / "r.json").write_text(json.dumps(back.to_json()))
     (line,) = explain([str(tmp_path)])
     assert line.startswith("r red_light") and "not seen" in line and "light R" in line
+    # a stand-off of the record (idvs.eval.stops) is one more line
+    so = {"t_s": 400.0, "duration_s": 190.0, "x_m": 1.0, "y_m": 2.0, "causes": {"obstacle_true": 185.0},
+          "blocker_first": None, "blocker_last": {"kind": "vehicle", "id": 17, "along_m": 6.2, "offset_m": 0.4,
+                                                  "speed_mps": 0.0}, "same_blocker": False, "open_at_end": True}
+    (tmp_path / "routes" / "r.json").write_text(json.dumps({**back.to_json(), "stand_offs": [so]}))
+    assert explain([str(tmp_path)])[1] == ("r stand_off              t   400.0  190 s at t 400 (obstacle_true 185) "
+                                           "behind vehicle 17 at 6.2 m, 0.0 m/s")
+    assert RouteRecord.from_json({**back.to_json(), "stand_offs": [so]}).stand_offs == [so]
 
 
 def test_a_trace_row_carries_the_route_laws_weight_and_gate(suites):
