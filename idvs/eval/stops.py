@@ -27,6 +27,7 @@ end, a stream of traffic the agent waited out.
 
 from __future__ import annotations
 
+import math
 from collections import defaultdict
 from dataclasses import dataclass, field
 
@@ -74,7 +75,9 @@ def path_blocker(gt, path_xy: np.ndarray, reach_m: float = BLOCKER_REACH_M,
     """The ground-truth object that stands first along the planned path `path_xy` ((n, 2), ego frame, from the
     ego forward): among the vehicles and pedestrians whose centre is within `lateral_m` of a path point no
     farther than `reach_m` along it, the one nearest along the path. {"kind": "vehicle" | "static" (parked or
-    scenario object) | "pedestrian", "id", "along_m", "offset_m", "speed_mps"}; None when the path is clear."""
+    scenario object) | "pedestrian", "id", "along_m", "offset_m", "speed_mps", "heading_deg" (its heading less the
+    ego's, in (-180, 180]: ~0 a car ahead in the same direction, ~+-90 crossing, ~180 oncoming)}; None when the
+    path is clear."""
     path = np.asarray(path_xy, float).reshape(-1, 2)
     if not len(path):
         return None
@@ -85,6 +88,7 @@ def path_blocker(gt, path_xy: np.ndarray, reach_m: float = BLOCKER_REACH_M,
     ids = np.concatenate([v[:, VehicleCol.ID], p[:, PedestrianCol.ID]])
     xy = np.concatenate([v[:, [VehicleCol.X, VehicleCol.Y]], p[:, [PedestrianCol.X, PedestrianCol.Y]]]).astype(float)
     speed = np.concatenate([v[:, VehicleCol.SPEED], p[:, PedestrianCol.SPEED]]).astype(float)
+    yaw = np.concatenate([v[:, VehicleCol.YAW], p[:, PedestrianCol.YAW]]).astype(float)
     if not len(xy) or not len(path):
         return None
     c, s = np.cos(e.yaw), np.sin(e.yaw)
@@ -98,7 +102,8 @@ def path_blocker(gt, path_xy: np.ndarray, reach_m: float = BLOCKER_REACH_M,
         return None
     k = int(on[np.argmin(arc[j[on]])])
     return {"kind": kinds[k], "id": int(ids[k]), "along_m": round(float(arc[j[k]]), 2),
-            "offset_m": round(float(off[k]), 2), "speed_mps": round(float(speed[k]), 2)}
+            "offset_m": round(float(off[k]), 2), "speed_mps": round(float(speed[k]), 2),
+            "heading_deg": round(-((180.0 - math.degrees(float(yaw[k]) - e.yaw)) % 360.0) + 180.0, 1)}
 
 
 def stop_cause(debug: ControllerDebug, gt, ego_speed: float) -> str:
@@ -198,5 +203,6 @@ def stand_off_text(d: dict) -> str:
     top = max(d["causes"], key=d["causes"].get) if d["causes"] else "?"
     b = d.get("blocker_last")
     who = "" if b is None else (f" behind {b['kind']} {b['id']} at {b['along_m']:.1f} m, {b['speed_mps']:.1f} m/s"
+                                + (f", heading {b['heading_deg']:+.0f} deg" if b.get("heading_deg") is not None else "")
                                 + (" (the same from the start)" if d.get("same_blocker") else ""))
     return f"{d['duration_s']:.0f} s at t {d['t_s']:.0f} ({top} {d['causes'].get(top, 0.0):.0f}){who}"

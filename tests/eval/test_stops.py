@@ -95,7 +95,9 @@ def _gt_ids(vehicles=(), pedestrians=(), ego=(0.0, 0.0, 0.0)):
 def test_path_blocker_is_the_first_object_on_the_planned_path():
     path = np.stack([np.arange(1, 41) * 0.5, np.zeros(40)], 1)  # straight ahead, 0.5 .. 20 m (ego frame)
     b = path_blocker(_gt_ids([(12.0, 0.5, 0.0, 4.5, 2.0, 0.0), (8.0, 5.0, 0.0, 4.5, 2.0, 0.0)]), path)
-    assert b == {"kind": "vehicle", "id": 1, "along_m": 12.0, "offset_m": 0.5, "speed_mps": 0.0}  # not the one beside
+    assert b == {"kind": "vehicle", "id": 1, "along_m": 12.0, "offset_m": 0.5, "speed_mps": 0.0,
+                 "heading_deg": 0.0}  # not the one beside it
+    assert path_blocker(_gt_ids([(12.0, 0.0, np.pi, 4.5, 2.0, 3.0)]), path)["heading_deg"] == 180.0  # oncoming
     b = path_blocker(_gt_ids([(12.0, 0.0, 0.0, 4.5, 2.0, 0.0, 1)], [(6.0, -1.0, 0.0, 1.2)]), path)
     assert (b["kind"], b["id"], b["along_m"], b["speed_mps"]) == ("pedestrian", 101, 6.0, 1.2)  # nearer along
     assert path_blocker(_gt_ids([(12.0, 0.0, 0.0, 4.5, 2.0, 0.0, 1)]), path)["kind"] == "static"
@@ -104,6 +106,7 @@ def test_path_blocker_is_the_first_object_on_the_planned_path():
     # the ego at (100, 50) heading north (+y): a car 10 m north of it is ahead on the path
     b = path_blocker(_gt_ids([(100.0, 60.0, 0.0, 4.5, 2.0, 0.0)], ego=(100.0, 50.0, np.pi / 2)), path)
     assert b is not None and b["along_m"] == pytest.approx(10.0) and b["offset_m"] == pytest.approx(0.0, abs=1e-9)
+    assert b["heading_deg"] == -90.0  # it heads east: crossing from the ego's left to its right
 
 
 def test_stand_offs_are_long_stops_with_their_blocker():
@@ -135,4 +138,5 @@ def test_stand_offs_are_long_stops_with_their_blocker():
     assert (a["blocker_first"]["id"], a["blocker_last"]["id"], a["same_blocker"]) == (1, 2, False)
     assert a["blocker_last"]["along_m"] == pytest.approx(8.0, abs=0.3)
     assert b["open_at_end"] and b["same_blocker"] and b["duration_s"] == pytest.approx(STANDOFF_MIN_S)
-    assert stand_off_text(b).startswith("30 s at t 68 (obstacle_true 30) behind vehicle 1 at 8.0 m, 0.0 m/s (the same")
+    assert stand_off_text(b) == ("30 s at t 68 (obstacle_true 30) behind vehicle 1 at 8.0 m, 0.0 m/s, heading +0 deg "
+                                 "(the same from the start)")
