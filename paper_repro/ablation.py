@@ -262,7 +262,7 @@ def plot(cells: list[dict], path: Path, suite: str) -> None:
     by = {(c["row"], c["variant"]): c for c in cells if not c["skipped"]}
     x = np.arange(len(rows))
     w = 0.8 / max(len(variants), 1)
-    fig, ax = plt.subplots(figsize=(max(6.4, 0.9 * len(rows) + 2), 4.0), dpi=110)
+    fig, ax = plt.subplots(figsize=(max(6.4, 0.9 * len(rows) + 3), 4.0), dpi=110)
     for k, v in enumerate(variants):
         ds = [by[(r, v)]["DS"] if (r, v) in by else np.nan for r in rows]
         err = [(by[(r, v)]["DS_std"] or 0.0) if (r, v) in by else 0.0 for r in rows]
@@ -272,7 +272,7 @@ def plot(cells: list[dict], path: Path, suite: str) -> None:
     ax.set_ylim(0, 105)
     ax.set_title(f"DS per lighting condition and sensor fault, {suite}")
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))  # beside the bars, never over one
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
