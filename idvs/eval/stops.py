@@ -135,6 +135,10 @@ class _StandOff:
     first: dict | None = None  # path_blocker() at the first stopped step that had one
     last: dict | None = None  # ... at the last
 
+    @property
+    def long_enough(self) -> bool:
+        return self.t1 - self.t0 + DT >= STANDOFF_MIN_S - 1e-9
+
     def to_dict(self, open_at_end: bool) -> dict:
         same = self.first is not None and self.last is not None and (self.first["kind"], self.first["id"]) == (
             self.last["kind"], self.last["id"])
@@ -181,7 +185,7 @@ class StopLedger:
 
     def _close(self, open_at_end: bool) -> None:
         ep, self._current = self._current, None
-        if ep is not None and ep.t1 - ep.t0 + DT >= STANDOFF_MIN_S - 1e-9:
+        if ep is not None and ep.long_enough:
             self._done.append(ep.to_dict(open_at_end))
 
     def summary(self) -> dict[str, float]:
@@ -192,7 +196,7 @@ class StopLedger:
         order."""
         done = list(self._done)
         ep = self._current
-        if ep is not None and ep.t1 - ep.t0 + DT >= STANDOFF_MIN_S - 1e-9:
+        if ep is not None and ep.long_enough:
             done.append(ep.to_dict(open_at_end=True))
         keep = sorted(done, key=lambda d: -d["duration_s"])[:MAX_STANDOFFS]
         return sorted(keep, key=lambda d: d["t_s"])
