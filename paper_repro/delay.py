@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from idvs.configio import ConfigError
-from paper_repro.runs import Column, dict_csv, drive_columns, finished_run, run_dir_for
+from paper_repro.runs import Column, dict_csv, drive_columns, run_dir_for
 
 DEFAULT_AGENTS = ("expert", "interfuser", "interfuser_dvs", "snn_aft")
 DEFAULT_DELAYS = ("0", "50", "100", "200")  # [ms] issue 15
@@ -125,10 +125,7 @@ def delay_sweep(agents: Sequence[str] = DEFAULT_AGENTS, delays: Sequence[str] | 
                 zero_from: str | Path | None = None) -> dict[str, Path]:
     """Drive every (agent, delay) cell (module doc; `zero_from` as ``--zero-from``); write the table, CSV, JSON
     and plot; their paths."""
-    import shutil
-
     from idvs.eval.delay import delay_steps, measured_delay_ms
-    from idvs.eval.run_manifest import RunIdentityError
 
     tags = parse_delays(delays)
     if not agents:
@@ -151,20 +148,9 @@ def delay_sweep(agents: Sequence[str] = DEFAULT_AGENTS, delays: Sequence[str] | 
                     continue
             else:
                 ms = float(t)
-            run = run_dir_for(out, agent, suite, seeds, max_steps, ms)
-            copied = ms == 0.0 and zero_from is not None and _copy_zero_run(Path(zero_from) / run.name, run,
-                                                                             records_dir, say)
-            try:
-                (col,) = drive_columns([agent], suite, seeds, workers, out, None, max_routes, max_steps, progress,
-                                       say, action_delay_ms=ms, records=records_dir)
-            except RunIdentityError as e:
-                if not copied:
-                    raise
-                say(f"{run.name}: the run copied from {zero_from} is another run's, dropped and driven afresh "
-                    f"({str(e).split(';')[0]})")
-                shutil.rmtree(run)
-                (col,) = drive_columns([agent], suite, seeds, workers, out, None, max_routes, max_steps, progress,
-                                       say, action_delay_ms=ms, records=records_dir)
+            (col,) = drive_columns([agent], suite, seeds, workers, out, None, max_routes, max_steps, progress,
+                                   say, action_delay_ms=ms, records=records_dir,
+                                   copy_from=zero_from if ms == 0.0 else None)
             rows.append(_cell_row(agent, ms, t, col))
     out.mkdir(parents=True, exist_ok=True)
     paths = {"md": out / "delay.md", "csv": out / "delay.csv", "json": out / "delay.json", "png": out / "delay.png"}
@@ -179,20 +165,6 @@ def delay_sweep(agents: Sequence[str] = DEFAULT_AGENTS, delays: Sequence[str] | 
     plot(rows, paths["png"], suite)
     say(paths["md"].read_text())
     return paths
-
-
-def _copy_zero_run(src: Path, run: Path, records_dir: str | Path | None, say) -> bool:
-    """Copy the finished run `src` to `run` (its scenes/ left out) when `run` holds no run yet and no record of it
-    is in `records_dir`; True when it copied."""
-    import shutil
-
-    if (run / "run_manifest.json").exists() or not finished_run(src):
-        return False
-    if records_dir is not None and (Path(records_dir) / f"{run.name}.json").is_file():
-        return False  # the committed record comes first
-    shutil.copytree(src, run, ignore=shutil.ignore_patterns("scenes"), dirs_exist_ok=True)
-    say(f"{run.name}: the 0 ms cell copied from {src} (checked by the evaluator, not driven again)")
-    return True
 
 
 __all__ = ["DEFAULT_AGENTS", "DEFAULT_DELAYS", "delay_sweep", "parse_delays"]

@@ -204,14 +204,17 @@ def restore_run(record: str | Path, run_dir: str | Path, suite: str | None = Non
 
 
 def eval_recorded(req: Any, record: str | Path | None, say: Callable[[str], Any] = print,
-                  suite: str | None = None) -> Any:
+                  suite: str | None = None, copy_from: str | Path | None = None) -> Any:
     """``run_eval(req)`` with a committed record: restore `record` into ``req.out`` first (``restore_run``; `suite`
     as there), so a recorded run is checked and tabulated, not driven again; record the finished run there after.
-    A record the evaluator refuses as another run's (another checkpoint, agent config, world ...: it is stale) is
-    dropped with a line saying why, the run driven afresh and recorded in its place. A finished run (restored
-    finished, or finished before in ``req.out`` with the record's routes) leaves the record as it is: the resume
-    drives nothing, and a rewrite would only add this session to the manifest's ``runs`` and touch ``updated``.
-    `record` None: plain ``run_eval``. Returns the EvalOutcome."""
+    `copy_from`: a finished run of another command (``idvs repro delay --zero-from``: the same plain run ``repro
+    scenarios`` drives), copied into ``req.out`` without its figure strips when neither ``req.out`` nor the record
+    holds the run (the record comes first). A restored record or a copy the evaluator refuses as another run's
+    (another checkpoint, agent config, world ...: it is stale) is dropped with a line saying why, the run driven
+    afresh and recorded in its place. A finished run (restored finished, or finished before in ``req.out`` with
+    the record's routes) leaves the record as it is: the resume drives nothing, and a rewrite would only add this
+    session to the manifest's ``runs`` and touch ``updated``. `record` None: no record read or written. Returns
+    the EvalOutcome."""
     import shutil
 
     from idvs.eval.run import run_eval
@@ -222,23 +225,38 @@ def eval_recorded(req: Any, record: str | Path | None, say: Callable[[str], Any]
     restored = rec is not None and rec.is_file() and restore_run(rec, run, suite)
     if restored:
         say(f"{run.name}: restored from the record {rec}")
+    copied = not restored and copy_from is not None and _copy_run(Path(copy_from), run)
+    if copied:
+        say(f"{run.name}: copied from {copy_from} (checked by the evaluator, not driven again)")
     # a finished run (restored, or this OUT's own from before) resumes with nothing to drive: its record is left as
     # it is when it holds the same routes (a rewrite would only add this session to the manifest and touch a stamp)
     complete = finished_run(run)
     try:
         outcome = run_eval(req, say=say)
     except RunIdentityError as e:
-        if not restored:
+        if not (restored or copied):
             raise
-        say(f"{run.name}: the record {rec} is another run's, dropped and driven afresh ({str(e).split(';')[0]})")
+        source = f"the record {rec}" if restored else f"the run copied from {copy_from}"
+        say(f"{run.name}: {source} is another run's, dropped and driven afresh ({str(e).split(';')[0]})")
         shutil.rmtree(run)
-        complete = False
+        restored = complete = False
         outcome = run_eval(req, say=say)
     if rec is not None and complete and not restored and not _same_routes(run, rec):
-        complete = False  # this OUT's own finished run is not what the record holds: record it
+        complete = False  # this OUT's own finished run (or a copy) is not what the record holds: record it
     if rec is not None and not complete and record_run(run, rec):
         say(f"{run.name}: recorded -> {rec}")
     return outcome
+
+
+def _copy_run(src: Path, run: Path) -> bool:
+    """Copy the finished run `src` to `run` (its scenes/ left out) when `run` holds no run yet; True when it
+    copied."""
+    import shutil
+
+    if (run / "run_manifest.json").exists() or not finished_run(src):
+        return False
+    shutil.copytree(src, run, ignore=shutil.ignore_patterns("scenes"), dirs_exist_ok=True)
+    return True
 
 
 def _same_routes(run_dir: Path, record: Path) -> bool:
@@ -273,13 +291,14 @@ def drive_columns(agents: Sequence[str], suite: str, seeds: Sequence[int] | None
                   out_dir: str | Path = "runs/repro", checkpoint: str | None = None, max_routes: int | None = None,
                   max_steps: int | None = None, progress: bool = True, say: Callable[[str], Any] = print,
                   action_delay_ms: float = 0.0, scenes: bool = False,
-                  records: str | Path | None = None) -> list[Column]:
+                  records: str | Path | None = None, copy_from: str | Path | None = None) -> list[Column]:
     """Drive each agent on `suite` (on `seeds`) closed loop, each run resumable in ``run_dir_for``; a column
     each. ``checkpoint`` is for a single agent only; ``action_delay_ms`` as ``idvs eval --action-delay-ms``;
     ``scenes``: figure strips of the scenarios into the run's scenes/ (idvs.eval.casestudy; a run restored from a
     record has none); ``records``: a folder of committed records, ``<run name>.json`` + ``.manifest.json``, each
     run restored from there and recorded there (``eval_recorded``; not with ``checkpoint``: the name does not
-    carry it)."""
+    carry it); ``copy_from``: a folder of finished runs of another command, the run of the same name copied from
+    there when neither OUT nor the records hold it (``eval_recorded``)."""
     from idvs.eval.run import EvalRequest
 
     if checkpoint is not None and len(agents) != 1:
@@ -293,6 +312,6 @@ def drive_columns(agents: Sequence[str], suite: str, seeds: Sequence[int] | None
                           max_routes=max_routes, max_steps=max_steps, progress=progress,
                           action_delay_ms=action_delay_ms, scenes=scenes)
         rec = Path(records) / f"{run.name}.json" if records is not None and checkpoint is None else None
-        outcome = eval_recorded(req, rec, say)
+        outcome = eval_recorded(req, rec, say, copy_from=None if copy_from is None else Path(copy_from) / run.name)
         cols.append(column_from_results(outcome.out))
     return cols

@@ -61,7 +61,9 @@ def test_repro_delay_zero_cell_copied_from_another_commands_run(tmp_path):
     name = "expert_town_short_steps40"
     assert (src / "runs" / name / "scenes").is_dir()
     out = tmp_path / "d"
-    assert main(["repro", "delay", *common, "--delays", "0", "--zero-from", str(src / "runs"), "--out", str(out)]) == 0
+    recs = tmp_path / "records"
+    assert main(["repro", "delay", *common, "--delays", "0", "--zero-from", str(src / "runs"), "--out", str(out),
+                 "--records-dir", str(recs)]) == 0
     run = out / "runs" / name
     assert not (run / "scenes").exists()  # copied without its strips; no route driven: routes and logs as copied
     for sub in ("routes", "logs"):
@@ -81,6 +83,13 @@ def test_repro_delay_zero_cell_copied_from_another_commands_run(tmp_path):
                 zero_from=src / "runs")
     assert any("is another run's, dropped and driven afresh" in line for line in said)
     assert list((tmp_path / "d2" / "runs" / name / "logs").glob("*.log"))  # driven
+    # the committed record comes first: restored (the copy, recorded by the first sweep), the stale source untouched
+    said.clear()
+    delay_sweep(["expert"], "0", "town_short", None, 1, tmp_path / "d3", 1, 40, False, say=said.append,
+                zero_from=src / "runs", records_dir=recs)
+    assert any("restored from the record" in line for line in said)
+    assert not any("copied from" in line or "driven afresh" in line for line in said)
+    assert not list((tmp_path / "d3" / "runs" / name / "logs").glob("*.log"))  # nothing driven
     p = subprocess.run([sys.executable, "-m", "idvs.cli", "repro", "table2", "--zero-from", str(src), "--out",
                         str(tmp_path / "t")], capture_output=True, text=True)
     assert p.returncode != 0 and "--zero-from is for delay only" in p.stderr and "Traceback" not in p.stderr
