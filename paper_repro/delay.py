@@ -16,7 +16,9 @@ evaluator checks the copy's identity as any resume's: a run of another agent con
 refused, the copy dropped with a line saying why and the cell driven.
 
 Writes ``delay.md``, ``delay.csv``, ``delay.json`` (every cell's column: DS / RC / IS with their std over the
-routes, its run directory, commit and config hashes) and ``delay.png`` (DS vs delay per agent).
+routes, its run directory, commit and config hashes; each delayed cell paired route by route with the agent's 0 ms
+cell, ``pair_with_zero``: the delay's effect with the route-to-route spread taken out) and ``delay.png`` (DS vs
+delay per agent).
 """
 
 from __future__ import annotations
@@ -63,6 +65,27 @@ def _cell_row(agent: str, delay_ms: float, tag: str, col: Column) -> dict:
             "agent_config": col.provenance.get("agent_config"), "checkpoint": col.provenance.get("checkpoint")}
 
 
+def pair_with_zero(rows: list[dict]) -> None:
+    """Add to each delayed cell its DS paired route by route with the same agent's 0 ms cell (paper_repro.paired:
+    the same routes and seeds, so the route-to-route spread cancels): "dDS" (mean of delayed - 0 ms), "dDS_se" (its
+    standard error), "n_pairs", "up_same_down" and "same_machine" (a pair is a paired draw only on one CPU
+    fingerprint). None where the agent has no 0 ms cell."""
+    from paper_repro.paired import load_run, paired
+
+    zero = {r["agent"]: r for r in rows if r["delay_ms"] == 0.0 and r["delay"] != "measured"}
+    for r in rows:
+        z = zero.get(r["agent"])
+        keys = ("dDS", "dDS_se", "n_pairs", "up_same_down", "same_machine")
+        if z is None or z is r:
+            r.update(dict.fromkeys(keys))
+            continue
+        p = paired(load_run(z["source"]), load_run(r["source"]))
+        se = p["se_diff"]
+        r.update({"dDS": round(p["mean_diff"], 2), "dDS_se": None if se != se else round(se, 2),
+                  "n_pairs": p["n"], "up_same_down": [p["up"], p["same"], p["down"]],
+                  "same_machine": p["same_machine"]})
+
+
 def markdown(rows: list[dict], suite: str) -> str:
     agents = list(dict.fromkeys(r["agent"] for r in rows))
     tags = list(dict.fromkeys(r["delay"] for r in rows))
@@ -80,13 +103,25 @@ def markdown(rows: list[dict], suite: str) -> str:
             std = f" +- {r['DS_std']:.1f}" if r["DS_std"] is not None else ""
             cells.append(f"{r['DS']:.1f}{std}" + (f" ({r['delay_ms']:.0f} ms)" if t == "measured" else ""))
         lines.append(f"| {a} | " + " | ".join(cells) + " |")
+    paired_rows = [r for r in rows if r.get("n_pairs")]
+    if paired_rows:
+        lines += ["", "Paired with the agent's 0 ms cell route by route (same routes and seeds): mean DS difference "
+                  "delayed - 0 ms +- its standard error, and how many routes went up / stayed / went down "
+                  "(paper_repro.paired)", "", "| agent | delay | dDS vs 0 ms | routes up / same / down |",
+                  "|---|---|---:|---|"]
+        for r in paired_rows:
+            se = f" +- {r['dDS_se']:.1f}" if r["dDS_se"] is not None else ""
+            flag = "" if r["same_machine"] else " (another CPU: not a paired draw)"
+            d = f"{r['delay']} ms" if r["delay"] != "measured" else f"measured ({r['delay_ms']:.0f} ms)"
+            lines.append(f"| {r['agent']} | {d} | {r['dDS']:+.1f}{se}{flag} | "
+                         f"{' / '.join(map(str, r['up_same_down']))} |")
     lines += ["", "RC % / IS per cell: delay.csv. A delay is whole 50 ms sim steps (idvs.eval.delay)."]
     return "\n".join(lines) + "\n"
 
 
 def csv_text(rows: list[dict]) -> str:
     return dict_csv(rows, ["agent", "delay", "delay_ms", "DS", "DS_std", "RC", "RC_std", "IS", "IS_std", "n_routes",
-                           "source"])
+                           "dDS", "dDS_se", "n_pairs", "source"])
 
 
 def plot(rows: list[dict], path: Path, suite: str) -> None:
@@ -152,6 +187,7 @@ def delay_sweep(agents: Sequence[str] = DEFAULT_AGENTS, delays: Sequence[str] | 
                                    say, action_delay_ms=ms, records=records_dir,
                                    copy_from=zero_from if ms == 0.0 else None)
             rows.append(_cell_row(agent, ms, t, col))
+    pair_with_zero(rows)
     out.mkdir(parents=True, exist_ok=True)
     paths = {"md": out / "delay.md", "csv": out / "delay.csv", "json": out / "delay.json", "png": out / "delay.png"}
     paths["md"].write_text(markdown(rows, suite))

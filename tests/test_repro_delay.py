@@ -44,6 +44,13 @@ def test_repro_delay_drives_each_cell_and_reads_measured_from_the_zero_run(tmp_p
     assert man["identity"]["action_delay_ms"] == 200.0
     assert cells[("expert", "200")]["RC"] < cells[("expert", "0")]["RC"]
     assert (out / "delay.png").stat().st_size > 5000 and "| expert |" in (out / "delay.md").read_text()
+    # each delayed cell paired with its agent's 0 ms cell on the same route: one route, so the difference of the cells
+    # (no standard error of one pair); the 0 ms cells are not paired with themselves
+    e0, e200 = cells[("expert", "0")], cells[("expert", "200")]
+    assert e200["n_pairs"] == 1 and e200["dDS"] == pytest.approx(e200["DS"] - e0["DS"], abs=0.01)
+    assert e200["dDS_se"] is None and e200["same_machine"] is True and sum(e200["up_same_down"]) == 1
+    assert e0["n_pairs"] is None and cells[("interfuser", "measured")]["n_pairs"] == 1
+    assert "| expert | 200 ms |" in (out / "delay.md").read_text()
     # a rerun only tabulates: no route record rewritten
     files = sorted((out / "runs").rglob("routes/*.json"))
     mtimes = [f.stat().st_mtime_ns for f in files]
