@@ -2,7 +2,9 @@
 
     idvs repro all [--records | --quick] [--data DIR] [--workers 2] [--out runs/repro/all] [--records-dir DIR]
 
-What runs (each part in its own sub-folder, its wall time recorded in ``index.json`` and the page):
+What runs (each part in its own sub-folder, its wall time recorded in ``index.json`` and the page, and beside it
+what its closed-loop runs cost when they were driven, ``drive_time``: a full mode restored from records runs in
+minutes, and says how many hours of route time it stands on):
 
 | part      | default (measure all)             | --quick                   | --records (no driving)  |
 |-----------|-----------------------------------|---------------------------|-------------------------|
@@ -86,7 +88,7 @@ def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records
         say(f"repro all: {name} ({how})")
         paths = fn()
         parts.append({"part": name, "how": how, "wall_s": round(time.perf_counter() - t0, 1),
-                      "files": {k: str(p.relative_to(out)) for k, p in paths.items()}})
+                      "files": {k: str(p.relative_to(out)) for k, p in paths.items()}, **drive_time(out / name)})
 
     def skipped(name: str, why: str) -> None:
         say(f"repro all: {name} skipped ({why})")
@@ -156,13 +158,35 @@ def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records
     return write_index(out, parts, mode, time.perf_counter() - t_all)
 
 
+def drive_time(part_dir: Path) -> dict:
+    """What the closed-loop runs under ``part_dir/runs/`` cost when they were driven: {"runs", "routes",
+    "route_wall_s"} -- the sum of every route's recorded wall time (one core each; a run restored from a record or
+    resumed keeps the seconds of the session that drove it, so a full mode spread over sessions reports its whole
+    driving cost beside this invocation's wall time)."""
+    import json
+
+    runs = routes = 0
+    total = 0.0
+    for res in sorted(part_dir.glob("runs/*/results.json")):
+        rs = json.loads(res.read_text()).get("routes", [])
+        runs += 1
+        routes += len(rs)
+        total += sum(float(r.get("wall_s") or 0.0) for r in rs)
+    return {"runs": runs, "routes": routes, "route_wall_s": round(total, 1)}
+
+
+def _hours(s: float) -> str:
+    return f"{s / 3600:.2f} h"
+
+
 def write_index(out: Path, parts: list[dict], mode: str, wall_s: float) -> Path:
     from idvs.eval.results import atomic_write_json
     from idvs.fsio import atomic_write_text
     from idvs.sensors.provenance import git_commit
 
+    route_s = round(sum(p.get("route_wall_s", 0.0) for p in parts), 1)
     meta = {"mode": mode, "commit": git_commit(), "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "wall_s": round(wall_s, 1), "parts": parts}
+            "wall_s": round(wall_s, 1), "route_wall_s": route_s, "parts": parts}
     atomic_write_json(out / "index.json", meta)
     rows = []
     for p in parts:
@@ -172,10 +196,16 @@ def write_index(out: Path, parts: list[dict], mode: str, wall_s: float) -> Path:
         md = next((f for f in p["files"].values() if f.endswith(".md")), None)
         body = f"<pre>{html.escape((out / md).read_text())}</pre>" if md else ""
         note = html.escape(p.get("why") or p["how"])
+        if p.get("runs"):
+            note += (f" &middot; its {p['runs']} runs ({p['routes']} routes) took {_hours(p['route_wall_s'])} of "
+                     f"route time when driven")
         rows.append(f"<h2>{html.escape(p['part'])}</h2><p>{note} &middot; {p['wall_s']:.1f} s &middot; {links}</p>"
                     f"{body}{imgs}")
     page = (f"<!doctype html><meta charset='utf-8'><title>idvs repro all</title>"
             f"<h1>idvs repro all ({html.escape(mode)})</h1><p>commit {html.escape(meta['commit'])}, "
-            f"{html.escape(meta['created'])}, wall {wall_s:.1f} s</p>" + "".join(rows))
+            f"{html.escape(meta['created'])}, wall {wall_s:.1f} s"
+            + (f"; its closed-loop runs took {_hours(route_s)} of route time when driven (one core per route, the "
+               f"sessions that drove them; a run restored from a record is not driven again)" if route_s else "")
+            + "</p>" + "".join(rows))
     atomic_write_text(out / "index.html", page)
     return out / "index.html"

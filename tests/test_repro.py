@@ -219,6 +219,23 @@ def test_repro_all_from_the_committed_records(tmp_path, capsys):
     capsys.readouterr()
 
 
+def test_index_reports_what_the_parts_runs_cost_when_driven(tmp_path):
+    """drive_time sums the recorded route wall times of a part's runs (two runs, hand-computed); the page says it."""
+    from paper_repro.all import drive_time, write_index
+
+    for name, secs in (("a", [10.0, 20.5]), ("b", [100.0])):
+        run = tmp_path / "table1" / "runs" / name
+        run.mkdir(parents=True)
+        (run / "results.json").write_text(json.dumps({"routes": [{"wall_s": s} for s in secs]}))
+    assert drive_time(tmp_path / "table1") == {"runs": 2, "routes": 3, "route_wall_s": 130.5}
+    assert drive_time(tmp_path / "energy") == {"runs": 0, "routes": 0, "route_wall_s": 0.0}
+    parts = [{"part": "table1", "how": "driven", "wall_s": 1.0, "files": {}, **drive_time(tmp_path / "table1")}]
+    write_index(tmp_path, parts, "full", 2.0)
+    assert json.loads((tmp_path / "index.json").read_text())["route_wall_s"] == 130.5
+    page = (tmp_path / "index.html").read_text()
+    assert "its 2 runs (3 routes) took 0.04 h of route time" in page and "runs took 0.04 h" in page
+
+
 def test_repro_all_quick_and_records_do_not_combine(tmp_path):
     p = subprocess.run([sys.executable, "-m", "idvs.cli", "repro", "all", "--quick", "--records", "--out",
                         str(tmp_path / "x")], capture_output=True, text=True)
