@@ -125,28 +125,49 @@ def csv_text(rows: list[dict]) -> str:
 
 
 def plot(rows: list[dict], path: Path, suite: str) -> None:
+    """Left: DS +- std over routes vs delay per agent (each agent's points a few ms apart so the bars do not hide each
+    other). Right, when there are pairs (``pair_with_zero``): the paired DS difference to the agent's 0 ms cell +- its
+    standard error -- the delay's effect with the route-to-route spread taken out."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=110)
-    for a in dict.fromkeys(r["agent"] for r in rows):
+    agents = list(dict.fromkeys(r["agent"] for r in rows))
+    has_pairs = any(r.get("n_pairs") for r in rows)
+    fig, axes = plt.subplots(1, 2 if has_pairs else 1, figsize=(11.0 if has_pairs else 6.4, 4.0), dpi=110,
+                             squeeze=False)
+    ax, axd = axes[0][0], (axes[0][1] if has_pairs else None)
+    span = max((r["delay_ms"] for r in rows), default=0.0) or 1.0
+    for i, a in enumerate(agents):
+        dodge = (i - (len(agents) - 1) / 2) * 0.012 * span
         mine = sorted((r for r in rows if r["agent"] == a), key=lambda r: r["delay_ms"])
-        x = [r["delay_ms"] for r in mine]
-        y = [r["DS"] for r in mine]
-        e = [r["DS_std"] or 0.0 for r in mine]
-        ax.errorbar(x, y, yerr=e, marker="o", capsize=3, label=a)
+        x = [r["delay_ms"] + dodge for r in mine]
+        line = ax.errorbar(x, [r["DS"] for r in mine], yerr=[r["DS_std"] or 0.0 for r in mine], marker="o",
+                           capsize=3, label=a)
         for r in mine:
             if r["delay"] == "measured":
-                ax.annotate("measured", (r["delay_ms"], r["DS"]), textcoords="offset points", xytext=(4, 4),
+                ax.annotate("measured", (r["delay_ms"] + dodge, r["DS"]), textcoords="offset points", xytext=(4, 4),
                             fontsize=7)
+        if axd is not None:
+            pairs = [r for r in mine if r.get("n_pairs")]
+            if pairs:
+                axd.errorbar([r["delay_ms"] + dodge for r in pairs], [r["dDS"] for r in pairs],
+                             yerr=[r["dDS_se"] or 0.0 for r in pairs], marker="o", capsize=3,
+                             color=line[0].get_color(), label=a)
     ax.set_xlabel("action delay [ms] (control acts this long after its readings)")
     ax.set_ylabel("driving score (mean +- std over routes)")
     ax.set_title(f"DS vs action delay, {suite}")
     ax.set_ylim(0, 105)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="lower left")
+    if axd is not None:
+        axd.axhline(0.0, color="k", lw=0.8)
+        axd.set_xlim(ax.get_xlim())
+        axd.set_xlabel("action delay [ms]")
+        axd.set_ylabel("DS delayed - DS at 0 ms, paired by route (+- s.e.)")
+        axd.set_title("the delay's effect, route by route")
+        axd.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
