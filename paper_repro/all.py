@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import html
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -88,7 +88,8 @@ def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records
         say(f"repro all: {name} ({how})")
         paths = fn()
         parts.append({"part": name, "how": how, "wall_s": round(time.perf_counter() - t0, 1),
-                      "files": {k: str(p.relative_to(out)) for k, p in paths.items()}, **drive_time(out / name)})
+                      "files": {k: str(p.relative_to(out)) for k, p in paths.items()},
+                      **drive_time(out / name, list(paths.values()))})
 
     def skipped(name: str, why: str) -> None:
         say(f"repro all: {name} skipped ({why})")
@@ -158,16 +159,34 @@ def run_all(out_dir: str | Path = "runs/repro/all", quick: bool = False, records
     return write_index(out, parts, mode, time.perf_counter() - t_all)
 
 
-def drive_time(part_dir: Path) -> dict:
-    """What the closed-loop runs under ``part_dir/runs/`` cost when they were driven: {"runs", "routes",
-    "route_wall_s"} -- the sum of every route's recorded wall time (one core each; a run restored from a record or
-    resumed keeps the seconds of the session that drove it, so a full mode spread over sessions reports its whole
-    driving cost beside this invocation's wall time)."""
+def _sources(node: Any) -> list[str]:
+    """Every ``"source"`` string in a part's JSON output (the results file each column / cell was read from)."""
+    if isinstance(node, dict):
+        own = [node["source"]] if isinstance(node.get("source"), str) else []
+        return own + [s for k, v in node.items() if k != "source" for s in _sources(v)]
+    if isinstance(node, list):
+        return [s for v in node for s in _sources(v)]
+    return []
+
+
+def drive_time(part_dir: Path, outputs: Sequence[Path] = ()) -> dict:
+    """What the closed-loop runs a part stands on cost when they were driven: {"runs", "routes", "route_wall_s"} --
+    the sum of every route's recorded wall time (one core each) over the runs under ``part_dir/runs/`` and the results
+    files its JSON `outputs` name as a column's or cell's ``source`` (a committed record read by --records). A run
+    restored from a record or resumed keeps the seconds of the session that drove it, so a part that drove nothing
+    today still says what it stands on."""
     import json
 
+    found = {p.resolve() for p in part_dir.glob("runs/*/results.json")}
+    for out in outputs:
+        if out.suffix == ".json" and out.is_file():
+            for src in _sources(json.loads(out.read_text())):
+                q = Path(src)
+                if q.suffix == ".json" and q.is_file():
+                    found.add(q.resolve())
     runs = routes = 0
     total = 0.0
-    for res in sorted(part_dir.glob("runs/*/results.json")):
+    for res in sorted(found):
         rs = json.loads(res.read_text()).get("routes", [])
         runs += 1
         routes += len(rs)

@@ -229,6 +229,13 @@ def test_index_reports_what_the_parts_runs_cost_when_driven(tmp_path):
         (run / "results.json").write_text(json.dumps({"routes": [{"wall_s": s} for s in secs]}))
     assert drive_time(tmp_path / "table1") == {"runs": 2, "routes": 3, "route_wall_s": 130.5}
     assert drive_time(tmp_path / "energy") == {"runs": 0, "routes": 0, "route_wall_s": 0.0}
+    # a committed record a part's JSON output names as a column's source counts too; a run named twice, once
+    rec = tmp_path / "rec.json"
+    rec.write_text(json.dumps({"routes": [{"wall_s": 7.0}]}))
+    table = tmp_path / "table1" / "table1.json"
+    table.write_text(json.dumps({"columns": [{"source": str(rec)}, {"source": str(tmp_path / "table1" / "runs" / "b" /
+                                                                               "results.json")}]}))
+    assert drive_time(tmp_path / "table1", [table]) == {"runs": 3, "routes": 4, "route_wall_s": 137.5}
     parts = [{"part": "table1", "how": "driven", "wall_s": 1.0, "files": {}, **drive_time(tmp_path / "table1")}]
     write_index(tmp_path, parts, "full", 2.0)
     assert json.loads((tmp_path / "index.json").read_text())["route_wall_s"] == 130.5
